@@ -1,0 +1,248 @@
+//! Game configuration: the research values of spec §0 as defaults, validated.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a [`CtfConfig`] was refused.
+#[derive(Debug, Error, PartialEq)]
+pub enum ConfigError {
+    /// A value that must be finite and strictly positive was not.
+    #[error("config: `{field}` must be a finite number > 0, got {value}")]
+    NotPositive {
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A value that must be finite and non-negative was not.
+    #[error("config: `{field}` must be a finite number >= 0, got {value}")]
+    Negative {
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A count that must be at least one was zero.
+    #[error("config: `{field}` must be at least 1, got 0")]
+    ZeroCount {
+        /// The offending field.
+        field: &'static str,
+    },
+    /// The thrust map is malformed.
+    #[error("config: `thrust_map` {0}")]
+    ThrustMap(&'static str),
+    /// Agents, flags and keepout zones do not fit in the field (the reference asserts this).
+    #[error(
+        "config: agent_radius {agent_radius} and flag_keepout {flag_keepout} do not fit in a \
+         {width} x {height} field (need 2*radius + 2*keepout < width/2 and keepout + radius < height/2)"
+    )]
+    DoesNotFit {
+        /// Agent radius (m).
+        agent_radius: f64,
+        /// Flag keepout (m).
+        flag_keepout: f64,
+        /// Field width (m).
+        width: f64,
+        /// Field height (m).
+        height: f64,
+    },
+    /// A config file could not be parsed (unknown option, wrong type, bad syntax).
+    #[error("config: {0}")]
+    Parse(String),
+}
+
+/// Every setting of the simulator. Defaults are the values the BERTeam research used
+/// (spec §0): 2v2 in a 200 × 100 m field, 10 substeps of 0.1 s per step, 420 s games.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CtfConfig {
+    /// Players per team (research: 2).
+    pub team_size: usize,
+    /// Field width and height in metres (research: 200 × 100; library default 160 × 80).
+    pub world_size: [f64; 2],
+    /// Agent radius (m): boundary margin. Default 2.
+    pub agent_radius: f64,
+    /// Tag, flag-pickup and untag radius (m). Default 10.
+    pub catch_radius: f64,
+    /// Radius of the disc around its own flag that a team may not enter (m). Research: 5.
+    pub flag_keepout: f64,
+    /// Maximum speed (m/s). Default 1.5.
+    pub max_speed: f64,
+    /// Substep length (s). Default 0.1.
+    pub tau: f64,
+    /// Substeps per env step. Research: 10 (library default 1).
+    pub sim_speedup_factor: u32,
+    /// Game length in seconds of simulated time. Research: 420 (library default 120).
+    pub max_time: f64,
+    /// Captures needed to win. Default 1.
+    pub max_score: u32,
+    /// Seconds a tagger must wait before it can tag again. Default 30.
+    pub tagging_cooldown: f64,
+    /// Thrust gained per m/s of speed error per substep. Default 20.
+    pub speed_factor: f64,
+    /// Piecewise-linear thrust → speed map: `[thrusts, speeds]`.
+    pub thrust_map: [Vec<f64>; 2],
+    /// Thrust limit. Default 70.
+    pub max_thrust: f64,
+    /// Rudder limit. Default 100.
+    pub max_rudder: f64,
+    /// Speed lost at full rudder (subtracted, spec §2.4 step 8). Default 0.85.
+    pub turn_loss: f64,
+    /// Turn rate in percent of rudder per second. Default 70.
+    pub turn_rate: f64,
+    /// Acceleration "limit" (m/s², applied as an offset, spec §2.4 step 9). Default 1.
+    pub max_acc: f64,
+    /// Deceleration "limit" (m/s²). Default 1.
+    pub max_dec: f64,
+    /// Tagged players (and players leaving the field) are teleported home. Default false.
+    pub teleport_on_tag: bool,
+    /// Leaving the field also tags the player. Default false.
+    pub tag_on_wall_collision: bool,
+    /// Leaving the field credits the other team's `tags` counter, as the pinned commit does
+    /// (spec §10 A1). Default true (the reference); false is the author's local patch.
+    pub oob_counts_as_tag: bool,
+}
+
+impl Default for CtfConfig {
+    fn default() -> Self {
+        Self {
+            team_size: 2,
+            world_size: [200.0, 100.0],
+            agent_radius: 2.0,
+            catch_radius: 10.0,
+            flag_keepout: 5.0,
+            max_speed: 1.5,
+            tau: 0.1,
+            sim_speedup_factor: 10,
+            max_time: 420.0,
+            max_score: 1,
+            tagging_cooldown: 30.0,
+            speed_factor: 20.0,
+            thrust_map: [
+                vec![-100.0, 0.0, 20.0, 40.0, 60.0, 80.0, 100.0],
+                vec![-2.0, 0.0, 1.0, 2.0, 3.0, 5.0, 5.0],
+            ],
+            max_thrust: 70.0,
+            max_rudder: 100.0,
+            turn_loss: 0.85,
+            turn_rate: 70.0,
+            max_acc: 1.0,
+            max_dec: 1.0,
+            teleport_on_tag: false,
+            tag_on_wall_collision: false,
+            oob_counts_as_tag: true,
+        }
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::NotPositive { field, value })
+    }
+}
+
+fn non_negative(field: &'static str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Negative { field, value })
+    }
+}
+
+impl CtfConfig {
+    /// Parses a JSON config; missing keys take their defaults, unknown keys are refused.
+    /// The result is validated.
+    pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let config: Self =
+            serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every value; the simulator only accepts validated configs.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.team_size == 0 {
+            return Err(ConfigError::ZeroCount { field: "team_size" });
+        }
+        if self.sim_speedup_factor == 0 {
+            return Err(ConfigError::ZeroCount {
+                field: "sim_speedup_factor",
+            });
+        }
+        if self.max_score == 0 {
+            return Err(ConfigError::ZeroCount { field: "max_score" });
+        }
+        positive("world_size[0]", self.world_size[0])?;
+        positive("world_size[1]", self.world_size[1])?;
+        positive("agent_radius", self.agent_radius)?;
+        positive("catch_radius", self.catch_radius)?;
+        non_negative("flag_keepout", self.flag_keepout)?;
+        positive("max_speed", self.max_speed)?;
+        positive("tau", self.tau)?;
+        positive("max_time", self.max_time)?;
+        positive("tagging_cooldown", self.tagging_cooldown)?;
+        non_negative("speed_factor", self.speed_factor)?;
+        positive("max_thrust", self.max_thrust)?;
+        positive("max_rudder", self.max_rudder)?;
+        non_negative("turn_loss", self.turn_loss)?;
+        non_negative("turn_rate", self.turn_rate)?;
+        non_negative("max_acc", self.max_acc)?;
+        non_negative("max_dec", self.max_dec)?;
+        self.validate_thrust_map()?;
+        let [w, h] = self.world_size;
+        let fits = 2.0 * self.agent_radius + 2.0 * self.flag_keepout < w / 2.0
+            && self.flag_keepout + self.agent_radius < h / 2.0;
+        if !fits {
+            return Err(ConfigError::DoesNotFit {
+                agent_radius: self.agent_radius,
+                flag_keepout: self.flag_keepout,
+                width: w,
+                height: h,
+            });
+        }
+        Ok(())
+    }
+
+    fn validate_thrust_map(&self) -> Result<(), ConfigError> {
+        let [xs, ys] = &self.thrust_map;
+        if xs.len() != ys.len() {
+            return Err(ConfigError::ThrustMap(
+                "rows must have the same length",
+            ));
+        }
+        if xs.len() < 2 {
+            return Err(ConfigError::ThrustMap("needs at least two points"));
+        }
+        if xs.iter().chain(ys).any(|v| !v.is_finite()) {
+            return Err(ConfigError::ThrustMap("values must be finite"));
+        }
+        if xs.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(ConfigError::ThrustMap(
+                "thrust values must be strictly increasing",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Seconds of simulated time per env step (`sim_speedup_factor · tau`).
+    pub fn step_seconds(&self) -> f64 {
+        self.sim_speedup_factor as f64 * self.tau
+    }
+
+    /// Number of players in the game (`2 · team_size`).
+    pub fn num_players(&self) -> usize {
+        2 * self.team_size
+    }
+
+    /// Length of one agent's observation: `21 + 8·(n−1) + 8·n` (spec §3.2).
+    pub fn obs_len(&self) -> usize {
+        21 + 8 * (2 * self.team_size - 1)
+    }
+
+    /// The most env steps a game can last (`ceil(max_time / step_seconds)`).
+    pub fn max_steps(&self) -> usize {
+        (self.max_time / self.step_seconds()).ceil() as usize
+    }
+}

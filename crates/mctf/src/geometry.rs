@@ -1,0 +1,178 @@
+//! Angle and vector conversions with the reference's exact arithmetic (spec §2.1).
+//!
+//! Headings are nautical degrees: 0 = +y (north), 90 = +x (east), clockwise positive.
+//! The reference mixes `float64` and `float32`; each function here states which it uses,
+//! because the rounding of those round-trips is part of the behaviour being reproduced.
+
+use std::f64::consts::PI;
+
+/// `math.radians` factor, computed exactly as CPython does (`π / 180`).
+pub const DEG_TO_RAD: f64 = PI / 180.0;
+/// `math.degrees` factor, computed exactly as CPython does (`180 / π`).
+pub const RAD_TO_DEG: f64 = 180.0 / PI;
+
+/// Python's float `%`: the result takes the sign of the divisor.
+#[inline]
+pub fn py_mod(x: f64, m: f64) -> f64 {
+    let r = x % m;
+    if r != 0.0 {
+        if (r < 0.0) != (m < 0.0) {
+            r + m
+        } else {
+            r
+        }
+    } else {
+        0.0_f64.copysign(m)
+    }
+}
+
+/// Wraps an angle into [−180, 180] by adding or subtracting 360 (both ends are kept as they are).
+#[inline]
+pub fn angle180(mut deg: f64) -> f64 {
+    while deg > 180.0 {
+        deg -= 360.0;
+    }
+    while deg < -180.0 {
+        deg += 360.0;
+    }
+    deg
+}
+
+/// Heading of a vector from its components, `angle180((90 − atan2d(y, x)) mod 360)`.
+#[inline]
+pub fn heading_of(x: f64, y: f64) -> f64 {
+    let angle = y.atan2(x) * RAD_TO_DEG;
+    angle180(py_mod(90.0 - angle, 360.0))
+}
+
+/// `vec_to_mag_heading` for a `float64` vector: magnitude and heading.
+#[inline]
+pub fn mag_heading_f64(x: f64, y: f64) -> (f64, f64) {
+    ((x * x + y * y).sqrt(), heading_of(x, y))
+}
+
+/// `vec_to_mag_heading` for a `float32` vector: the magnitude is computed in `float32`
+/// (numpy's `norm` of a `float32` array), the heading in `float64`.
+#[inline]
+pub fn mag_heading_f32(x: f32, y: f32) -> (f32, f64) {
+    ((x * x + y * y).sqrt(), heading_of(x as f64, y as f64))
+}
+
+/// `mag_heading_to_vec`: the vector of a magnitude along a heading, rounded to `float32`.
+#[inline]
+pub fn heading_to_vec(mag: f64, heading: f64) -> [f32; 2] {
+    let angle = py_mod(90.0 - heading, 360.0) * DEG_TO_RAD;
+    [(mag * angle.cos()) as f32, (mag * angle.sin()) as f32]
+}
+
+/// Bearing of a heading relative to another heading, `angle180((h − rel) mod 360)`.
+#[inline]
+pub fn relative_bearing(heading: f64, relative_to: f64) -> f64 {
+    angle180(py_mod(heading - relative_to, 360.0))
+}
+
+/// Distance and bearing from `a` to `b` in `float64`, relative to `heading`.
+#[inline]
+pub fn range_bearing_f64(a: [f64; 2], b: [f64; 2], heading: f64) -> (f64, f64) {
+    let (mag, hdg) = mag_heading_f64(b[0] - a[0], b[1] - a[1]);
+    (mag, relative_bearing(hdg, heading))
+}
+
+/// Distance and bearing from `a` to `b` computed on `float32` points (a `float32` difference
+/// and norm), relative to `heading`.
+#[inline]
+pub fn range_bearing_f32(a: [f32; 2], b: [f32; 2], heading: f64) -> (f32, f64) {
+    let (mag, hdg) = mag_heading_f32(b[0] - a[0], b[1] - a[1]);
+    (mag, relative_bearing(hdg, heading))
+}
+
+/// Euclidean distance in `float64` (numpy `norm` of the difference).
+#[inline]
+pub fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// The point of segment `a`–`b` closest to `p`, all in `float32` as the reference's
+/// `closest_point_on_line` computes it for its `float32` wall and scrimmage endpoints.
+#[inline]
+pub fn closest_point_on_segment_f32(a: [f32; 2], b: [f32; 2], p: [f32; 2]) -> [f32; 2] {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let len = (ab[0] * ab[0] + ab[1] * ab[1]).sqrt();
+    let unit = [ab[0] / len, ab[1] / len];
+    let proj = (ap[0] * ab[0] + ap[1] * ab[1]) / len;
+    if proj <= 0.0 {
+        a
+    } else if proj >= len {
+        b
+    } else {
+        [a[0] + unit[0] * proj, a[1] + unit[1] * proj]
+    }
+}
+
+/// The `float64` version of [`closest_point_on_segment_f32`] (used by the hard defender).
+/// Degenerate segments give NaN coordinates, as in the reference.
+#[inline]
+pub fn closest_point_on_segment_f64(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> [f64; 2] {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let len = (ab[0] * ab[0] + ab[1] * ab[1]).sqrt();
+    let unit = [ab[0] / len, ab[1] / len];
+    let proj = (ap[0] * ab[0] + ap[1] * ab[1]) / len;
+    if proj <= 0.0 {
+        a
+    } else if proj >= len {
+        b
+    } else {
+        [a[0] + unit[0] * proj, a[1] + unit[1] * proj]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn py_mod_follows_python() {
+        assert_eq!(py_mod(-90.0, 360.0), 270.0);
+        assert_eq!(py_mod(450.0, 360.0), 90.0);
+        assert_eq!(py_mod(-360.0, 360.0), 0.0);
+        assert!(py_mod(-0.0, 360.0).is_sign_positive());
+    }
+
+    #[test]
+    fn angle180_keeps_both_ends() {
+        assert_eq!(angle180(180.0), 180.0);
+        assert_eq!(angle180(-180.0), -180.0);
+        assert_eq!(angle180(190.0), -170.0);
+        assert_eq!(angle180(-540.0), -180.0);
+    }
+
+    #[test]
+    fn headings_are_nautical() {
+        assert_eq!(heading_of(0.0, 1.0), 0.0);
+        assert_eq!(heading_of(1.0, 0.0), 90.0);
+        assert_eq!(heading_of(0.0, -1.0), 180.0);
+        assert_eq!(heading_of(-1.0, 0.0), -90.0);
+        let v = heading_to_vec(2.0, 90.0);
+        assert!((v[0] - 2.0).abs() < 1e-6 && v[1].abs() < 1e-6);
+    }
+
+    #[test]
+    fn bearing_is_relative_and_clockwise() {
+        // b is due east of a; facing north it is 90° to the right, facing east dead ahead.
+        let (d, b) = range_bearing_f64([0.0, 0.0], [3.0, 0.0], 0.0);
+        assert_eq!((d, b), (3.0, 90.0));
+        assert_eq!(range_bearing_f64([0.0, 0.0], [3.0, 0.0], 90.0).1, 0.0);
+        assert_eq!(range_bearing_f64([0.0, 0.0], [3.0, 0.0], 135.0).1, -45.0);
+    }
+
+    #[test]
+    fn closest_point_clamps_to_the_segment() {
+        let (a, b) = ([0.0f32, 0.0], [10.0f32, 0.0]);
+        assert_eq!(closest_point_on_segment_f32(a, b, [3.0, 5.0]), [3.0, 0.0]);
+        assert_eq!(closest_point_on_segment_f32(a, b, [-3.0, 5.0]), a);
+        assert_eq!(closest_point_on_segment_f32(a, b, [13.0, 5.0]), b);
+    }
+}
