@@ -1,1 +1,106 @@
-fn main() {}
+//! `berteam`: the command-line front end. It parses and reports; the library crates do the work.
+
+mod bench;
+mod output;
+mod play;
+mod teams;
+mod tournament;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Team selection in multi-agent adversarial games (BERTeam, AAMAS 2025), with a
+/// step-for-step port of the Marine Capture-the-Flag simulator (Pyquaticus 847b).
+#[derive(Debug, Parser)]
+#[command(name = "berteam", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options shared by every command that plays games.
+#[derive(Debug, Clone, clap::Args)]
+struct GameArgs {
+    /// Seed of the run's random generator (random agents draw from it).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// A JSON file overriding simulator settings (keys as in `mctf::CtfConfig`, e.g.
+    /// {"max_time": 120, "oob_counts_as_tag": false}); unknown keys are refused.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Play one game between two teams of fixed agents and print the result.
+    Play {
+        /// Blue team: agent indices (0-2 attacker easy/medium/hard, 3-5 defender, 6 random).
+        #[arg(long, value_name = "A,B")]
+        blue: String,
+        /// Red team, as for --blue.
+        #[arg(long, value_name = "A,B")]
+        red: String,
+        #[command(flatten)]
+        game: GameArgs,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Every unordered team from a pool against every other, as blue and as red.
+    Tournament {
+        /// Agent indices to draw teams from (with repetition).
+        #[arg(long, value_name = "LIST", default_value = "0,1,2,3,4,5")]
+        pool: String,
+        /// Games per (blue team, red team) pairing.
+        #[arg(long, default_value_t = 1)]
+        samples: usize,
+        /// Write one JSON line per game to this file.
+        #[arg(long, value_name = "FILE")]
+        jsonl: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        #[command(flatten)]
+        game: GameArgs,
+    },
+    /// Draw a whole game as an SVG picture.
+    Render {
+        /// Blue team, as for `play`.
+        #[arg(long, value_name = "A,B")]
+        blue: String,
+        /// Red team, as for `play`.
+        #[arg(long, value_name = "A,B")]
+        red: String,
+        /// Output file.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        #[command(flatten)]
+        game: GameArgs,
+    },
+    /// Measure performance.
+    Bench {
+        #[command(subcommand)]
+        target: bench::Target,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Play { blue, red, game, json } => play::play(&blue, &red, &game, json),
+        Command::Render { blue, red, out, game } => play::render(&blue, &red, &game, &out),
+        Command::Tournament { pool, samples, jsonl, threads, game } => {
+            tournament::run(&pool, samples, jsonl.as_deref(), threads, &game)
+        }
+        Command::Bench { target } => bench::run(target),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

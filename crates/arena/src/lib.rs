@@ -1,1 +1,17 @@
-pub fn placeholder() {}
+//! # berteam-arena
+//!
+//! Playing many games reproducibly: seeds split per game ([`Seed`]), rosters of agents
+//! ([`Roster`]), round-robin tournaments between teams played in parallel ([`Tournament`]),
+//! and ratings ([`ratings`]: maximum-likelihood Bradley–Terry on the Elo scale, and the online
+//! Elo update). Results never depend on the number of threads.
+
+#![warn(missing_docs)]
+
+pub mod ratings;
+pub mod roster;
+pub mod seed;
+pub mod tournament;
+
+pub use roster::{unordered_teams, FixedRoster, Roster};
+pub use seed::Seed;
+pub use tournament::{play_one, summarize, GameRecord, TeamSummary, Tournament};

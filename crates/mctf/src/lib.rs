@@ -36,6 +36,7 @@ pub mod heuristics;
 mod keepout;
 pub mod observation;
 pub mod policy;
+pub mod render;
 pub mod reward;
 pub mod score;
 pub mod team;

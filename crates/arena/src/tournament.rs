@@ -1,0 +1,170 @@
+//! Round-robin tournaments between teams, played in parallel with per-game seeds.
+
+use mctf::{play_game, CtfConfig, GameError, GameOptions, Policy, Score};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::ratings::{bradley_terry, BradleyTerryOptions, Pairing, RatingError};
+use crate::roster::{unordered_teams, Roster};
+use crate::seed::Seed;
+
+/// One played game, as written to the JSON-lines output.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GameRecord {
+    /// Blue team (agent ids; member 0 is env player 0).
+    pub blue: Vec<usize>,
+    /// Red team.
+    pub red: Vec<usize>,
+    /// 1 blue win, 0.5 tie, 0 red win.
+    pub blue_outcome: f64,
+    /// Env steps.
+    pub steps: usize,
+    /// Final score counters.
+    pub score: Score,
+}
+
+/// Every unordered team of the roster against every such team, both as blue and as red,
+/// `samples` times each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tournament {
+    /// Teams as roster indices.
+    pub teams: Vec<Vec<usize>>,
+    /// Games per ordered pairing (blue team, red team).
+    pub samples: usize,
+    /// Seed of the run; game `g` uses `seed.rng(g)`.
+    pub seed: Seed,
+    /// The game settings.
+    pub config: CtfConfig,
+}
+
+impl Tournament {
+    /// The full round robin of a roster with `config.team_size` members per team.
+    pub fn round_robin(roster_len: usize, samples: usize, seed: Seed, config: CtfConfig) -> Self {
+        Self { teams: unordered_teams(roster_len, config.team_size), samples, seed, config }
+    }
+
+    /// Number of games.
+    pub fn num_games(&self) -> usize {
+        self.teams.len() * self.teams.len() * self.samples
+    }
+
+    /// The (blue team, red team) indices of game `g`.
+    pub fn pairing(&self, g: usize) -> (usize, usize) {
+        let per_blue = self.teams.len() * self.samples;
+        (g / per_blue, (g % per_blue) / self.samples)
+    }
+
+    /// Plays every game on rayon's pool; `on_game` is called after each. The records come
+    /// back in game order, identical for any number of threads.
+    pub fn run(&self, roster: &dyn Roster, on_game: &(dyn Fn() + Sync)) -> Result<Vec<GameRecord>, GameError> {
+        (0..self.num_games())
+            .into_par_iter()
+            .map(|g| {
+                let (bi, ri) = self.pairing(g);
+                let record = play_one(roster, &self.config, &self.teams[bi], &self.teams[ri], self.seed, g as u64);
+                on_game();
+                record
+            })
+            .collect()
+    }
+}
+
+/// Plays one game between two teams of roster agents with the generator of stream `key`.
+pub fn play_one(
+    roster: &dyn Roster,
+    config: &CtfConfig,
+    blue: &[usize],
+    red: &[usize],
+    seed: Seed,
+    key: u64,
+) -> Result<GameRecord, GameError> {
+    let mut policies: Vec<Box<dyn Policy>> = blue.iter().chain(red).map(|&i| roster.policy(i)).collect();
+    let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| &mut **p as &mut dyn Policy).collect();
+    let result = play_game(config, &mut refs, &mut seed.rng(key), GameOptions::default())?;
+    Ok(GameRecord {
+        blue: blue.iter().map(|&i| roster.id(i)).collect(),
+        red: red.iter().map(|&i| roster.id(i)).collect(),
+        blue_outcome: result.blue_outcome,
+        steps: result.steps,
+        score: result.score,
+    })
+}
+
+/// A team's record over a tournament.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TeamSummary {
+    /// The team (agent ids).
+    pub team: Vec<usize>,
+    /// Games won (as blue or red).
+    pub wins: usize,
+    /// Games tied.
+    pub ties: usize,
+    /// Games lost.
+    pub losses: usize,
+    /// Bradley–Terry rating on the Elo scale (mean 1000).
+    pub elo: f64,
+}
+
+/// Win/tie/loss counts and fitted ratings per team, in the tournament's team order.
+/// Games of a team against itself count for both sides but carry no rating information.
+pub fn summarize(t: &Tournament, roster: &dyn Roster, records: &[GameRecord]) -> Result<Vec<TeamSummary>, RatingError> {
+    let n = t.teams.len();
+    let mut wtl = vec![[0usize; 3]; n];
+    let mut pairings = Vec::with_capacity(records.len());
+    for (g, r) in records.iter().enumerate() {
+        let (b, rd) = t.pairing(g);
+        let slot = |score: f64| if score == 1.0 { 0 } else if score == 0.5 { 1 } else { 2 };
+        wtl[b][slot(r.blue_outcome)] += 1;
+        wtl[rd][slot(1.0 - r.blue_outcome)] += 1;
+        if b != rd {
+            pairings.push(Pairing { a: b, b: rd, score: r.blue_outcome });
+        }
+    }
+    let elo = bradley_terry(n, &pairings, BradleyTerryOptions::default())?;
+    Ok((0..n)
+        .map(|i| TeamSummary {
+            team: t.teams[i].iter().map(|&a| roster.id(a)).collect(),
+            wins: wtl[i][0],
+            ties: wtl[i][1],
+            losses: wtl[i][2],
+            elo: elo[i],
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::roster::FixedRoster;
+    use mctf::FixedAgent;
+
+    fn small() -> (FixedRoster, Tournament) {
+        let roster = FixedRoster(vec![FixedAgent::AttackerHard, FixedAgent::Random]);
+        let t = Tournament::round_robin(roster.0.len(), 1, Seed(3), CtfConfig::default());
+        (roster, t)
+    }
+
+    #[test]
+    fn pairings_enumerate_every_ordered_pair() {
+        let (_, t) = small();
+        assert_eq!(t.num_games(), 9);
+        let pairs: Vec<_> = (0..9).map(|g| t.pairing(g)).collect();
+        assert_eq!(pairs[0], (0, 0));
+        assert_eq!(pairs[4], (1, 1));
+        assert_eq!(pairs[8], (2, 2));
+    }
+
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let (roster, t) = small();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a = one.install(|| t.run(&roster, &|| {})).unwrap();
+        let b = two.install(|| t.run(&roster, &|| {})).unwrap();
+        assert_eq!(a, b);
+        let summary = summarize(&t, &roster, &a).unwrap();
+        let games: usize = summary.iter().map(|s| s.wins + s.ties + s.losses).sum();
+        assert_eq!(games, 2 * t.num_games());
+        assert_eq!(summary[0].team, vec![2, 2]);
+    }
+}

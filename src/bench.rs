@@ -1,0 +1,107 @@
+//! `berteam bench`: performance figures a user can reproduce on their machine.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use berteam_arena::{FixedRoster, Seed, Tournament};
+use clap::Subcommand;
+use mctf::{play_game, Action, CtfConfig, CtfEnv, FixedAgent, GameOptions, GameRng, Policy, NUM_ACTIONS};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+/// What to measure.
+#[derive(Debug, Subcommand)]
+pub enum Target {
+    /// The simulator: env steps per second (one core) and tournament games per second.
+    Sim {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Seconds to spend on each single-core measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
+}
+
+#[derive(Debug, Serialize)]
+struct SimFigures {
+    env_steps_per_s_1core: f64,
+    env_steps_per_s_1core_random: f64,
+    games_per_s: f64,
+    games_per_s_threads: usize,
+    tournament_games: usize,
+}
+
+/// Runs a benchmark target.
+pub fn run(target: Target) -> Result<()> {
+    match target {
+        Target::Sim { json, seconds } => {
+            let duration = Duration::from_secs_f64(seconds.max(0.1));
+            let figures = SimFigures {
+                env_steps_per_s_1core: heuristic_steps_per_s(duration),
+                env_steps_per_s_1core_random: random_steps_per_s(duration),
+                games_per_s: 0.0,
+                games_per_s_threads: rayon::current_num_threads(),
+                tournament_games: 0,
+            };
+            let (games, gps) = tournament_games_per_s();
+            let figures = SimFigures { games_per_s: gps, tournament_games: games, ..figures };
+            if json {
+                println!("{}", serde_json::to_string(&figures)?);
+            } else {
+                println!("env steps/s, 1 core, 4 heuristic agents (full games, resets included): {:.0}", figures.env_steps_per_s_1core);
+                println!("env steps/s, 1 core, uniform random actions:                            {:.0}", figures.env_steps_per_s_1core_random);
+                println!("tournament games/s ({} games, {} threads):                            {:.1}", games, figures.games_per_s_threads, gps);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Full games of heuristic teams (cycling over pairings of agents 0-5), one after another.
+fn heuristic_steps_per_s(duration: Duration) -> f64 {
+    let cfg = CtfConfig::default();
+    let heuristics = &FixedAgent::ALL[..6];
+    let mut rng = GameRng::seed_from_u64(0);
+    let (mut steps, mut game) = (0usize, 0usize);
+    let start = Instant::now();
+    while start.elapsed() < duration {
+        let team: Vec<FixedAgent> = (0..4).map(|i| heuristics[(game * 7 + i * 5 + game / 6) % 6]).collect();
+        let mut ps: Vec<_> = team.iter().map(|a| a.policy()).collect();
+        let mut refs: Vec<&mut dyn Policy> = ps.iter_mut().map(|p| p as &mut dyn Policy).collect();
+        steps += play_game(&cfg, &mut refs, &mut rng, GameOptions::default()).expect("valid game").steps;
+        game += 1;
+    }
+    steps as f64 / start.elapsed().as_secs_f64()
+}
+
+/// Stepping with uniformly random actions, resetting when a game ends.
+fn random_steps_per_s(duration: Duration) -> f64 {
+    let mut env = CtfEnv::new(CtfConfig::default()).expect("default config is valid");
+    let mut rng = GameRng::seed_from_u64(1);
+    let mut actions = [Action::STOP; 4];
+    let mut steps = 0usize;
+    let start = Instant::now();
+    while start.elapsed() < duration {
+        for _ in 0..1000 {
+            for a in &mut actions {
+                *a = Action::new(rng.random_range(0..NUM_ACTIONS as u8)).expect("in range");
+            }
+            env.step(&actions).expect("running");
+            steps += 1;
+            if env.terminated() || env.truncated() {
+                env.reset();
+            }
+        }
+    }
+    steps as f64 / start.elapsed().as_secs_f64()
+}
+
+/// The default `berteam tournament` (pool 0-5, 441 games) on all threads.
+fn tournament_games_per_s() -> (usize, f64) {
+    let roster = FixedRoster(FixedAgent::ALL[..6].to_vec());
+    let t = Tournament::round_robin(6, 1, Seed(0), CtfConfig::default());
+    let start = Instant::now();
+    let records = t.run(&roster, &|| {}).expect("valid games");
+    (records.len(), records.len() as f64 / start.elapsed().as_secs_f64())
+}
