@@ -7,7 +7,7 @@
 //! its numpy type so those roundings happen exactly when they do upstream.
 
 use crate::config::CtfConfig;
-use crate::geometry::{angle180, distance, heading_to_vec, mag_heading_f32, mag_heading_f64, range_bearing_f64, DEG_TO_RAD};
+use crate::geometry::{angle180, distance, heading_to_vec, mag_heading_f32, mag_heading_f64, py_mod, range_bearing_f64, DEG_TO_RAD};
 use crate::keepout;
 use crate::team::Team;
 
@@ -83,6 +83,73 @@ pub struct Player {
     pub tagging_cooldown: f64,
     /// The heading PID's previous error (never reset by `reset()`, quirk A5).
     pid_prev_error: f64,
+    /// Results of the last trigonometric calls, reused when the inputs repeat bit for bit.
+    memo: TrigMemo,
+}
+
+/// One-entry caches of the substep's transcendental functions, keyed by the exact bits of
+/// their inputs. A boat going straight at steady speed repeats the same inputs every
+/// substep; reusing the previous results skips the work and changes nothing (spec-exact).
+#[derive(Debug, Clone, Copy)]
+struct TrigMemo {
+    /// heading (degrees) → (sin, cos) of it in radians.
+    heading: (u64, f64, f64),
+    /// heading → (cos, sin) of `(90 − heading) mod 360` in radians (`mag_heading_to_vec`).
+    direction: (u64, f64, f64),
+    /// `float32` velocity → its magnitude and heading (`vec_to_mag_heading`).
+    velocity: ([u32; 2], f32, f64),
+    /// (Σ sin, Σ cos) → (sin, cos) of their `atan2` (the circular-mean heading).
+    mean: ([u64; 2], f64, f64),
+}
+
+impl TrigMemo {
+    const EMPTY: TrigMemo = TrigMemo {
+        heading: (u64::MAX, 0.0, 0.0),
+        direction: (u64::MAX, 0.0, 0.0),
+        velocity: ([u32::MAX; 2], 0.0, 0.0),
+        mean: ([u64::MAX; 2], 0.0, 0.0),
+    };
+
+    fn heading_sin_cos(&mut self, heading: f64) -> (f64, f64) {
+        if self.heading.0 != heading.to_bits() {
+            let (s, c) = (heading * DEG_TO_RAD).sin_cos();
+            self.heading = (heading.to_bits(), s, c);
+        }
+        (self.heading.1, self.heading.2)
+    }
+
+    fn velocity_of(&mut self, speed: f64, heading: f64) -> [f32; 2] {
+        if self.direction.0 != heading.to_bits() {
+            let angle = py_mod(90.0 - heading, 360.0) * DEG_TO_RAD;
+            self.direction = (heading.to_bits(), angle.cos(), angle.sin());
+        }
+        [(speed * self.direction.1) as f32, (speed * self.direction.2) as f32]
+    }
+
+    fn magnitude_heading(&mut self, v: [f32; 2]) -> (f32, f64) {
+        let key = [v[0].to_bits(), v[1].to_bits()];
+        if self.velocity.0 != key {
+            let (m, h) = mag_heading_f32(v[0], v[1]);
+            self.velocity = (key, m, h);
+        }
+        (self.velocity.1, self.velocity.2)
+    }
+
+    fn mean_sin_cos(&mut self, s: f64, c: f64) -> (f64, f64) {
+        let key = [s.to_bits(), c.to_bits()];
+        if self.mean.0 != key {
+            let (ms, mc) = s.atan2(c).sin_cos();
+            self.mean = (key, ms, mc);
+        }
+        (self.mean.1, self.mean.2)
+    }
+}
+
+impl PartialEq for TrigMemo {
+    /// A cache is not state: two players are equal whatever their caches hold.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// A player left the field this substep (spec §2.4 step 12); it has not been moved.
@@ -105,6 +172,7 @@ impl Player {
             on_own_side: true,
             tagging_cooldown: cooldown,
             pid_prev_error: 0.0,
+            memo: TrigMemo::EMPTY,
         }
     }
 
@@ -187,7 +255,8 @@ impl Player {
             turn = 0.0;
         }
         let mut new_heading = angle180(self.heading + turn);
-        let vel = heading_to_vec(new_speed, new_heading);
+        let vel = self.memo.velocity_of(new_speed, new_heading);
+        debug_assert_eq!(vel, heading_to_vec(new_speed, new_heading));
 
         let r = cfg.agent_radius;
         let [w, h] = cfg.world_size;
@@ -206,19 +275,16 @@ impl Player {
                 new_heading = hdg;
             }
         } else if new_speed.value > 0.1 {
-            let (mag, hdg) = mag_heading_f32(vel[0], vel[1]);
+            let (mag, hdg) = self.memo.magnitude_heading(vel);
             new_speed = Speed { value: mag as f64, is_f32: true };
             new_heading = hdg;
         }
 
-        let (old_sin, old_cos) = (self.heading * DEG_TO_RAD).sin_cos();
-        let (new_sin, new_cos) = (new_heading * DEG_TO_RAD).sin_cos();
+        let (old_sin, old_cos) = self.memo.heading_sin_cos(self.heading);
+        let (new_sin, new_cos) = self.memo.heading_sin_cos(new_heading);
         let avg_speed = new_speed.mean(self.speed);
-        let avg_heading = (new_sin + old_sin).atan2(new_cos + old_cos);
-        let next = [
-            start[0] + avg_heading.sin() * avg_speed * dt,
-            start[1] + avg_heading.cos() * avg_speed * dt,
-        ];
+        let (avg_sin, avg_cos) = self.memo.mean_sin_cos(new_sin + old_sin, new_cos + old_cos);
+        let next = [start[0] + avg_sin * avg_speed * dt, start[1] + avg_cos * avg_speed * dt];
 
         self.prev_pos = self.pos;
         self.pos = next;

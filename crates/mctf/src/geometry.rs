@@ -14,7 +14,17 @@ pub const RAD_TO_DEG: f64 = 180.0 / PI;
 /// Python's float `%`: the result takes the sign of the divisor.
 #[inline]
 pub fn py_mod(x: f64, m: f64) -> f64 {
-    let r = x % m;
+    // `fmod` is exact; for |x| < 2m it is x, x − m or x + m, which are exact too, so this
+    // shortcut (for the angles the simulator feeds it) returns the same bits, faster.
+    let r = if m > 0.0 && x.abs() < m {
+        x
+    } else if m > 0.0 && x >= m && x < 2.0 * m {
+        x - m
+    } else if m > 0.0 && x <= -m && x > -2.0 * m {
+        x + m
+    } else {
+        x % m
+    };
     if r != 0.0 {
         if (r < 0.0) != (m < 0.0) {
             r + m
@@ -139,6 +149,21 @@ mod tests {
         assert_eq!(py_mod(450.0, 360.0), 90.0);
         assert_eq!(py_mod(-360.0, 360.0), 0.0);
         assert!(py_mod(-0.0, 360.0).is_sign_positive());
+        assert_eq!(py_mod(-720.0, 360.0), 0.0);
+        assert_eq!(py_mod(719.5, 360.0), 359.5);
+    }
+
+    #[test]
+    fn py_mod_shortcut_equals_fmod() {
+        let mut x = -1000.0f64;
+        while x < 1000.0 {
+            let reference = {
+                let r = x % 360.0;
+                if r != 0.0 && r < 0.0 { r + 360.0 } else if r == 0.0 { 0.0 } else { r }
+            };
+            assert_eq!(py_mod(x, 360.0).to_bits(), reference.to_bits(), "{x}");
+            x += 0.123_456_789_012_345;
+        }
     }
 
     #[test]

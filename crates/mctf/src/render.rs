@@ -59,7 +59,7 @@ pub fn render_svg(cfg: &CtfConfig, trajectory: &[Snapshot], labels: &[String], c
     let mut c = Canvas { height: h, svg: String::new() };
     let _ = writeln!(
         c.svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="Helvetica, Arial, sans-serif">"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="Helvetica, Arial, sans-serif" xml:space="preserve">"#
     );
     draw_field(&mut c, cfg, &field);
     let n = trajectory.first().map_or(0, |s| s.players.len());
@@ -69,6 +69,7 @@ pub fn render_svg(cfg: &CtfConfig, trajectory: &[Snapshot], labels: &[String], c
     for (p, step, kind) in events(trajectory) {
         let s = &trajectory[step].players[p];
         draw_event(&mut c, s.x, s.y, kind, colour(PlayerId(p), cfg.team_size));
+        let _ = writeln!(c.svg, r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#333">t{step}</text>"##, c.x(s.x) + 8.0, c.y(s.y) + 14.0);
     }
     draw_footer(&mut c, cfg, labels, caption, w);
     c.svg.push_str("</svg>\n");

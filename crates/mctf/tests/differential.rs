@@ -173,3 +173,31 @@ fn heuristic_games_reproduce_recorded_results() {
     }
     assert_eq!(played, 7, "seven recorded episodes have no random agent");
 }
+
+#[derive(Deserialize)]
+struct RecordedGame {
+    blue: Vec<u8>,
+    red: Vec<u8>,
+    steps: usize,
+    blue_outcome: f64,
+    score: Score,
+}
+
+/// Every unordered heuristic team (agents 0-5) against every other, both sides: 441 games
+/// played by the real Pyquaticus 847b. Each must end on the same step with the same score.
+#[test]
+fn heuristic_round_robin_reproduces_the_reference() {
+    let text = include_str!("data/pyquaticus-847b-heuristic-games.jsonl");
+    let games: Vec<RecordedGame> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(games.len(), 441);
+    for g in &games {
+        let mut policies: Vec<_> =
+            g.blue.iter().chain(&g.red).map(|&i| FixedAgent::from_index(i).unwrap().policy()).collect();
+        let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
+        let result = mctf::play_game(&CtfConfig::default(), &mut refs, &mut GameRng::seed_from_u64(0), GameOptions::default())
+            .unwrap();
+        let at = format!("blue {:?} vs red {:?}", g.blue, g.red);
+        assert_eq!((result.steps, result.blue_outcome), (g.steps, g.blue_outcome), "{at}");
+        assert_eq!(result.score, g.score, "{at}");
+    }
+}
