@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use berteam_arena::{FixedRoster, Seed, Tournament};
 use clap::Subcommand;
-use mctf::{play_game, Action, CtfConfig, CtfEnv, FixedAgent, GameOptions, GameRng, Policy, NUM_ACTIONS};
+use mctf::{
+    play_game, Action, CtfConfig, CtfEnv, FixedAgent, GameOptions, GameRng, Policy, NUM_ACTIONS,
+};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
@@ -45,13 +47,26 @@ pub fn run(target: Target) -> Result<()> {
                 tournament_games: 0,
             };
             let (games, gps) = tournament_games_per_s();
-            let figures = SimFigures { games_per_s: gps, tournament_games: games, ..figures };
+            let figures = SimFigures {
+                games_per_s: gps,
+                tournament_games: games,
+                ..figures
+            };
             if json {
                 println!("{}", serde_json::to_string(&figures)?);
             } else {
-                println!("env steps/s, 1 core, 4 heuristic agents (full games, resets included): {:.0}", figures.env_steps_per_s_1core);
-                println!("env steps/s, 1 core, uniform random actions:                            {:.0}", figures.env_steps_per_s_1core_random);
-                println!("tournament games/s ({} games, {} threads):                            {:.1}", games, figures.games_per_s_threads, gps);
+                println!(
+                    "env steps/s, 1 core, 4 heuristic agents (full games, resets included): {:.0}",
+                    figures.env_steps_per_s_1core
+                );
+                println!(
+                    "env steps/s, 1 core, uniform random actions:                            {:.0}",
+                    figures.env_steps_per_s_1core_random
+                );
+                println!(
+                    "tournament games/s ({} games, {} threads):                            {:.1}",
+                    games, figures.games_per_s_threads, gps
+                );
             }
         }
     }
@@ -66,10 +81,14 @@ fn heuristic_steps_per_s(duration: Duration) -> f64 {
     let (mut steps, mut game) = (0usize, 0usize);
     let start = Instant::now();
     while start.elapsed() < duration {
-        let team: Vec<FixedAgent> = (0..4).map(|i| heuristics[(game * 7 + i * 5 + game / 6) % 6]).collect();
+        let team: Vec<FixedAgent> = (0..4)
+            .map(|i| heuristics[(game * 7 + i * 5 + game / 6) % 6])
+            .collect();
         let mut ps: Vec<_> = team.iter().map(|a| a.policy()).collect();
         let mut refs: Vec<&mut dyn Policy> = ps.iter_mut().map(|p| p as &mut dyn Policy).collect();
-        steps += play_game(&cfg, &mut refs, &mut rng, GameOptions::default()).expect("valid game").steps;
+        steps += play_game(&cfg, &mut refs, &mut rng, GameOptions::default())
+            .expect("valid game")
+            .steps;
         game += 1;
     }
     steps as f64 / start.elapsed().as_secs_f64()
@@ -103,5 +122,8 @@ fn tournament_games_per_s() -> (usize, f64) {
     let t = Tournament::round_robin(6, 1, Seed(0), CtfConfig::default());
     let start = Instant::now();
     let records = t.run(&roster, &|| {}).expect("valid games");
-    (records.len(), records.len() as f64 / start.elapsed().as_secs_f64())
+    (
+        records.len(),
+        records.len() as f64 / start.elapsed().as_secs_f64(),
+    )
 }

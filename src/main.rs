@@ -89,11 +89,25 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Play { blue, red, game, json } => play::play(&blue, &red, &game, json),
-        Command::Render { blue, red, out, game } => play::render(&blue, &red, &game, &out),
-        Command::Tournament { pool, samples, jsonl, threads, game } => {
-            tournament::run(&pool, samples, jsonl.as_deref(), threads, &game)
-        }
+        Command::Play {
+            blue,
+            red,
+            game,
+            json,
+        } => play::play(&blue, &red, &game, json),
+        Command::Render {
+            blue,
+            red,
+            out,
+            game,
+        } => play::render(&blue, &red, &game, &out),
+        Command::Tournament {
+            pool,
+            samples,
+            jsonl,
+            threads,
+            game,
+        } => tournament::run(&pool, samples, jsonl.as_deref(), threads, &game),
         Command::Bench { target } => bench::run(target),
     };
     match result {

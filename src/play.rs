@@ -29,7 +29,14 @@ pub fn play(blue: &str, red: &str, game: &GameArgs, json: bool) -> Result<()> {
     let roster = FixedRoster(blue.iter().chain(&red).copied().collect());
     let k = cfg.team_size;
     let members: Vec<usize> = (0..2 * k).collect();
-    let record = play_one(&roster, &cfg, &members[..k], &members[k..], Seed(game.seed), 0)?;
+    let record = play_one(
+        &roster,
+        &cfg,
+        &members[..k],
+        &members[k..],
+        Seed(game.seed),
+        0,
+    )?;
     if json {
         println!("{}", serde_json::to_string(&record)?);
     } else {
@@ -41,9 +48,16 @@ pub fn play(blue: &str, red: &str, game: &GameArgs, json: bool) -> Result<()> {
 fn print_record(r: &GameRecord, blue: &[FixedAgent], red: &[FixedAgent]) {
     let s = &r.score;
     println!("blue [{}] vs red [{}]", describe(blue), describe(red));
-    println!("result: {} (blue_outcome {}) after {} steps", outcome_text(r.blue_outcome), r.blue_outcome, r.steps);
-    println!("score:  blue captures {}, tags {}, grabs {} | red captures {}, tags {}, grabs {}",
-        s.blue_captures, s.blue_tags, s.blue_grabs, s.red_captures, s.red_tags, s.red_grabs);
+    println!(
+        "result: {} (blue_outcome {}) after {} steps",
+        outcome_text(r.blue_outcome),
+        r.blue_outcome,
+        r.steps
+    );
+    println!(
+        "score:  blue captures {}, tags {}, grabs {} | red captures {}, tags {}, grabs {}",
+        s.blue_captures, s.blue_tags, s.blue_grabs, s.red_captures, s.red_tags, s.red_grabs
+    );
 }
 
 /// Plays one game with its trajectory and writes the picture.
@@ -52,8 +66,12 @@ pub fn render(blue: &str, red: &str, game: &GameArgs, out: &Path) -> Result<()> 
     let blue = parse_team(blue, "--blue", cfg.team_size)?;
     let red = parse_team(red, "--red", cfg.team_size)?;
     let mut policies: Vec<_> = blue.iter().chain(&red).map(|a| a.policy()).collect();
-    let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
-    let options = GameOptions { record_trajectory: true, ..GameOptions::default() };
+    let mut refs: Vec<&mut dyn Policy> =
+        policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
+    let options = GameOptions {
+        record_trajectory: true,
+        ..GameOptions::default()
+    };
     // Stream 0 of the seed: the same game `berteam play` reports.
     let result = play_game(&cfg, &mut refs, &mut Seed(game.seed).rng(0), options)?;
     let labels: Vec<String> = blue.iter().chain(&red).map(|a| a.to_string()).collect();
@@ -64,7 +82,15 @@ pub fn render(blue: &str, red: &str, game: &GameArgs, out: &Path) -> Result<()> 
         s.blue_captures, s.blue_tags, s.blue_grabs, s.red_captures, s.red_tags, s.red_grabs, game.seed
     );
     let trajectory = result.trajectory.unwrap_or_default();
-    write_atomic(out, render_svg(&cfg, &trajectory, &labels, &caption).as_bytes())?;
-    eprintln!("wrote {} ({} steps, {})", out.display(), result.steps, outcome_text(result.blue_outcome));
+    write_atomic(
+        out,
+        render_svg(&cfg, &trajectory, &labels, &caption).as_bytes(),
+    )?;
+    eprintln!(
+        "wrote {} ({} steps, {})",
+        out.display(),
+        result.steps,
+        outcome_text(result.blue_outcome)
+    );
     Ok(())
 }

@@ -22,7 +22,10 @@ pub fn parse_agents(list: &str, what: &str) -> Result<Vec<FixedAgent>> {
 pub fn parse_team(list: &str, what: &str, team_size: usize) -> Result<Vec<FixedAgent>> {
     let team = parse_agents(list, what)?;
     if team.len() != team_size {
-        bail!("{what}: a team has {team_size} members, got {} ({list})", team.len());
+        bail!(
+            "{what}: a team has {team_size} members, got {} ({list})",
+            team.len()
+        );
     }
     Ok(team)
 }
@@ -32,7 +35,8 @@ pub fn load_config(path: Option<&Path>) -> Result<CtfConfig> {
     match path {
         None => Ok(CtfConfig::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read config {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read config {}", p.display()))?;
             CtfConfig::from_json(&text).with_context(|| format!("in {}", p.display()))
         }
     }
@@ -40,5 +44,8 @@ pub fn load_config(path: Option<&Path>) -> Result<CtfConfig> {
 
 /// "2: att hard, 5: def hard".
 pub fn describe(team: &[FixedAgent]) -> String {
-    team.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")
+    team.iter()
+        .map(|a| a.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -17,7 +17,9 @@ pub fn set_threads(threads: Option<usize>) -> Result<()> {
         if t == 0 {
             bail!("--threads must be at least 1");
         }
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()?;
     }
     Ok(())
 }
@@ -35,7 +37,13 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
 }
 
 /// Runs the tournament, writes the JSON lines and prints the summary table.
-pub fn run(pool: &str, samples: usize, jsonl: Option<&Path>, threads: Option<usize>, game: &GameArgs) -> Result<()> {
+pub fn run(
+    pool: &str,
+    samples: usize,
+    jsonl: Option<&Path>,
+    threads: Option<usize>,
+    game: &GameArgs,
+) -> Result<()> {
     if samples == 0 {
         bail!("--samples must be at least 1");
     }
@@ -60,11 +68,32 @@ pub fn run(pool: &str, samples: usize, jsonl: Option<&Path>, threads: Option<usi
     }
     let mut summary = summarize(&t, &roster, &records)?;
     summary.sort_by(|a, b| b.elo.total_cmp(&a.elo));
-    println!("{} games in {:.2} s ({:.0} games/s), seed {}", records.len(), secs, records.len() as f64 / secs, game.seed);
-    println!("{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7}", "rank", "team", "wins", "ties", "losses", "elo");
+    println!(
+        "{} games in {:.2} s ({:.0} games/s), seed {}",
+        records.len(),
+        secs,
+        records.len() as f64 / secs,
+        game.seed
+    );
+    println!(
+        "{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7}",
+        "rank", "team", "wins", "ties", "losses", "elo"
+    );
     for (rank, s) in summary.iter().enumerate() {
-        let names: Vec<String> = s.team.iter().map(|&i| format!("{} {}", i, mctf::FixedAgent::ALL[i].label())).collect();
-        println!("{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7.1}", rank + 1, names.join(" + "), s.wins, s.ties, s.losses, s.elo);
+        let names: Vec<String> = s
+            .team
+            .iter()
+            .map(|&i| format!("{} {}", i, mctf::FixedAgent::ALL[i].label()))
+            .collect();
+        println!(
+            "{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7.1}",
+            rank + 1,
+            names.join(" + "),
+            s.wins,
+            s.ties,
+            s.losses,
+            s.elo
+        );
     }
     if let Some(path) = jsonl {
         eprintln!("wrote {}", path.display());

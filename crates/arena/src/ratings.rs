@@ -39,14 +39,22 @@ pub struct BradleyTerryOptions {
 
 impl Default for BradleyTerryOptions {
     fn default() -> Self {
-        Self { prior_games: 1.0, tolerance: 1e-12, max_iterations: 100_000 }
+        Self {
+            prior_games: 1.0,
+            tolerance: 1e-12,
+            max_iterations: 100_000,
+        }
     }
 }
 
 /// Maximum-likelihood Bradley–Terry ratings, `P(a beats b) = 1 / (1 + 10^((R_b − R_a)/400))`,
 /// with ties counted as half a win for each side, shifted so the mean rating is 1000.
 /// Fitted with Hunter's MM algorithm (monotone, converges to the MLE).
-pub fn bradley_terry(n: usize, games: &[Pairing], options: BradleyTerryOptions) -> Result<Vec<f64>, RatingError> {
+pub fn bradley_terry(
+    n: usize,
+    games: &[Pairing],
+    options: BradleyTerryOptions,
+) -> Result<Vec<f64>, RatingError> {
     let mut wins = vec![0.5 * options.prior_games; n];
     // Pair counts, symmetric, as a dense matrix: the populations rated here are small.
     let mut count = vec![0.0; n * n];
@@ -80,7 +88,11 @@ pub fn bradley_terry(n: usize, games: &[Pairing], options: BradleyTerryOptions) 
             .collect();
         let log_mean = next.iter().map(|v| v.ln()).sum::<f64>() / n as f64;
         next.iter_mut().for_each(|v| *v /= log_mean.exp());
-        let change = next.iter().zip(&p).map(|(a, b)| (a / b).ln().abs()).fold(0.0, f64::max);
+        let change = next
+            .iter()
+            .zip(&p)
+            .map(|(a, b)| (a / b).ln().abs())
+            .fold(0.0, f64::max);
         p = next;
         if change < options.tolerance {
             break;
@@ -108,17 +120,45 @@ mod tests {
 
     #[test]
     fn equal_records_give_equal_ratings() {
-        let games = [Pairing { a: 0, b: 1, score: 1.0 }, Pairing { a: 1, b: 0, score: 1.0 }];
+        let games = [
+            Pairing {
+                a: 0,
+                b: 1,
+                score: 1.0,
+            },
+            Pairing {
+                a: 1,
+                b: 0,
+                score: 1.0,
+            },
+        ];
         let r = bradley_terry(2, &games, Default::default()).unwrap();
-        assert!((r[0] - 1000.0).abs() < 1e-9 && (r[1] - 1000.0).abs() < 1e-9, "{r:?}");
+        assert!(
+            (r[0] - 1000.0).abs() < 1e-9 && (r[1] - 1000.0).abs() < 1e-9,
+            "{r:?}"
+        );
     }
 
     #[test]
     fn fit_recovers_known_strengths() {
         // a beats b 3 times in 4: with no prior the MLE gap is 400·log10(3).
-        let mut games = vec![Pairing { a: 0, b: 1, score: 1.0 }; 3];
-        games.push(Pairing { a: 0, b: 1, score: 0.0 });
-        let options = BradleyTerryOptions { prior_games: 0.0, ..Default::default() };
+        let mut games = vec![
+            Pairing {
+                a: 0,
+                b: 1,
+                score: 1.0
+            };
+            3
+        ];
+        games.push(Pairing {
+            a: 0,
+            b: 1,
+            score: 0.0,
+        });
+        let options = BradleyTerryOptions {
+            prior_games: 0.0,
+            ..Default::default()
+        };
         let r = bradley_terry(2, &games, options).unwrap();
         assert!(((r[0] - r[1]) - 400.0 * 3f64.log10()).abs() < 1e-6, "{r:?}");
         assert!(((r[0] + r[1]) / 2.0 - 1000.0).abs() < 1e-9);
@@ -126,7 +166,18 @@ mod tests {
 
     #[test]
     fn ties_count_half_and_prior_keeps_losers_finite() {
-        let games = [Pairing { a: 0, b: 1, score: 0.5 }, Pairing { a: 2, b: 0, score: 0.0 }];
+        let games = [
+            Pairing {
+                a: 0,
+                b: 1,
+                score: 0.5,
+            },
+            Pairing {
+                a: 2,
+                b: 0,
+                score: 0.0,
+            },
+        ];
         let r = bradley_terry(3, &games, Default::default()).unwrap();
         assert!(r.iter().all(|v| v.is_finite()));
         assert!(r[0] > r[1] && r[1] > r[2], "{r:?}");
@@ -134,9 +185,25 @@ mod tests {
 
     #[test]
     fn bad_input_is_refused() {
-        let err = bradley_terry(2, &[Pairing { a: 0, b: 5, score: 1.0 }], Default::default());
+        let err = bradley_terry(
+            2,
+            &[Pairing {
+                a: 0,
+                b: 5,
+                score: 1.0,
+            }],
+            Default::default(),
+        );
         assert_eq!(err, Err(RatingError::UnknownEntity(5, 2)));
-        let err = bradley_terry(2, &[Pairing { a: 0, b: 1, score: 2.0 }], Default::default());
+        let err = bradley_terry(
+            2,
+            &[Pairing {
+                a: 0,
+                b: 1,
+                score: 2.0,
+            }],
+            Default::default(),
+        );
         assert_eq!(err, Err(RatingError::BadScore(2.0)));
     }
 

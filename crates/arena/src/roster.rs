@@ -71,7 +71,17 @@ mod tests {
     #[test]
     fn teams_with_repetition() {
         let t = unordered_teams(3, 2);
-        assert_eq!(t, vec![vec![0, 0], vec![0, 1], vec![0, 2], vec![1, 1], vec![1, 2], vec![2, 2]]);
+        assert_eq!(
+            t,
+            vec![
+                vec![0, 0],
+                vec![0, 1],
+                vec![0, 2],
+                vec![1, 1],
+                vec![1, 2],
+                vec![2, 2]
+            ]
+        );
         assert_eq!(unordered_teams(7, 2).len(), 28);
         assert_eq!(unordered_teams(6, 2).len(), 21);
         assert_eq!(unordered_teams(4, 3).len(), 20);

@@ -14,7 +14,9 @@ impl Seed {
     /// A child seed for stream `key` (SplitMix64 of the pair): distinct keys give
     /// independent-looking streams.
     pub fn derive(self, key: u64) -> Seed {
-        Seed(splitmix64(self.0 ^ splitmix64(key.wrapping_add(0x9E37_79B9_7F4A_7C15))))
+        Seed(splitmix64(
+            self.0 ^ splitmix64(key.wrapping_add(0x9E37_79B9_7F4A_7C15)),
+        ))
     }
 
     /// The generator of stream `key`.

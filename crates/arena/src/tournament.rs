@@ -40,7 +40,12 @@ pub struct Tournament {
 impl Tournament {
     /// The full round robin of a roster with `config.team_size` members per team.
     pub fn round_robin(roster_len: usize, samples: usize, seed: Seed, config: CtfConfig) -> Self {
-        Self { teams: unordered_teams(roster_len, config.team_size), samples, seed, config }
+        Self {
+            teams: unordered_teams(roster_len, config.team_size),
+            samples,
+            seed,
+            config,
+        }
     }
 
     /// Number of games.
@@ -56,12 +61,23 @@ impl Tournament {
 
     /// Plays every game on rayon's pool; `on_game` is called after each. The records come
     /// back in game order, identical for any number of threads.
-    pub fn run(&self, roster: &dyn Roster, on_game: &(dyn Fn() + Sync)) -> Result<Vec<GameRecord>, GameError> {
+    pub fn run(
+        &self,
+        roster: &dyn Roster,
+        on_game: &(dyn Fn() + Sync),
+    ) -> Result<Vec<GameRecord>, GameError> {
         (0..self.num_games())
             .into_par_iter()
             .map(|g| {
                 let (bi, ri) = self.pairing(g);
-                let record = play_one(roster, &self.config, &self.teams[bi], &self.teams[ri], self.seed, g as u64);
+                let record = play_one(
+                    roster,
+                    &self.config,
+                    &self.teams[bi],
+                    &self.teams[ri],
+                    self.seed,
+                    g as u64,
+                );
                 on_game();
                 record
             })
@@ -78,9 +94,18 @@ pub fn play_one(
     seed: Seed,
     key: u64,
 ) -> Result<GameRecord, GameError> {
-    let mut policies: Vec<Box<dyn Policy>> = blue.iter().chain(red).map(|&i| roster.policy(i)).collect();
-    let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| &mut **p as &mut dyn Policy).collect();
-    let result = play_game(config, &mut refs, &mut seed.rng(key), GameOptions::default())?;
+    let mut policies: Vec<Box<dyn Policy>> =
+        blue.iter().chain(red).map(|&i| roster.policy(i)).collect();
+    let mut refs: Vec<&mut dyn Policy> = policies
+        .iter_mut()
+        .map(|p| &mut **p as &mut dyn Policy)
+        .collect();
+    let result = play_game(
+        config,
+        &mut refs,
+        &mut seed.rng(key),
+        GameOptions::default(),
+    )?;
     Ok(GameRecord {
         blue: blue.iter().map(|&i| roster.id(i)).collect(),
         red: red.iter().map(|&i| roster.id(i)).collect(),
@@ -107,17 +132,33 @@ pub struct TeamSummary {
 
 /// Win/tie/loss counts and fitted ratings per team, in the tournament's team order.
 /// Games of a team against itself count for both sides but carry no rating information.
-pub fn summarize(t: &Tournament, roster: &dyn Roster, records: &[GameRecord]) -> Result<Vec<TeamSummary>, RatingError> {
+pub fn summarize(
+    t: &Tournament,
+    roster: &dyn Roster,
+    records: &[GameRecord],
+) -> Result<Vec<TeamSummary>, RatingError> {
     let n = t.teams.len();
     let mut wtl = vec![[0usize; 3]; n];
     let mut pairings = Vec::with_capacity(records.len());
     for (g, r) in records.iter().enumerate() {
         let (b, rd) = t.pairing(g);
-        let slot = |score: f64| if score == 1.0 { 0 } else if score == 0.5 { 1 } else { 2 };
+        let slot = |score: f64| {
+            if score == 1.0 {
+                0
+            } else if score == 0.5 {
+                1
+            } else {
+                2
+            }
+        };
         wtl[b][slot(r.blue_outcome)] += 1;
         wtl[rd][slot(1.0 - r.blue_outcome)] += 1;
         if b != rd {
-            pairings.push(Pairing { a: b, b: rd, score: r.blue_outcome });
+            pairings.push(Pairing {
+                a: b,
+                b: rd,
+                score: r.blue_outcome,
+            });
         }
     }
     let elo = bradley_terry(n, &pairings, BradleyTerryOptions::default())?;
@@ -157,8 +198,14 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_the_thread_count() {
         let (roster, t) = small();
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let a = one.install(|| t.run(&roster, &|| {})).unwrap();
         let b = two.install(|| t.run(&roster, &|| {})).unwrap();
         assert_eq!(a, b);

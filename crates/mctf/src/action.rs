@@ -60,7 +60,10 @@ impl Action {
     pub(crate) fn command(self) -> Command {
         let (speed, heading) = self.speed_heading();
         Command {
-            speed: Speed { value: speed as f32 as f64, is_f32: true },
+            speed: Speed {
+                value: speed as f32 as f64,
+                is_f32: true,
+            },
             heading_error: heading as f32 as f64,
         }
     }

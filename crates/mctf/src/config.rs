@@ -208,9 +208,7 @@ impl CtfConfig {
     fn validate_thrust_map(&self) -> Result<(), ConfigError> {
         let [xs, ys] = &self.thrust_map;
         if xs.len() != ys.len() {
-            return Err(ConfigError::ThrustMap(
-                "rows must have the same length",
-            ));
+            return Err(ConfigError::ThrustMap("rows must have the same length"));
         }
         if xs.len() < 2 {
             return Err(ConfigError::ThrustMap("needs at least two points"));

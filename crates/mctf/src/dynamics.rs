@@ -7,7 +7,9 @@
 //! its numpy type so those roundings happen exactly when they do upstream.
 
 use crate::config::CtfConfig;
-use crate::geometry::{angle180, distance, heading_to_vec, mag_heading_f32, mag_heading_f64, py_mod, range_bearing_f64, DEG_TO_RAD};
+use crate::geometry::{
+    angle180, distance, mag_heading_f32, mag_heading_f64, py_mod, range_bearing_f64, DEG_TO_RAD,
+};
 use crate::keepout;
 use crate::team::Team;
 
@@ -23,7 +25,10 @@ pub struct Speed {
 impl Speed {
     /// A `float64` (or Python float) speed.
     pub const fn f64(value: f64) -> Self {
-        Self { value, is_f32: false }
+        Self {
+            value,
+            is_f32: false,
+        }
     }
 
     /// `a − b` with the reference's promotion.
@@ -89,25 +94,22 @@ pub struct Player {
 
 /// One-entry caches of the substep's transcendental functions, keyed by the exact bits of
 /// their inputs. A boat going straight at steady speed repeats the same inputs every
-/// substep; reusing the previous results skips the work and changes nothing (spec-exact).
+/// substep; reusing the previous results skips the work and changes nothing.
 #[derive(Debug, Clone, Copy)]
 struct TrigMemo {
     /// heading (degrees) → (sin, cos) of it in radians.
     heading: (u64, f64, f64),
     /// heading → (cos, sin) of `(90 − heading) mod 360` in radians (`mag_heading_to_vec`).
     direction: (u64, f64, f64),
-    /// `float32` velocity → its magnitude and heading (`vec_to_mag_heading`).
-    velocity: ([u32; 2], f32, f64),
-    /// (Σ sin, Σ cos) → (sin, cos) of their `atan2` (the circular-mean heading).
-    mean: ([u64; 2], f64, f64),
+    /// `float32` velocity → its magnitude, heading, and the heading's (sin, cos).
+    velocity: ([u32; 2], f32, f64, f64, f64),
 }
 
 impl TrigMemo {
     const EMPTY: TrigMemo = TrigMemo {
         heading: (u64::MAX, 0.0, 0.0),
         direction: (u64::MAX, 0.0, 0.0),
-        velocity: ([u32::MAX; 2], 0.0, 0.0),
-        mean: ([u64::MAX; 2], 0.0, 0.0),
+        velocity: ([u32::MAX; 2], 0.0, 0.0, 0.0, 0.0),
     };
 
     fn heading_sin_cos(&mut self, heading: f64) -> (f64, f64) {
@@ -123,25 +125,25 @@ impl TrigMemo {
             let angle = py_mod(90.0 - heading, 360.0) * DEG_TO_RAD;
             self.direction = (heading.to_bits(), angle.cos(), angle.sin());
         }
-        [(speed * self.direction.1) as f32, (speed * self.direction.2) as f32]
+        [
+            (speed * self.direction.1) as f32,
+            (speed * self.direction.2) as f32,
+        ]
     }
 
-    fn magnitude_heading(&mut self, v: [f32; 2]) -> (f32, f64) {
+    /// `vec_to_mag_heading` of a `float32` velocity, plus the (sin, cos) of that heading,
+    /// which are the velocity's direction cosines `(v_x, v_y) / |v|` (an exact identity that
+    /// saves a `sin_cos`; it may differ from libm's in the last bit).
+    fn magnitude_heading(&mut self, v: [f32; 2]) -> (f32, f64, f64, f64) {
         let key = [v[0].to_bits(), v[1].to_bits()];
         if self.velocity.0 != key {
             let (m, h) = mag_heading_f32(v[0], v[1]);
-            self.velocity = (key, m, h);
+            let (x, y) = (v[0] as f64, v[1] as f64);
+            let inv = 1.0 / (x * x + y * y).sqrt();
+            self.velocity = (key, m, h, x * inv, y * inv);
         }
-        (self.velocity.1, self.velocity.2)
-    }
-
-    fn mean_sin_cos(&mut self, s: f64, c: f64) -> (f64, f64) {
-        let key = [s.to_bits(), c.to_bits()];
-        if self.mean.0 != key {
-            let (ms, mc) = s.atan2(c).sin_cos();
-            self.mean = (key, ms, mc);
-        }
-        (self.mean.1, self.mean.2)
+        let (_, m, h, s, c) = self.velocity;
+        (m, h, s, c)
     }
 }
 
@@ -233,12 +235,19 @@ impl Player {
 
         let speed_error = command.speed.minus(self.speed);
         let rudder = self.heading_pid(command.heading_error, cfg.tau);
-        let thrust = clip(self.thrust + cfg.speed_factor * speed_error, -cfg.max_thrust, cfg.max_thrust);
+        let thrust = clip(
+            self.thrust + cfg.speed_factor * speed_error,
+            -cfg.max_thrust,
+            cfg.max_thrust,
+        );
         let rudder = clip(rudder, -cfg.max_rudder, cfg.max_rudder);
 
         let raw_speed = interp(thrust, &cfg.thrust_map[0], &cfg.thrust_map[1]);
         // Subtractive turn loss (operator precedence upstream; MOOS multiplies).
-        let mut new_speed = py_min(raw_speed - (rudder.abs() / 100.0) * cfg.turn_loss, cfg.max_speed);
+        let mut new_speed = py_min(
+            raw_speed - (rudder.abs() / 100.0) * cfg.turn_loss,
+            cfg.max_speed,
+        );
         // The acceleration "limit" offsets the new speed instead of clamping from the old one.
         if (new_speed - self.speed.value) / dt > cfg.max_acc {
             new_speed += cfg.max_acc * dt;
@@ -256,7 +265,6 @@ impl Player {
         }
         let mut new_heading = angle180(self.heading + turn);
         let vel = self.memo.velocity_of(new_speed, new_heading);
-        debug_assert_eq!(vel, heading_to_vec(new_speed, new_heading));
 
         let r = cfg.agent_radius;
         let [w, h] = cfg.world_size;
@@ -266,6 +274,8 @@ impl Player {
 
         let mut start = self.pos;
         let mut new_speed = Speed::f64(new_speed);
+        // (sin, cos) of the new heading when the velocity gives it directly.
+        let mut direction = None;
         if keepout && cfg.flag_keepout > 0.0 && distance(self.pos, home) < cfg.flag_keepout {
             let hit = keepout::slide(self.pos, self.prev_pos, vel, home, cfg.flag_keepout);
             start = hit.pos;
@@ -275,16 +285,24 @@ impl Player {
                 new_heading = hdg;
             }
         } else if new_speed.value > 0.1 {
-            let (mag, hdg) = self.memo.magnitude_heading(vel);
-            new_speed = Speed { value: mag as f64, is_f32: true };
+            let (mag, hdg, s, c) = self.memo.magnitude_heading(vel);
+            new_speed = Speed {
+                value: mag as f64,
+                is_f32: true,
+            };
             new_heading = hdg;
+            direction = Some((s, c));
         }
 
         let (old_sin, old_cos) = self.memo.heading_sin_cos(self.heading);
-        let (new_sin, new_cos) = self.memo.heading_sin_cos(new_heading);
+        let (new_sin, new_cos) =
+            direction.unwrap_or_else(|| self.memo.heading_sin_cos(new_heading));
         let avg_speed = new_speed.mean(self.speed);
-        let (avg_sin, avg_cos) = self.memo.mean_sin_cos(new_sin + old_sin, new_cos + old_cos);
-        let next = [start[0] + avg_sin * avg_speed * dt, start[1] + avg_cos * avg_speed * dt];
+        let (avg_sin, avg_cos) = mean_direction(new_sin + old_sin, new_cos + old_cos);
+        let next = [
+            start[0] + avg_sin * avg_speed * dt,
+            start[1] + avg_cos * avg_speed * dt,
+        ];
 
         self.prev_pos = self.pos;
         self.pos = next;
@@ -296,6 +314,7 @@ impl Player {
             new_speed
         };
         self.heading = angle180(new_heading);
+        self.memo.heading = (self.heading.to_bits(), new_sin, new_cos);
         self.thrust = thrust;
         Ok(())
     }
@@ -305,6 +324,20 @@ impl Player {
         let derivative = (error - self.pid_prev_error) / dt;
         self.pid_prev_error = error;
         0.35 * error + 0.07 * derivative
+    }
+}
+
+/// (sin, cos) of the circular mean `atan2(s, c)` of two headings, as `(s, c) / |(s, c)|`
+/// (the same quantity without the `atan2`, `sin` and `cos` calls; it may differ from libm's
+/// in the last bit). Opposite headings (`s = c = 0`) keep the reference's `atan2` result.
+#[inline]
+fn mean_direction(s: f64, c: f64) -> (f64, f64) {
+    let r = (s * s + c * c).sqrt();
+    if r > 0.0 {
+        let inv = 1.0 / r;
+        (s * inv, c * inv)
+    } else {
+        s.atan2(c).sin_cos()
     }
 }
 
@@ -352,7 +385,13 @@ mod tests {
     use super::*;
 
     fn straight() -> Command {
-        Command { speed: Speed { value: 1.5, is_f32: true }, heading_error: 0.0 }
+        Command {
+            speed: Speed {
+                value: 1.5,
+                is_f32: true,
+            },
+            heading_error: 0.0,
+        }
     }
 
     #[test]
@@ -376,22 +415,44 @@ mod tests {
         p.substep(&cfg, straight(), 0.1, home, true).unwrap();
         // thrust 0 + 20·1.5 = 30 → raw speed 1.5; accel quirk → 1.6; avg (1.6+0)/2 = 0.8.
         assert_eq!(p.thrust, 30.0);
-        assert!((p.pos[1] - 50.08).abs() < 1e-6, "first substep advances 0.08 m: {:?}", p.pos);
-        assert!((p.speed.value - 1.5).abs() < 1e-6, "stored speed clipped to 1.5");
+        assert!(
+            (p.pos[1] - 50.08).abs() < 1e-6,
+            "first substep advances 0.08 m: {:?}",
+            p.pos
+        );
+        assert!(
+            (p.speed.value - 1.5).abs() < 1e-6,
+            "stored speed clipped to 1.5"
+        );
         for _ in 1..10 {
             p.substep(&cfg, straight(), 0.1, home, true).unwrap();
         }
-        assert!((p.pos[1] - 51.43).abs() < 1e-5, "one step moves 1.43 m: {:?}", p.pos);
+        assert!(
+            (p.pos[1] - 51.43).abs() < 1e-5,
+            "one step moves 1.43 m: {:?}",
+            p.pos
+        );
         assert!((p.pos[0] - 50.0).abs() < 1e-9 && p.heading.abs() < 1e-9);
-        assert!((p.thrust - 30.0).abs() < 1e-4, "steady thrust 30: {}", p.thrust);
+        assert!(
+            (p.thrust - 30.0).abs() < 1e-4,
+            "steady thrust 30: {}",
+            p.thrust
+        );
     }
 
     #[test]
     fn slow_boats_cannot_turn() {
         let cfg = CtfConfig::default();
         let mut p = Player::new(Team::Blue, [150.0, 50.0], 30.0);
-        let half_right = Command { speed: Speed { value: 0.0, is_f32: true }, heading_error: 90.0 };
-        p.substep(&cfg, half_right, 0.1, [175.0, 50.0], true).unwrap();
+        let half_right = Command {
+            speed: Speed {
+                value: 0.0,
+                is_f32: true,
+            },
+            heading_error: 90.0,
+        };
+        p.substep(&cfg, half_right, 0.1, [175.0, 50.0], true)
+            .unwrap();
         assert_eq!(p.heading, -90.0, "at rest the rudder has no effect");
     }
 
@@ -400,7 +461,10 @@ mod tests {
         let cfg = CtfConfig::default();
         let mut p = Player::new(Team::Blue, [150.0, 1.9], 30.0);
         let before = p.clone();
-        assert_eq!(p.substep(&cfg, straight(), 0.1, [175.0, 50.0], true), Err(OutOfBounds));
+        assert_eq!(
+            p.substep(&cfg, straight(), 0.1, [175.0, 50.0], true),
+            Err(OutOfBounds)
+        );
         assert_eq!(p.pos, before.pos);
         p.bounce();
         assert_eq!(p.heading, 90.0);

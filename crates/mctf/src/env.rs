@@ -6,7 +6,7 @@ use crate::action::Action;
 use crate::config::{ConfigError, CtfConfig};
 use crate::dynamics::{OutOfBounds, Player};
 use crate::field::Field;
-use crate::observation::{raw_observation, ObsNormalizer};
+use crate::observation::{raw_observation, ObsNormalizer, Sightlines};
 use crate::reward::{RewardFn, RewardParams};
 use crate::score::Score;
 use crate::team::{PlayerId, Team};
@@ -72,6 +72,7 @@ pub struct CtfEnv {
     reward_fns: Vec<RewardFn>,
     reward_prev: Vec<Option<RewardParams>>,
     rewards: Vec<f64>,
+    sight: Sightlines,
     obs: Vec<f32>,
 }
 
@@ -85,10 +86,17 @@ impl CtfEnv {
         let players = (0..n)
             .map(|i| {
                 let id = PlayerId(i);
-                Player::new(id.team(cfg.team_size), field.start(id, cfg.team_size), cfg.tagging_cooldown)
+                Player::new(
+                    id.team(cfg.team_size),
+                    field.start(id, cfg.team_size),
+                    cfg.tagging_cooldown,
+                )
             })
             .collect();
-        let flags = [0, 1].map(|t| Flag { pos: field.flag_home[t], taken: false });
+        let flags = [0, 1].map(|t| Flag {
+            pos: field.flag_home[t],
+            taken: false,
+        });
         let obs = vec![0.0; n * normalizer.len()];
         let mut env = Self {
             field,
@@ -106,6 +114,7 @@ impl CtfEnv {
             reward_fns: vec![RewardFn::None; n],
             reward_prev: vec![None; n],
             rewards: vec![0.0; n],
+            sight: Sightlines::default(),
             obs,
             cfg,
         };
@@ -129,7 +138,10 @@ impl CtfEnv {
         for p in &mut self.players {
             p.reset(self.cfg.tagging_cooldown);
         }
-        self.flags = [0, 1].map(|t| Flag { pos: self.field.flag_home[t], taken: false });
+        self.flags = [0, 1].map(|t| Flag {
+            pos: self.field.flag_home[t],
+            taken: false,
+        });
         self.score = Score::default();
         self.flag_pickup = [false; 2];
         self.flag_capture = [false; 2];
@@ -149,7 +161,10 @@ impl CtfEnv {
             return Err(StepError::GameOver);
         }
         if actions.len() != self.players.len() {
-            return Err(StepError::ActionCount { expected: self.players.len(), got: actions.len() });
+            return Err(StepError::ActionCount {
+                expected: self.players.len(),
+                got: actions.len(),
+            });
         }
         let step_seconds = self.cfg.step_seconds();
         self.time += step_seconds;
@@ -162,8 +177,8 @@ impl CtfEnv {
             }
         }
         for _ in 0..self.cfg.sim_speedup_factor {
-            for i in 0..self.players.len() {
-                self.move_player(i, actions[i]);
+            for (i, &action) in actions.iter().enumerate() {
+                self.move_player(i, action);
             }
         }
         self.check_pickups();
@@ -196,7 +211,10 @@ impl CtfEnv {
                 }
                 if player.has_flag {
                     let flag = team.other().index();
-                    self.flags[flag] = Flag { pos: self.field.flag_home[flag], taken: false };
+                    self.flags[flag] = Flag {
+                        pos: self.field.flag_home[flag],
+                        taken: false,
+                    };
                     self.flag_pickup[team.index()] = false;
                 }
                 self.agent_oob[i] = true;
@@ -216,15 +234,16 @@ impl CtfEnv {
     fn check_pickups(&mut self) {
         for p in &mut self.players {
             let other = p.team.other().index();
-            if !(p.has_flag || self.flags[other].taken) && !p.is_tagged {
-                if crate::geometry::distance(p.pos, self.flags[other].pos) < self.cfg.catch_radius {
-                    p.has_flag = true;
-                    self.flags[other].taken = true;
-                    self.score.add_grab(p.team);
-                    self.flag_pickup[p.team.index()] = true;
-                    if p.team == Team::Red {
-                        break;
-                    }
+            let free = !(p.has_flag || self.flags[other].taken || p.is_tagged);
+            if free
+                && crate::geometry::distance(p.pos, self.flags[other].pos) < self.cfg.catch_radius
+            {
+                p.has_flag = true;
+                self.flags[other].taken = true;
+                self.score.add_grab(p.team);
+                self.flag_pickup[p.team.index()] = true;
+                if p.team == Team::Red {
+                    break;
                 }
             }
         }
@@ -240,7 +259,10 @@ impl CtfEnv {
         self.agent_captures.fill(None);
         for i in 0..self.players.len() {
             let tagger = &self.players[i];
-            if !(tagger.on_own_side && tagger.tagging_cooldown == self.cfg.tagging_cooldown && !tagger.is_tagged) {
+            if !(tagger.on_own_side
+                && tagger.tagging_cooldown == self.cfg.tagging_cooldown
+                && !tagger.is_tagged)
+            {
                 continue;
             }
             let (team, pos) = (tagger.team, tagger.pos);
@@ -265,14 +287,21 @@ impl CtfEnv {
         q.is_tagged = true;
         if self.cfg.teleport_on_tag {
             let home = self.field.flag_home[q.team.index()];
-            let sign = if home[0] < self.field.scrimmage { 1.0 } else { -1.0 };
+            let sign = if home[0] < self.field.scrimmage {
+                1.0
+            } else {
+                -1.0
+            };
             q.pos = [home[0] + sign * (self.cfg.flag_keepout + 0.1), home[1]];
             q.speed = crate::dynamics::Speed::f64(0.0);
             q.on_own_side = true;
         }
         if q.has_flag {
             self.flag_pickup[q.team.index()] = false;
-            self.flags[team.index()] = Flag { pos: self.field.flag_home[team.index()], taken: false };
+            self.flags[team.index()] = Flag {
+                pos: self.field.flag_home[team.index()],
+                taken: false,
+            };
             q.has_flag = false;
         }
         self.players[tagger].tagging_cooldown = 0.0;
@@ -281,14 +310,21 @@ impl CtfEnv {
     /// Spec §4.4: the first carrier on its own side scores.
     fn check_captures(&mut self) {
         self.flag_capture = [false; 2];
-        if let Some(p) = self.players.iter_mut().find(|p| p.on_own_side && p.has_flag) {
+        if let Some(p) = self
+            .players
+            .iter_mut()
+            .find(|p| p.on_own_side && p.has_flag)
+        {
             let team = p.team;
             self.flag_capture[team.index()] = true;
             self.score.add_capture(team);
             self.flag_pickup[team.index()] = false;
             p.has_flag = false;
             let flag = team.other().index();
-            self.flags[flag] = Flag { pos: self.field.flag_home[flag], taken: false };
+            self.flags[flag] = Flag {
+                pos: self.field.flag_home[flag],
+                taken: false,
+            };
         }
     }
 
@@ -350,9 +386,10 @@ impl CtfEnv {
 
     fn update_observations(&mut self) {
         let len = self.normalizer.len();
+        self.sight.update(&self.players);
         for i in 0..self.players.len() {
             let out = &mut self.obs[i * len..(i + 1) * len];
-            raw_observation(i, &self.players, &self.field, &self.score, out);
+            raw_observation(i, &self.players, &self.sight, &self.field, &self.score, out);
             self.normalizer.normalize(out);
         }
     }

@@ -1,10 +1,8 @@
 //! Field geometry (spec §1): flag homes, walls in team-relative order, scrimmage line, starts.
 
 use crate::config::CtfConfig;
+use crate::geometry::Segment;
 use crate::team::{PlayerId, Team};
-
-/// A wall or the scrimmage line, as two `float32` endpoints (the reference stores them so).
-pub type Segment = [[f32; 2]; 2];
 
 /// Geometry derived from a config.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,13 +28,13 @@ impl Field {
         let lr = [wf, 0.0];
         let ul = [0.0, hf];
         let ur = [wf, hf];
-        let blue_walls = [[ul, ur], [ur, lr], [lr, ll], [ll, ul]];
+        let blue_walls = [(ul, ur), (ur, lr), (lr, ll), (ll, ul)].map(|(a, b)| Segment::new(a, b));
         let red_walls = [blue_walls[2], blue_walls[3], blue_walls[0], blue_walls[1]];
         let scrimmage = 0.5 * w;
         Self {
             size: cfg.world_size,
             scrimmage,
-            scrimmage_line: [[scrimmage as f32, 0.0], [scrimmage as f32, hf]],
+            scrimmage_line: Segment::new([scrimmage as f32, 0.0], [scrimmage as f32, hf]),
             flag_home: [[w - w / 8.0, h / 2.0], [w / 8.0, h / 2.0]],
             walls: [blue_walls, red_walls],
         }
@@ -82,8 +80,14 @@ mod tests {
         assert_eq!(f.start(PlayerId(2), 2), [50.0, 100.0 / 3.0]);
         assert_eq!(f.start(PlayerId(3), 2), [50.0, 200.0 / 3.0]);
         // Wall 1 is always behind the own flag.
-        assert_eq!(f.walls[0][1], [[200.0, 100.0], [200.0, 0.0]]);
-        assert_eq!(f.walls[1][1], [[0.0, 0.0], [0.0, 100.0]]);
+        assert_eq!(
+            (f.walls[0][1].a, f.walls[0][1].b),
+            ([200.0, 100.0], [200.0, 0.0])
+        );
+        assert_eq!(
+            (f.walls[1][1].a, f.walls[1][1].b),
+            ([0.0, 0.0], [0.0, 100.0])
+        );
         assert!((f.max_distance() - 233.606_797_749_979).abs() < 1e-9);
     }
 }

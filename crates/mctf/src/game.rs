@@ -57,7 +57,9 @@ impl ObservationRecord {
 
     /// Number of recorded steps.
     pub fn steps(&self) -> usize {
-        self.per_player.first().map_or(0, |v| v.len() / self.obs_len.max(1))
+        self.per_player
+            .first()
+            .map_or(0, |v| v.len() / self.obs_len.max(1))
     }
 }
 
@@ -87,7 +89,10 @@ pub fn play_game(
 ) -> Result<GameResult, GameError> {
     let mut env = CtfEnv::new(cfg.clone())?;
     if policies.len() != cfg.num_players() {
-        return Err(GameError::PolicyCount { team_size: cfg.team_size, got: policies.len() });
+        return Err(GameError::PolicyCount {
+            team_size: cfg.team_size,
+            got: policies.len(),
+        });
     }
     env.set_rewards(options.reward);
     let n = policies.len();
@@ -96,7 +101,9 @@ pub fn play_game(
         obs_len: cfg.obs_len(),
         per_player: vec![Vec::new(); n],
     });
-    let mut trajectory = options.record_trajectory.then(|| vec![Snapshot::capture(&env, None, false)]);
+    let mut trajectory = options
+        .record_trajectory
+        .then(|| vec![Snapshot::capture(&env, None, false)]);
     loop {
         for (i, policy) in policies.iter_mut().enumerate() {
             let player = PlayerId(i);
@@ -108,11 +115,17 @@ pub fn play_game(
             };
             actions[i] = policy.act(&decision, rng);
         }
-        env.step(&actions).expect("a running game with one action per player");
+        env.step(&actions)
+            .expect("a running game with one action per player");
         let (terminated, truncated) = (env.terminated(), env.truncated());
         for (i, policy) in policies.iter_mut().enumerate() {
             let next_obs = env.observation(PlayerId(i));
-            policy.observe(&Feedback { next_obs, reward: env.rewards()[i], terminated, truncated });
+            policy.observe(&Feedback {
+                next_obs,
+                reward: env.rewards()[i],
+                terminated,
+                truncated,
+            });
             if let Some(rec) = observations.as_mut() {
                 rec.per_player[i].extend_from_slice(next_obs);
             }

@@ -103,25 +103,53 @@ pub fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
-/// The point of segment `a`–`b` closest to `p`, all in `float32` as the reference's
-/// `closest_point_on_line` computes it for its `float32` wall and scrimmage endpoints.
-#[inline]
-pub fn closest_point_on_segment_f32(a: [f32; 2], b: [f32; 2], p: [f32; 2]) -> [f32; 2] {
-    let ab = [b[0] - a[0], b[1] - a[1]];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let len = (ab[0] * ab[0] + ab[1] * ab[1]).sqrt();
-    let unit = [ab[0] / len, ab[1] / len];
-    let proj = (ap[0] * ab[0] + ap[1] * ab[1]) / len;
-    if proj <= 0.0 {
-        a
-    } else if proj >= len {
-        b
-    } else {
-        [a[0] + unit[0] * proj, a[1] + unit[1] * proj]
+/// A `float32` segment, as the reference stores its walls and scrimmage line, with the
+/// length and direction that `closest_point_on_line` recomputes each call precomputed (the
+/// same `float32` operations, so the same bits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// First endpoint.
+    pub a: [f32; 2],
+    /// Second endpoint.
+    pub b: [f32; 2],
+    ab: [f32; 2],
+    len: f32,
+    unit: [f32; 2],
+}
+
+impl Segment {
+    /// The segment from `a` to `b`.
+    pub fn new(a: [f32; 2], b: [f32; 2]) -> Self {
+        let ab = [b[0] - a[0], b[1] - a[1]];
+        let len = (ab[0] * ab[0] + ab[1] * ab[1]).sqrt();
+        Self {
+            a,
+            b,
+            ab,
+            len,
+            unit: [ab[0] / len, ab[1] / len],
+        }
+    }
+
+    /// The point of the segment closest to `p`, in `float32` as the reference computes it.
+    #[inline]
+    pub fn closest_point(&self, p: [f32; 2]) -> [f32; 2] {
+        let ap = [p[0] - self.a[0], p[1] - self.a[1]];
+        let proj = (ap[0] * self.ab[0] + ap[1] * self.ab[1]) / self.len;
+        if proj <= 0.0 {
+            self.a
+        } else if proj >= self.len {
+            self.b
+        } else {
+            [
+                self.a[0] + self.unit[0] * proj,
+                self.a[1] + self.unit[1] * proj,
+            ]
+        }
     }
 }
 
-/// The `float64` version of [`closest_point_on_segment_f32`] (used by the hard defender).
+/// The point of segment `a`–`b` closest to `p` in `float64` (the hard defender's guard point).
 /// Degenerate segments give NaN coordinates, as in the reference.
 #[inline]
 pub fn closest_point_on_segment_f64(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> [f64; 2] {
@@ -159,7 +187,13 @@ mod tests {
         while x < 1000.0 {
             let reference = {
                 let r = x % 360.0;
-                if r != 0.0 && r < 0.0 { r + 360.0 } else if r == 0.0 { 0.0 } else { r }
+                if r != 0.0 && r < 0.0 {
+                    r + 360.0
+                } else if r == 0.0 {
+                    0.0
+                } else {
+                    r
+                }
             };
             assert_eq!(py_mod(x, 360.0).to_bits(), reference.to_bits(), "{x}");
             x += 0.123_456_789_012_345;
@@ -196,8 +230,12 @@ mod tests {
     #[test]
     fn closest_point_clamps_to_the_segment() {
         let (a, b) = ([0.0f32, 0.0], [10.0f32, 0.0]);
-        assert_eq!(closest_point_on_segment_f32(a, b, [3.0, 5.0]), [3.0, 0.0]);
-        assert_eq!(closest_point_on_segment_f32(a, b, [-3.0, 5.0]), a);
-        assert_eq!(closest_point_on_segment_f32(a, b, [13.0, 5.0]), b);
+        let s = Segment::new(a, b);
+        assert_eq!(s.closest_point([3.0, 5.0]), [3.0, 0.0]);
+        assert_eq!(s.closest_point([-3.0, 5.0]), a);
+        assert_eq!(s.closest_point([13.0, 5.0]), b);
+        let (a, b) = ([0.0f64, 0.0], [10.0f64, 0.0]);
+        assert_eq!(closest_point_on_segment_f64(a, b, [3.0, 5.0]), [3.0, 0.0]);
+        assert_eq!(closest_point_on_segment_f64(a, b, [13.0, 5.0]), b);
     }
 }

@@ -18,7 +18,13 @@ pub struct KeepoutSlide {
 
 /// Applies the keepout correction to a player at `pos` (previous position `prev`) moving with
 /// `vel`, about the flag home `center`.
-pub fn slide(pos: [f64; 2], prev: [f64; 2], vel: [f32; 2], center: [f64; 2], keepout: f64) -> KeepoutSlide {
+pub fn slide(
+    pos: [f64; 2],
+    prev: [f64; 2],
+    vel: [f32; 2],
+    center: [f64; 2],
+    keepout: f64,
+) -> KeepoutSlide {
     let exit = ray_circle_exit(pos, prev, center, keepout);
     let reflected = reflect(exit, vel, center);
     let theta = rotation_from_y(center, exit);
@@ -70,7 +76,9 @@ fn ray_circle_exit(source: [f64; 2], through: [f64; 2], center: [f64; 2], radius
     let p2 = [-p1[0], -p1[1]];
     let angle = |p: [f64; 2]| {
         let n = (p[0] * p[0] + p[1] * p[1]).sqrt();
-        ((p[0] / n) * unit[0] + (p[1] / n) * unit[1]).clamp(-1.0, 1.0).acos()
+        ((p[0] / n) * unit[0] + (p[1] / n) * unit[1])
+            .clamp(-1.0, 1.0)
+            .acos()
     };
     // numpy's argmin takes the first of equal angles (NaN compares as the minimum there too).
     let (a1, a2) = (angle(p1), angle(p2));
@@ -152,9 +160,18 @@ mod tests {
     #[test]
     fn vertical_and_horizontal_rays_use_their_closed_forms() {
         let center = [0.0, 0.0];
-        assert_eq!(ray_circle_exit([0.0, 1.0], [0.0, 2.0], center, 4.9), [0.0, 5.0]);
-        assert_eq!(ray_circle_exit([1.0, 0.0], [-2.0, 0.0], center, 4.9), [-5.0, 0.0]);
+        assert_eq!(
+            ray_circle_exit([0.0, 1.0], [0.0, 2.0], center, 4.9),
+            [0.0, 5.0]
+        );
+        assert_eq!(
+            ray_circle_exit([1.0, 0.0], [-2.0, 0.0], center, 4.9),
+            [-5.0, 0.0]
+        );
         // A zero-length ray points from the centre through the player.
-        assert_eq!(ray_circle_exit([0.0, -1.0], [0.0, -1.0], center, 4.9), [0.0, -5.0]);
+        assert_eq!(
+            ray_circle_exit([0.0, -1.0], [0.0, -1.0], center, 4.9),
+            [0.0, -5.0]
+        );
     }
 }

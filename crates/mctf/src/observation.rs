@@ -8,7 +8,7 @@
 use crate::config::CtfConfig;
 use crate::dynamics::Player;
 use crate::field::Field;
-use crate::geometry::{closest_point_on_segment_f32, heading_of, py_mod, range_bearing_f32, range_bearing_f64, relative_bearing};
+use crate::geometry::{heading_of, py_mod, range_bearing_f32, range_bearing_f64, relative_bearing};
 use crate::score::Score;
 
 /// Indices of the own features in an observation vector.
@@ -89,7 +89,9 @@ impl ObsNormalizer {
         bounds.extend([bearing, (0.0, field.scrimmage as f32)]);
         bounds.extend([speed, boolean, boolean, cooldown, boolean, score, score]);
         for _ in 0..(2 * cfg.team_size - 1) {
-            bounds.extend([bearing, dist, bearing, speed, boolean, boolean, cooldown, boolean]);
+            bounds.extend([
+                bearing, dist, bearing, speed, boolean, boolean, cooldown, boolean,
+            ]);
         }
         Self {
             center: bounds.iter().map(|&(lo, hi)| (hi + lo) / 2.0).collect(),
@@ -128,8 +130,54 @@ impl ObsNormalizer {
     }
 }
 
-/// Writes the raw (unnormalised) observation of player `me` into `out`.
-pub fn raw_observation(me: usize, players: &[Player], field: &Field, score: &Score, out: &mut [f32]) {
+/// Distance and heading from every player to every other, from their `float32` positions.
+///
+/// Player `i`'s observation of `j` needs the vector `j − i` (bearing, distance) and `i − j`
+/// (for `j`'s relative heading); `j`'s observation of `i` needs the same two vectors. Computing
+/// each once per step halves the `atan2` calls and changes no result.
+#[derive(Debug, Clone, Default)]
+pub struct Sightlines {
+    n: usize,
+    /// `[i * n + j]`: (`|p_j − p_i|` in `float32`, heading of `p_j − p_i`).
+    lines: Vec<(f32, f64)>,
+}
+
+impl Sightlines {
+    /// Fills the table for the players' current positions.
+    pub fn update(&mut self, players: &[Player]) {
+        let n = players.len();
+        self.n = n;
+        self.lines.resize(n * n, (0.0, 0.0));
+        let pos: Vec<[f32; 2]> = players
+            .iter()
+            .map(|p| [p.pos[0] as f32, p.pos[1] as f32])
+            .collect();
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = [pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]];
+                let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                self.lines[i * n + j] = (dist, heading_of(d[0] as f64, d[1] as f64));
+                // −d is exact in float32, and its norm has the same bits.
+                self.lines[j * n + i] = (dist, heading_of(-d[0] as f64, -d[1] as f64));
+            }
+        }
+    }
+
+    fn get(&self, from: usize, to: usize) -> (f32, f64) {
+        self.lines[from * self.n + to]
+    }
+}
+
+/// Writes the raw (unnormalised) observation of player `me` into `out`; `sight` must be
+/// up to date for the players' positions.
+pub fn raw_observation(
+    me: usize,
+    players: &[Player],
+    sight: &Sightlines,
+    field: &Field,
+    score: &Score,
+    out: &mut [f32],
+) {
     let agent = &players[me];
     let team = agent.team;
     let heading = agent.heading;
@@ -143,13 +191,12 @@ pub fn raw_observation(me: usize, players: &[Player], field: &Field, score: &Sco
     out[idx::OWN_HOME_BEARING] = b as f32;
     out[idx::OWN_HOME_DISTANCE] = d as f32;
     for (k, wall) in field.walls[team.index()].iter().enumerate() {
-        let point = closest_point_on_segment_f32(wall[0], wall[1], pos32);
+        let point = wall.closest_point(pos32);
         let (d, b) = range_bearing_f32(pos32, point, heading);
         out[idx::WALL + 2 * k] = b as f32;
         out[idx::WALL + 2 * k + 1] = d;
     }
-    let line = field.scrimmage_line;
-    let point = closest_point_on_segment_f32(line[0], line[1], pos32);
+    let point = field.scrimmage_line.closest_point(pos32);
     let (d, b) = range_bearing_f32(pos32, point, heading);
     out[idx::SCRIMMAGE_BEARING] = b as f32;
     out[idx::SCRIMMAGE_DISTANCE] = d;
@@ -167,19 +214,23 @@ pub fn raw_observation(me: usize, players: &[Player], field: &Field, score: &Sco
         .enumerate()
         .filter(|&(i, p)| i != me && p.team == team)
         .chain(players.iter().enumerate().filter(|&(_, p)| p.team != team));
-    for (slot, (_, other)) in others.enumerate() {
+    for (slot, (j, other)) in others.enumerate() {
         let o = &mut out[idx::OTHERS + idx::OTHER_LEN * slot..][..idx::OTHER_LEN];
-        write_other(pos32, heading, other, o);
+        let (d, towards_other) = sight.get(me, j);
+        let (_, towards_me) = sight.get(j, me);
+        write_other(
+            d,
+            relative_bearing(towards_other, heading),
+            py_mod(towards_me, 360.0),
+            other,
+            o,
+        );
     }
 }
 
-fn write_other(pos32: [f32; 2], heading: f64, other: &Player, o: &mut [f32]) {
+fn write_other(d: f32, bearing: f64, heading_to_me: f64, other: &Player, o: &mut [f32]) {
     use idx::other::*;
-    let other32 = [other.pos[0] as f32, other.pos[1] as f32];
-    let (d, b) = range_bearing_f32(pos32, other32, heading);
-    let towards_me = [pos32[0] - other32[0], pos32[1] - other32[1]];
-    let heading_to_me = py_mod(heading_of(towards_me[0] as f64, towards_me[1] as f64), 360.0);
-    o[BEARING] = b as f32;
+    o[BEARING] = bearing as f32;
     o[DISTANCE] = d;
     o[RELATIVE_HEADING] = relative_bearing(other.heading, heading_to_me) as f32;
     o[SPEED] = other.speed.value as f32;

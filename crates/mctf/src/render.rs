@@ -52,11 +52,19 @@ impl Canvas {
 
 /// Renders a recorded game. `labels` names each player (e.g. "2: att hard"); `caption`
 /// is printed under the field.
-pub fn render_svg(cfg: &CtfConfig, trajectory: &[Snapshot], labels: &[String], caption: &str) -> String {
+pub fn render_svg(
+    cfg: &CtfConfig,
+    trajectory: &[Snapshot],
+    labels: &[String],
+    caption: &str,
+) -> String {
     let field = Field::new(cfg);
     let [w, h] = cfg.world_size;
     let (width, height) = (w * SCALE + 2.0 * MARGIN, h * SCALE + 2.0 * MARGIN + FOOTER);
-    let mut c = Canvas { height: h, svg: String::new() };
+    let mut c = Canvas {
+        height: h,
+        svg: String::new(),
+    };
     let _ = writeln!(
         c.svg,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="Helvetica, Arial, sans-serif" xml:space="preserve">"#
@@ -69,7 +77,12 @@ pub fn render_svg(cfg: &CtfConfig, trajectory: &[Snapshot], labels: &[String], c
     for (p, step, kind) in events(trajectory) {
         let s = &trajectory[step].players[p];
         draw_event(&mut c, s.x, s.y, kind, colour(PlayerId(p), cfg.team_size));
-        let _ = writeln!(c.svg, r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#333">t{step}</text>"##, c.x(s.x) + 8.0, c.y(s.y) + 14.0);
+        let _ = writeln!(
+            c.svg,
+            r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#333">t{step}</text>"##,
+            c.x(s.x) + 8.0,
+            c.y(s.y) + 14.0
+        );
     }
     draw_footer(&mut c, cfg, labels, caption, w);
     c.svg.push_str("</svg>\n");
@@ -79,12 +92,33 @@ pub fn render_svg(cfg: &CtfConfig, trajectory: &[Snapshot], labels: &[String], c
 fn draw_field(c: &mut Canvas, cfg: &CtfConfig, field: &Field) {
     let [w, h] = cfg.world_size;
     let (x0, y0, x1, y1) = (c.x(0.0), c.y(h), c.x(w), c.y(0.0));
-    let _ = writeln!(c.svg, r##"<rect x="0" y="0" width="100%" height="100%" fill="#ffffff"/>"##);
+    let _ = writeln!(
+        c.svg,
+        r##"<rect x="0" y="0" width="100%" height="100%" fill="#ffffff"/>"##
+    );
     let mid = c.x(field.scrimmage);
-    let _ = writeln!(c.svg, r##"<rect x="{x0}" y="{y0}" width="{}" height="{}" fill="#fbe9e7"/>"##, mid - x0, y1 - y0);
-    let _ = writeln!(c.svg, r##"<rect x="{mid}" y="{y0}" width="{}" height="{}" fill="#e3f0fb"/>"##, x1 - mid, y1 - y0);
-    let _ = writeln!(c.svg, r##"<rect x="{x0}" y="{y0}" width="{}" height="{}" fill="none" stroke="#222" stroke-width="3"/>"##, x1 - x0, y1 - y0);
-    let _ = writeln!(c.svg, r##"<line x1="{mid}" y1="{y0}" x2="{mid}" y2="{y1}" stroke="#444" stroke-width="2" stroke-dasharray="8 6"/>"##);
+    let _ = writeln!(
+        c.svg,
+        r##"<rect x="{x0}" y="{y0}" width="{}" height="{}" fill="#fbe9e7"/>"##,
+        mid - x0,
+        y1 - y0
+    );
+    let _ = writeln!(
+        c.svg,
+        r##"<rect x="{mid}" y="{y0}" width="{}" height="{}" fill="#e3f0fb"/>"##,
+        x1 - mid,
+        y1 - y0
+    );
+    let _ = writeln!(
+        c.svg,
+        r##"<rect x="{x0}" y="{y0}" width="{}" height="{}" fill="none" stroke="#222" stroke-width="3"/>"##,
+        x1 - x0,
+        y1 - y0
+    );
+    let _ = writeln!(
+        c.svg,
+        r##"<line x1="{mid}" y1="{y0}" x2="{mid}" y2="{y1}" stroke="#444" stroke-width="2" stroke-dasharray="8 6"/>"##
+    );
     for team in Team::BOTH {
         let [fx, fy] = field.flag_home[team.index()];
         let (cx, cy) = (c.x(fx), c.y(fy));
@@ -94,7 +128,11 @@ fn draw_field(c: &mut Canvas, cfg: &CtfConfig, field: &Field) {
             r##"<circle cx="{cx}" cy="{cy}" r="{}" fill="none" stroke="#555" stroke-width="1" stroke-dasharray="3 3"/>"##,
             cfg.catch_radius * SCALE
         );
-        let _ = writeln!(c.svg, r##"<circle cx="{cx}" cy="{cy}" r="{}" fill="{fill}" fill-opacity="0.12" stroke="{fill}" stroke-width="1"/>"##, cfg.flag_keepout * SCALE);
+        let _ = writeln!(
+            c.svg,
+            r##"<circle cx="{cx}" cy="{cy}" r="{}" fill="{fill}" fill-opacity="0.12" stroke="{fill}" stroke-width="1"/>"##,
+            cfg.flag_keepout * SCALE
+        );
         draw_flag(c, cx, cy, fill, 1.0);
     }
 }
@@ -122,7 +160,11 @@ fn draw_track(c: &mut Canvas, trajectory: &[Snapshot], id: PlayerId, team_size: 
             return;
         }
         let pts: Vec<String> = run.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let dash = if tagged { r#" stroke-dasharray="2 4" stroke-opacity="0.7""# } else { "" };
+        let dash = if tagged {
+            r#" stroke-dasharray="2 4" stroke-opacity="0.7""#
+        } else {
+            ""
+        };
         let _ = writeln!(
             c.svg,
             r#"<polyline points="{}" fill="none" stroke="{col}" stroke-width="2"{dash} stroke-linejoin="round"/>"#,
@@ -143,14 +185,22 @@ fn draw_track(c: &mut Canvas, trajectory: &[Snapshot], id: PlayerId, team_size: 
     flush(c, &run, tagged);
     if let (Some(first), Some(last)) = (trajectory.first(), trajectory.last()) {
         let (s, e) = (&first.players[id.0], &last.players[id.0]);
-        let _ = writeln!(c.svg, r##"<circle cx="{}" cy="{}" r="4" fill="#fff" stroke="{col}" stroke-width="2"/>"##, c.x(s.x), c.y(s.y));
+        let _ = writeln!(
+            c.svg,
+            r##"<circle cx="{}" cy="{}" r="4" fill="#fff" stroke="{col}" stroke-width="2"/>"##,
+            c.x(s.x),
+            c.y(s.y)
+        );
         // End: an arrowhead along the final heading.
         let (hx, hy) = (e.heading.to_radians().sin(), e.heading.to_radians().cos());
         let (ex, ey) = (c.x(e.x), c.y(e.y));
         let (tx, ty) = (ex + 9.0 * hx, ey - 9.0 * hy);
         let (lx, ly) = (ex - 5.0 * hy, ey - 5.0 * hx);
         let (rx, ry) = (ex + 5.0 * hy, ey + 5.0 * hx);
-        let _ = writeln!(c.svg, r##"<path d="M {tx:.1} {ty:.1} L {lx:.1} {ly:.1} L {rx:.1} {ry:.1} Z" fill="{col}" stroke="#222" stroke-width="0.8"/>"##);
+        let _ = writeln!(
+            c.svg,
+            r##"<path d="M {tx:.1} {ty:.1} L {lx:.1} {ly:.1} L {rx:.1} {ry:.1} Z" fill="{col}" stroke="#222" stroke-width="0.8"/>"##
+        );
     }
 }
 
@@ -159,7 +209,8 @@ fn events(trajectory: &[Snapshot]) -> Vec<(usize, usize, EventKind)> {
     let mut out = Vec::new();
     for (t, pair) in trajectory.windows(2).enumerate() {
         let (before, after) = (&pair[0], &pair[1]);
-        let captured = after.score.blue_captures + after.score.red_captures > before.score.blue_captures + before.score.red_captures;
+        let captured = after.score.blue_captures + after.score.red_captures
+            > before.score.blue_captures + before.score.red_captures;
         for (p, (b, a)) in before.players.iter().zip(&after.players).enumerate() {
             if a.has_flag && !b.has_flag {
                 out.push((p, t + 1, EventKind::Grab));
@@ -183,7 +234,14 @@ fn draw_event(c: &mut Canvas, x: f64, y: f64, kind: EventKind, col: &str) {
             let _ = writeln!(
                 c.svg,
                 r##"<g stroke="#111" stroke-width="3"><line x1="{}" y1="{}" x2="{}" y2="{}"/><line x1="{}" y1="{}" x2="{}" y2="{}"/></g><circle cx="{x}" cy="{y}" r="9" fill="none" stroke="{col}" stroke-width="2"/>"##,
-                x - 6.0, y - 6.0, x + 6.0, y + 6.0, x - 6.0, y + 6.0, x + 6.0, y - 6.0
+                x - 6.0,
+                y - 6.0,
+                x + 6.0,
+                y + 6.0,
+                x - 6.0,
+                y + 6.0,
+                x + 6.0,
+                y - 6.0
             );
         }
         EventKind::Capture => {
@@ -194,7 +252,11 @@ fn draw_event(c: &mut Canvas, x: f64, y: f64, kind: EventKind, col: &str) {
                     format!("{:.1},{:.1}", x + r * a.sin(), y - r * a.cos())
                 })
                 .collect();
-            let _ = writeln!(c.svg, r##"<polygon points="{}" fill="#f2c80f" stroke="#111" stroke-width="1.5"/>"##, pts.join(" "));
+            let _ = writeln!(
+                c.svg,
+                r##"<polygon points="{}" fill="#f2c80f" stroke="#111" stroke-width="1.5"/>"##,
+                pts.join(" ")
+            );
         }
     }
 }
@@ -206,18 +268,39 @@ fn draw_footer(c: &mut Canvas, cfg: &CtfConfig, labels: &[String], caption: &str
         let id = PlayerId(p);
         let col = colour(id, cfg.team_size);
         let side = id.team(cfg.team_size).name();
-        let _ = writeln!(c.svg, r#"<line x1="{x}" y1="{top}" x2="{}" y2="{top}" stroke="{col}" stroke-width="4"/>"#, x + 24.0);
-        let _ = writeln!(c.svg, r##"<text x="{}" y="{}" font-size="13" fill="#222">{side} {}: {}</text>"##, x + 30.0, top + 4.5, p % cfg.team_size, escape(label));
+        let _ = writeln!(
+            c.svg,
+            r#"<line x1="{x}" y1="{top}" x2="{}" y2="{top}" stroke="{col}" stroke-width="4"/>"#,
+            x + 24.0
+        );
+        let _ = writeln!(
+            c.svg,
+            r##"<text x="{}" y="{}" font-size="13" fill="#222">{side} {}: {}</text>"##,
+            x + 30.0,
+            top + 4.5,
+            p % cfg.team_size,
+            escape(label)
+        );
         x += (w * SCALE) / labels.len().max(1) as f64;
     }
     let y = top + 24.0;
     let legend = "○ start   ▲ end (heading)   ⚑ grab   ✕ tagged (dashed: driving home tagged)   ★ capture   dashed circles: catch radius; shaded: keepout";
-    let _ = writeln!(c.svg, r##"<text x="{MARGIN}" y="{y}" font-size="12" fill="#555">{legend}</text>"##);
-    let _ = writeln!(c.svg, r##"<text x="{MARGIN}" y="{}" font-size="16" font-weight="bold" fill="#111">{}</text>"##, y + 28.0, escape(caption));
+    let _ = writeln!(
+        c.svg,
+        r##"<text x="{MARGIN}" y="{y}" font-size="12" fill="#555">{legend}</text>"##
+    );
+    let _ = writeln!(
+        c.svg,
+        r##"<text x="{MARGIN}" y="{}" font-size="16" font-weight="bold" fill="#111">{}</text>"##,
+        y + 28.0,
+        escape(caption)
+    );
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 #[cfg(test)]
@@ -229,13 +312,21 @@ mod tests {
     #[test]
     fn a_rendered_game_shows_its_events() {
         let cfg = CtfConfig::default();
-        let mut ps: Vec<_> = [2u8, 5, 2, 2].map(|i| FixedAgent::from_index(i).unwrap().policy()).into();
+        let mut ps: Vec<_> = [2u8, 5, 2, 2]
+            .map(|i| FixedAgent::from_index(i).unwrap().policy())
+            .into();
         let mut refs: Vec<&mut dyn Policy> = ps.iter_mut().map(|p| p as &mut dyn Policy).collect();
-        let opts = GameOptions { record_trajectory: true, ..GameOptions::default() };
+        let opts = GameOptions {
+            record_trajectory: true,
+            ..GameOptions::default()
+        };
         let r = play_game(&cfg, &mut refs, &mut GameRng::seed_from_u64(0), opts).unwrap();
         let t = r.trajectory.unwrap();
         let ev = events(&t);
-        assert!(ev.iter().any(|e| e.2 == EventKind::Capture), "this game ends with a capture");
+        assert!(
+            ev.iter().any(|e| e.2 == EventKind::Capture),
+            "this game ends with a capture"
+        );
         let labels: Vec<String> = (0..4).map(|i| format!("agent {i}")).collect();
         let svg = render_svg(&cfg, &t, &labels, "Blue wins");
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));

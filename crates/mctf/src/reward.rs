@@ -149,10 +149,22 @@ mod tests {
     #[test]
     fn custom_rew2_rewards_rising_edges_only() {
         let prev = quiet();
-        let grab = RewardParams { has_flag: true, team_flag_pickup: true, carriers: 1, ..quiet() };
+        let grab = RewardParams {
+            has_flag: true,
+            team_flag_pickup: true,
+            carriers: 1,
+            ..quiet()
+        };
         assert_eq!(RewardFn::CustomRew2.reward(&grab, &prev), 1.0);
-        assert_eq!(RewardFn::CustomRew2.reward(&grab, &grab), 0.0, "holding is not rewarded");
-        let capture = RewardParams { team_flag_capture: true, ..quiet() };
+        assert_eq!(
+            RewardFn::CustomRew2.reward(&grab, &grab),
+            0.0,
+            "holding is not rewarded"
+        );
+        let capture = RewardParams {
+            team_flag_capture: true,
+            ..quiet()
+        };
         // Capturing: +1 for the capture, and the lost flag is not penalised.
         assert_eq!(RewardFn::CustomRew2.reward(&capture, &grab), 1.0);
         let dropped = quiet();
@@ -161,26 +173,54 @@ mod tests {
 
     #[test]
     fn custom_rew2_tags_and_bounds() {
-        let carrier_was_2 = RewardParams { carriers: 1 << 2, ..quiet() };
-        let tag = RewardParams { tagged_player: Some(2), ..quiet() };
+        let carrier_was_2 = RewardParams {
+            carriers: 1 << 2,
+            ..quiet()
+        };
+        let tag = RewardParams {
+            tagged_player: Some(2),
+            ..quiet()
+        };
         assert_eq!(RewardFn::CustomRew2.reward(&tag, &carrier_was_2), 1.05);
         assert_eq!(RewardFn::CustomRew2.reward(&tag, &quiet()), 0.05);
-        let tagged = RewardParams { tagged: true, ..quiet() };
+        let tagged = RewardParams {
+            tagged: true,
+            ..quiet()
+        };
         assert_eq!(RewardFn::CustomRew2.reward(&tagged, &quiet()), -0.05);
         assert_eq!(RewardFn::CustomRew2.reward(&tagged, &tagged), 0.0);
-        let oob = RewardParams { out_of_bounds: true, ..quiet() };
-        assert_eq!(RewardFn::CustomRew2.reward(&oob, &oob), -1.0, "level, not edge");
+        let oob = RewardParams {
+            out_of_bounds: true,
+            ..quiet()
+        };
+        assert_eq!(
+            RewardFn::CustomRew2.reward(&oob, &oob),
+            -1.0,
+            "level, not edge"
+        );
     }
 
     #[test]
     fn sparse_penalises_being_tagged_every_step() {
-        let tagged = RewardParams { tagged: true, ..quiet() };
+        let tagged = RewardParams {
+            tagged: true,
+            ..quiet()
+        };
         assert_eq!(RewardFn::Sparse.reward(&tagged, &tagged), -50.0);
-        let had_flag = RewardParams { has_flag: true, ..quiet() };
+        let had_flag = RewardParams {
+            has_flag: true,
+            ..quiet()
+        };
         assert_eq!(RewardFn::Sparse.reward(&tagged, &had_flag), -100.0);
-        let tag = RewardParams { tagged_player: Some(3), ..quiet() };
+        let tag = RewardParams {
+            tagged_player: Some(3),
+            ..quiet()
+        };
         assert_eq!(RewardFn::Sparse.reward(&tag, &quiet()), 100.0);
-        let grab = RewardParams { team_flag_pickup: true, ..quiet() };
+        let grab = RewardParams {
+            team_flag_pickup: true,
+            ..quiet()
+        };
         assert_eq!(RewardFn::Sparse.reward(&grab, &quiet()), 50.0);
         assert_eq!(RewardFn::None.reward(&grab, &quiet()), 0.0);
     }

@@ -52,7 +52,17 @@ impl From<PlayerTuple> for PlayerState {
 
 impl From<PlayerState> for PlayerTuple {
     fn from(p: PlayerState) -> Self {
-        (p.x, p.y, p.speed, p.heading, p.thrust, p.has_flag, p.is_tagged, p.on_own_side, p.tagging_cooldown)
+        (
+            p.x,
+            p.y,
+            p.speed,
+            p.heading,
+            p.thrust,
+            p.has_flag,
+            p.is_tagged,
+            p.on_own_side,
+            p.tagging_cooldown,
+        )
     }
 }
 
@@ -94,7 +104,9 @@ impl Snapshot {
             .collect();
         let flags = env.flags();
         let obs = if with_obs {
-            (0..players_len(env)).map(|i| env.observation(crate::team::PlayerId(i)).to_vec()).collect()
+            (0..players_len(env))
+                .map(|i| env.observation(crate::team::PlayerId(i)).to_vec())
+                .collect()
         } else {
             Vec::new()
         };

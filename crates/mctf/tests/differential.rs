@@ -2,24 +2,30 @@
 //! (`tests/data/pyquaticus-847b-traces.jsonl`, see `tests/data/README.md`).
 //!
 //! Tolerances. The port repeats the reference's arithmetic operation for operation, including
-//! its numpy-1.x `float32` round-trips; replaying a recorded episode, every step matches to
-//! the last bit until a player slides along its own flag's keepout circle. That code path
-//! calls numpy's vectorised `arccos` and `**` (SVML on AVX-512 machines), which differ from
-//! the C library in the last bit; the keepout geometry amplifies that ulp. Over all ten
-//! episodes the largest differences seen are 1.1e-6 m in position, 1.0e-5° in heading,
-//! 1.2e-7 m/s in speed (one `float32` ulp) and 4e-12 in thrust, so the test allows 1e-5 m,
-//! 1e-4°, 1e-6 m/s and 1e-9, and exact equality for every flag, counter and cooldown.
-//! Observations were recorded rounded to 6 decimals, so they are compared within 1e-6 (the
-//! rounding plus a `float32` ulp).
+//! its numpy-1.x `float32` round-trips; the differences left are last-bit ones:
+//! * numpy's vectorised `arccos` and `**` (SVML on AVX-512 machines) in the keepout slide
+//!   differ from the C library in the last bit, and the keepout geometry amplifies that ulp;
+//! * the substep takes the sine and cosine of the new and the mean heading from direction
+//!   cosines instead of `sin(atan2(..))` (exact identities, ~1.4× faster; last-bit
+//!   differences), see `dynamics.rs`.
+//! Over all ten episodes the largest differences seen are 6.0e-6 m in position, 5.7e-5° in
+//! heading, 1.2e-7 m/s in speed (one `float32` ulp) and 1.1e-10 in thrust, so the test allows
+//! 1e-4 m, 1e-3°, 1e-6 m/s and 1e-9, and exact equality for every flag, counter and cooldown
+//! (and every whole-game result). Observations were recorded rounded to 6 decimals, so they
+//! are compared within 1e-6 (the rounding plus a `float32` ulp), plus, for the angle to another
+//! player, the effect of one `float32` ulp of position at that distance (`angular_slack`).
 
 use mctf::observation::ObsNormalizer;
-use mctf::{Action, CtfConfig, CtfEnv, Decision, FixedAgent, GameOptions, GameRng, PlayerId, Policy, Score, Snapshot};
+use mctf::{
+    Action, CtfConfig, CtfEnv, Decision, FixedAgent, GameOptions, GameRng, PlayerId, Policy, Score,
+    Snapshot,
+};
 use rand::SeedableRng;
 use serde::Deserialize;
 
-const POS_TOL: f64 = 1e-5;
+const POS_TOL: f64 = 1e-4;
 const SPEED_TOL: f64 = 1e-6;
-const HEADING_TOL: f64 = 1e-4;
+const HEADING_TOL: f64 = 1e-3;
 const THRUST_TOL: f64 = 1e-9;
 const OBS_TOL: f32 = 1e-6;
 
@@ -41,13 +47,38 @@ struct RecordedResult {
 
 impl Episode {
     fn agents(&self) -> Vec<FixedAgent> {
-        self.blue.iter().chain(&self.red).map(|&i| FixedAgent::from_index(i).unwrap()).collect()
+        self.blue
+            .iter()
+            .chain(&self.red)
+            .map(|&i| FixedAgent::from_index(i).unwrap())
+            .collect()
     }
 }
 
 fn episodes() -> Vec<Episode> {
     let text = include_str!("data/pyquaticus-847b-traces.jsonl");
-    text.lines().map(|l| serde_json::from_str(l).expect("a valid trace line")).collect()
+    text.lines()
+        .map(|l| serde_json::from_str(l).expect("a valid trace line"))
+        .collect()
+}
+
+/// Extra tolerance for the bearing and relative heading of another player: both are
+/// computed from `float32` positions, whose rounding can move a point by one `float32` ulp
+/// (1.5e-5 m at 200 m) for a position difference far below the tolerance. Seen from a
+/// distance `d`, that is an angle of up to `2 · 1.5e-5 / d` radians (normalised by π).
+fn angular_slack(k: usize, rec_obs: &[f32]) -> f32 {
+    use mctf::observation::idx;
+    if k < idx::OTHERS {
+        return 0.0;
+    }
+    let field = (k - idx::OTHERS) % idx::OTHER_LEN;
+    if field != idx::other::BEARING && field != idx::other::RELATIVE_HEADING {
+        return 0.0;
+    }
+    let block = k - field;
+    let dmax = 233.606_8_f32;
+    let d = (rec_obs[block + idx::other::DISTANCE] + 1.0) * dmax / 2.0;
+    2.0 * 1.5e-5 / d.max(1e-3) / std::f32::consts::PI
 }
 
 #[derive(Default, Debug)]
@@ -67,22 +98,62 @@ fn compare(env: &CtfEnv, rec: &Snapshot, label: &str, err: &mut MaxErrors) {
         err.speed = err.speed.max((p.speed.value - r.speed).abs());
         err.heading = err.heading.max((p.heading - r.heading).abs());
         err.thrust = err.thrust.max((p.thrust - r.thrust).abs());
-        assert!(pos <= POS_TOL, "{at}: position {:?} vs ({}, {})", p.pos, r.x, r.y);
-        assert!((p.speed.value - r.speed).abs() <= SPEED_TOL, "{at}: speed {} vs {}", p.speed.value, r.speed);
-        assert!((p.heading - r.heading).abs() <= HEADING_TOL, "{at}: heading {} vs {}", p.heading, r.heading);
-        assert!((p.thrust - r.thrust).abs() <= THRUST_TOL, "{at}: thrust {} vs {}", p.thrust, r.thrust);
-        assert_eq!((p.has_flag, p.is_tagged, p.on_own_side), (r.has_flag, r.is_tagged, r.on_own_side), "{at}: flags");
+        assert!(
+            pos <= POS_TOL,
+            "{at}: position {:?} vs ({}, {})",
+            p.pos,
+            r.x,
+            r.y
+        );
+        assert!(
+            (p.speed.value - r.speed).abs() <= SPEED_TOL,
+            "{at}: speed {} vs {}",
+            p.speed.value,
+            r.speed
+        );
+        assert!(
+            (p.heading - r.heading).abs() <= HEADING_TOL,
+            "{at}: heading {} vs {}",
+            p.heading,
+            r.heading
+        );
+        assert!(
+            (p.thrust - r.thrust).abs() <= THRUST_TOL,
+            "{at}: thrust {} vs {}",
+            p.thrust,
+            r.thrust
+        );
+        assert_eq!(
+            (p.has_flag, p.is_tagged, p.on_own_side),
+            (r.has_flag, r.is_tagged, r.on_own_side),
+            "{at}: flags"
+        );
         assert_eq!(p.tagging_cooldown, r.tagging_cooldown, "{at}: cooldown");
         let obs = env.observation(PlayerId(i));
         for (k, (a, b)) in obs.iter().zip(&rec.obs[i]).enumerate() {
+            let tol = OBS_TOL + angular_slack(k, &rec.obs[i]);
             err.obs = err.obs.max((a - b).abs());
-            assert!((a - b).abs() <= OBS_TOL, "{at}: obs[{k}] {a} vs {b}");
+            assert!(
+                (a - b).abs() <= tol,
+                "{at}: obs[{k}] {a} vs {b} (tolerance {tol})"
+            );
         }
     }
     for t in 0..2 {
-        let d = (env.flags()[t].pos[0] - rec.flags[t][0]).abs().max((env.flags()[t].pos[1] - rec.flags[t][1]).abs());
-        assert!(d <= POS_TOL, "{label}: flag {t} at {:?} vs {:?}", env.flags()[t].pos, rec.flags[t]);
-        assert_eq!(env.flags()[t].taken, rec.flag_taken[t] == 1, "{label}: flag {t} taken");
+        let d = (env.flags()[t].pos[0] - rec.flags[t][0])
+            .abs()
+            .max((env.flags()[t].pos[1] - rec.flags[t][1]).abs());
+        assert!(
+            d <= POS_TOL,
+            "{label}: flag {t} at {:?} vs {:?}",
+            env.flags()[t].pos,
+            rec.flags[t]
+        );
+        assert_eq!(
+            env.flags()[t].taken,
+            rec.flag_taken[t] == 1,
+            "{label}: flag {t} taken"
+        );
     }
     assert_eq!(env.score(), &rec.score, "{label}: score");
 }
@@ -94,13 +165,26 @@ fn replayed_actions_reproduce_every_recorded_step() {
     let mut err = MaxErrors::default();
     for ep in episodes() {
         let mut env = CtfEnv::new(CtfConfig::default()).unwrap();
-        compare(&env, &ep.steps[0], &format!("seed {} reset", ep.seed), &mut err);
+        compare(
+            &env,
+            &ep.steps[0],
+            &format!("seed {} reset", ep.seed),
+            &mut err,
+        );
         for (k, snap) in ep.steps.iter().enumerate().skip(1) {
-            assert!(!env.terminated() && !env.truncated(), "seed {}: ended early at {k}", ep.seed);
+            assert!(
+                !env.terminated() && !env.truncated(),
+                "seed {}: ended early at {k}",
+                ep.seed
+            );
             env.step(snap.actions.as_ref().unwrap()).unwrap();
             compare(&env, snap, &format!("seed {} step {k}", ep.seed), &mut err);
         }
-        assert!(env.terminated() || env.truncated(), "seed {}: did not end", ep.seed);
+        assert!(
+            env.terminated() || env.truncated(),
+            "seed {}: did not end",
+            ep.seed
+        );
         assert_eq!(env.steps(), ep.result.steps);
         assert_eq!(env.score().blue_outcome(), ep.result.blue_outcome);
         assert_eq!(env.score(), &ep.result.score);
@@ -108,9 +192,19 @@ fn replayed_actions_reproduce_every_recorded_step() {
     println!("largest differences over all episodes: {err:?}");
 }
 
-fn chosen_action(policy: &mut mctf::FixedPolicy, obs: &[f32], normalizer: &ObsNormalizer, player: usize) -> Action {
+fn chosen_action(
+    policy: &mut mctf::FixedPolicy,
+    obs: &[f32],
+    normalizer: &ObsNormalizer,
+    player: usize,
+) -> Action {
     let id = PlayerId(player);
-    let decision = Decision { obs, normalizer, player: id, team: id.team(2) };
+    let decision = Decision {
+        obs,
+        normalizer,
+        player: id,
+        team: id.team(2),
+    };
     policy.heuristic_action(&decision, 1).unwrap()
 }
 
@@ -131,9 +225,19 @@ fn heuristics_choose_the_recorded_actions() {
                 if *agent == FixedAgent::Random {
                     continue;
                 }
-                let own = chosen_action(&mut policies[i], replay.observation(PlayerId(i)), &normalizer, i);
-                assert_eq!(own, actions[i], "seed {} step {k} player {i} ({agent})", ep.seed);
-                let rounded = chosen_action(&mut policies[i], &ep.steps[k - 1].obs[i], &normalizer, i);
+                let own = chosen_action(
+                    &mut policies[i],
+                    replay.observation(PlayerId(i)),
+                    &normalizer,
+                    i,
+                );
+                assert_eq!(
+                    own, actions[i],
+                    "seed {} step {k} player {i} ({agent})",
+                    ep.seed
+                );
+                let rounded =
+                    chosen_action(&mut policies[i], &ep.steps[k - 1].obs[i], &normalizer, i);
                 if rounded != actions[i] {
                     differ_on_rounded += 1;
                 }
@@ -145,7 +249,10 @@ fn heuristics_choose_the_recorded_actions() {
     println!("{checked} decisions checked; {differ_on_rounded} differ when fed the 6-decimal recorded observation");
     // The recorded observations are rounded; a decision may only flip where a bearing sits
     // within rounding of a ±1° threshold, which must be rare.
-    assert!(differ_on_rounded * 1000 <= checked, "{differ_on_rounded} of {checked}");
+    assert!(
+        differ_on_rounded * 1000 <= checked,
+        "{differ_on_rounded} of {checked}"
+    );
 }
 
 /// Whole games of heuristic teams, with no recorded actions, reproduce the recorded results.
@@ -158,12 +265,25 @@ fn heuristic_games_reproduce_recorded_results() {
             continue;
         }
         let mut policies: Vec<_> = agents.iter().map(|a| a.policy()).collect();
-        let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
-        let options = GameOptions { record_trajectory: true, ..GameOptions::default() };
-        let result =
-            mctf::play_game(&CtfConfig::default(), &mut refs, &mut GameRng::seed_from_u64(0), options).unwrap();
+        let mut refs: Vec<&mut dyn Policy> =
+            policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
+        let options = GameOptions {
+            record_trajectory: true,
+            ..GameOptions::default()
+        };
+        let result = mctf::play_game(
+            &CtfConfig::default(),
+            &mut refs,
+            &mut GameRng::seed_from_u64(0),
+            options,
+        )
+        .unwrap();
         assert_eq!(result.steps, ep.result.steps, "seed {}", ep.seed);
-        assert_eq!(result.blue_outcome, ep.result.blue_outcome, "seed {}", ep.seed);
+        assert_eq!(
+            result.blue_outcome, ep.result.blue_outcome,
+            "seed {}",
+            ep.seed
+        );
         assert_eq!(result.score, ep.result.score, "seed {}", ep.seed);
         let trajectory = result.trajectory.unwrap();
         for (k, (ours, theirs)) in trajectory.iter().zip(&ep.steps).enumerate().skip(1) {
@@ -188,16 +308,33 @@ struct RecordedGame {
 #[test]
 fn heuristic_round_robin_reproduces_the_reference() {
     let text = include_str!("data/pyquaticus-847b-heuristic-games.jsonl");
-    let games: Vec<RecordedGame> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let games: Vec<RecordedGame> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert_eq!(games.len(), 441);
     for g in &games {
-        let mut policies: Vec<_> =
-            g.blue.iter().chain(&g.red).map(|&i| FixedAgent::from_index(i).unwrap().policy()).collect();
-        let mut refs: Vec<&mut dyn Policy> = policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
-        let result = mctf::play_game(&CtfConfig::default(), &mut refs, &mut GameRng::seed_from_u64(0), GameOptions::default())
-            .unwrap();
+        let mut policies: Vec<_> = g
+            .blue
+            .iter()
+            .chain(&g.red)
+            .map(|&i| FixedAgent::from_index(i).unwrap().policy())
+            .collect();
+        let mut refs: Vec<&mut dyn Policy> =
+            policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
+        let result = mctf::play_game(
+            &CtfConfig::default(),
+            &mut refs,
+            &mut GameRng::seed_from_u64(0),
+            GameOptions::default(),
+        )
+        .unwrap();
         let at = format!("blue {:?} vs red {:?}", g.blue, g.red);
-        assert_eq!((result.steps, result.blue_outcome), (g.steps, g.blue_outcome), "{at}");
+        assert_eq!(
+            (result.steps, result.blue_outcome),
+            (g.steps, g.blue_outcome),
+            "{at}"
+        );
         assert_eq!(result.score, g.score, "{at}");
     }
 }

@@ -12,15 +12,28 @@ const HARD_AVOID: f64 = 30.0;
 const HARD_WALL: f64 = 10.0;
 
 /// The attacker's action for an unnormalised observation.
-pub fn act(mode: Difficulty, view: &View<'_>, num_teammates: usize, scratch: &mut Vec<Polar>) -> Action {
+pub fn act(
+    mode: Difficulty,
+    view: &View<'_>,
+    num_teammates: usize,
+    scratch: &mut Vec<Polar>,
+) -> Action {
     let carrying = view.has_flag() || view.my_team_has_flag;
     match mode {
         Difficulty::Easy => {
-            let target = if carrying { view.own_home_bearing() } else { view.opp_flag.b };
+            let target = if carrying {
+                view.own_home_bearing()
+            } else {
+                view.opp_flag.b
+            };
             Steering::Half.towards(unit(target))
         }
         Difficulty::Medium => {
-            let target = if carrying { view.own_home_bearing() } else { view.opp_flag.b };
+            let target = if carrying {
+                view.own_home_bearing()
+            } else {
+                view.opp_flag.b
+            };
             scratch.clear();
             scratch.extend(view.opponents(num_teammates).map(|k| view.other(k)));
             Steering::Half.towards(add(scale(2.0, unit(target)), avoid(scratch, MEDIUM_AVOID)))

@@ -18,17 +18,30 @@ const HARD_WALL: f64 = 7.0;
 const WALL_AVOID: f64 = 10.0;
 
 /// The defender's action for an unnormalised observation.
-pub fn act(mode: Difficulty, view: &View<'_>, num_teammates: usize, scratch: &mut Vec<Polar>) -> Action {
+pub fn act(
+    mode: Difficulty,
+    view: &View<'_>,
+    num_teammates: usize,
+    scratch: &mut Vec<Polar>,
+) -> Action {
     match mode {
         Difficulty::Easy => Steering::Half.towards(standoff(view)),
         Difficulty::Medium => {
-            let v = if view.opp_team_has_flag { unit(view.my_flag.b) } else { standoff(view) };
+            let v = if view.opp_team_has_flag {
+                unit(view.my_flag.b)
+            } else {
+                standoff(view)
+            };
             Steering::Half.towards(v)
         }
         Difficulty::Hard => {
             scratch.clear();
             view.wall_pseudo_obstacles(HARD_WALL, scratch);
-            let v = if view.opp_team_has_flag { unit(view.my_flag.b) } else { guard_point(view, num_teammates) };
+            let v = if view.opp_team_has_flag {
+                unit(view.my_flag.b)
+            } else {
+                guard_point(view, num_teammates)
+            };
             Steering::FullOrStop.towards(add(v, avoid(scratch, WALL_AVOID)))
         }
     }

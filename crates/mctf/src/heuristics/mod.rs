@@ -74,12 +74,18 @@ impl FixedAgent {
 
     /// The research's plot label ("att easy", …, "random").
     pub fn label(self) -> &'static str {
-        ["att easy", "att mid", "att hard", "def easy", "def mid", "def hard", "random"][self as usize]
+        [
+            "att easy", "att mid", "att hard", "def easy", "def mid", "def hard", "random",
+        ][self as usize]
     }
 
     /// A fresh policy playing this agent.
     pub fn policy(self) -> FixedPolicy {
-        FixedPolicy { agent: self, raw: Vec::new(), scratch: Vec::new() }
+        FixedPolicy {
+            agent: self,
+            raw: Vec::new(),
+            scratch: Vec::new(),
+        }
     }
 }
 
@@ -107,7 +113,10 @@ impl FromStr for FixedAgent {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let i: u8 = s.trim().parse().map_err(|_| format!("`{s}` is not an agent index (0-6)"))?;
+        let i: u8 = s
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{s}` is not an agent index (0-6)"))?;
         FixedAgent::try_from(i)
     }
 }
@@ -128,7 +137,11 @@ impl FixedPolicy {
 
     /// The heuristic's action for a normalised observation (`None` for the random agent,
     /// which needs a generator). `num_teammates` is `team_size − 1`.
-    pub fn heuristic_action(&mut self, decision: &Decision<'_>, num_teammates: usize) -> Option<Action> {
+    pub fn heuristic_action(
+        &mut self,
+        decision: &Decision<'_>,
+        num_teammates: usize,
+    ) -> Option<Action> {
         use FixedAgent::*;
         let (attacker, mode) = match self.agent {
             AttackerEasy => (true, Difficulty::Easy),
@@ -151,7 +164,8 @@ impl FixedPolicy {
 
 impl Policy for FixedPolicy {
     fn act(&mut self, decision: &Decision<'_>, rng: &mut GameRng) -> Action {
-        let others = (decision.obs.len() - crate::observation::idx::OTHERS) / crate::observation::idx::OTHER_LEN;
+        let others = (decision.obs.len() - crate::observation::idx::OTHERS)
+            / crate::observation::idx::OTHER_LEN;
         // others = (n − 1) teammates + n opponents.
         let num_teammates = (others - 1) / 2;
         match self.heuristic_action(decision, num_teammates) {

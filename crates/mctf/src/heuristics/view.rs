@@ -80,7 +80,9 @@ impl Steering {
         let h = angle180(heading_of(v));
         let (ahead, left, right) = match self {
             Steering::Half => (Action::HALF_AHEAD, Action::HALF_LEFT, Action::HALF_RIGHT),
-            Steering::Full | Steering::FullOrStop => (Action::FULL_AHEAD, Action::FULL_LEFT, Action::FULL_RIGHT),
+            Steering::Full | Steering::FullOrStop => {
+                (Action::FULL_AHEAD, Action::FULL_LEFT, Action::FULL_RIGHT)
+            }
         };
         if (-1.0..=1.0).contains(&h) {
             ahead
@@ -116,8 +118,14 @@ impl<'a> View<'a> {
     pub fn new(raw: &'a [f64], num_teammates: usize) -> Self {
         let mut view = Self {
             raw,
-            my_flag: Polar { d: raw[idx::OWN_HOME_DISTANCE], b: raw[idx::OWN_HOME_BEARING] },
-            opp_flag: Polar { d: raw[idx::OPPONENT_HOME_DISTANCE], b: raw[idx::OPPONENT_HOME_BEARING] },
+            my_flag: Polar {
+                d: raw[idx::OWN_HOME_DISTANCE],
+                b: raw[idx::OWN_HOME_BEARING],
+            },
+            opp_flag: Polar {
+                d: raw[idx::OPPONENT_HOME_DISTANCE],
+                b: raw[idx::OPPONENT_HOME_BEARING],
+            },
             my_team_has_flag: false,
             opp_team_has_flag: false,
         };
@@ -180,7 +188,10 @@ impl<'a> View<'a> {
 
     /// Wall `k` (team-relative numbering) in polar form.
     pub fn wall(&self, k: usize) -> Polar {
-        Polar { d: self.raw[idx::WALL + 2 * k + 1], b: self.raw[idx::WALL + 2 * k] }
+        Polar {
+            d: self.raw[idx::WALL + 2 * k + 1],
+            b: self.raw[idx::WALL + 2 * k],
+        }
     }
 
     /// The wall pseudo-obstacles of the hard modes (quirk A6): for a close wall ahead-ish, the
@@ -192,7 +203,10 @@ impl<'a> View<'a> {
                 let w = self.wall(k);
                 if w.d < threshold && -90.0 < w.b && w.b < 90.0 {
                     let r = w.rect();
-                    out.push(Polar { d: w.d * r[0], b: w.d * r[1] });
+                    out.push(Polar {
+                        d: w.d * r[0],
+                        b: w.d * r[1],
+                    });
                     break;
                 }
             }
