@@ -244,3 +244,86 @@ impl CtfConfig {
         (self.max_time / self.step_seconds()).ceil() as usize
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_research_values() {
+        let c = CtfConfig::default();
+        assert_eq!(c.validate(), Ok(()));
+        assert_eq!(
+            (c.team_size, c.world_size, c.max_time, c.sim_speedup_factor),
+            (2, [200.0, 100.0], 420.0, 10)
+        );
+        assert_eq!(
+            (c.obs_len(), c.max_steps(), c.step_seconds()),
+            (45, 420, 1.0)
+        );
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_their_name() {
+        let neg = CtfConfig {
+            world_size: [-200.0, 100.0],
+            ..CtfConfig::default()
+        };
+        assert_eq!(
+            neg.validate(),
+            Err(ConfigError::NotPositive {
+                field: "world_size[0]",
+                value: -200.0
+            })
+        );
+        let zero = CtfConfig {
+            sim_speedup_factor: 0,
+            ..CtfConfig::default()
+        };
+        assert_eq!(
+            zero.validate(),
+            Err(ConfigError::ZeroCount {
+                field: "sim_speedup_factor"
+            })
+        );
+        let tau = CtfConfig {
+            tau: 0.0,
+            ..CtfConfig::default()
+        };
+        assert!(tau.validate().unwrap_err().to_string().contains("`tau`"));
+        let nan = CtfConfig {
+            max_speed: f64::NAN,
+            ..CtfConfig::default()
+        };
+        assert!(nan.validate().is_err());
+        let crowded = CtfConfig {
+            flag_keepout: 60.0,
+            ..CtfConfig::default()
+        };
+        assert!(matches!(
+            crowded.validate(),
+            Err(ConfigError::DoesNotFit { .. })
+        ));
+        let map = CtfConfig {
+            thrust_map: [vec![0.0, 0.0], vec![1.0, 2.0]],
+            ..CtfConfig::default()
+        };
+        assert!(matches!(map.validate(), Err(ConfigError::ThrustMap(_))));
+        assert!(crate::CtfEnv::new(neg).is_err());
+    }
+
+    #[test]
+    fn json_configs_override_defaults_and_refuse_unknown_keys() {
+        let c = CtfConfig::from_json(r#"{"max_time": 120, "oob_counts_as_tag": false}"#).unwrap();
+        assert_eq!(
+            (c.max_time, c.oob_counts_as_tag, c.team_size),
+            (120.0, false, 2)
+        );
+        let err = CtfConfig::from_json(r#"{"max_tme": 120}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("unknown field `max_tme`"), "{err}");
+        assert!(CtfConfig::from_json(r#"{"tau": -1}"#).is_err());
+        assert!(CtfConfig::from_json("{not json").is_err());
+    }
+}

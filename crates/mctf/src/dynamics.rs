@@ -8,7 +8,7 @@
 
 use crate::config::CtfConfig;
 use crate::geometry::{
-    angle180, distance, mag_heading_f32, mag_heading_f64, py_mod, range_bearing_f64, DEG_TO_RAD,
+    angle180, mag_heading_f32, mag_heading_f64, py_mod, range_bearing_f64, DEG_TO_RAD,
 };
 use crate::keepout;
 use crate::team::Team;
@@ -276,7 +276,7 @@ impl Player {
         let mut new_speed = Speed::f64(new_speed);
         // (sin, cos) of the new heading when the velocity gives it directly.
         let mut direction = None;
-        if keepout && cfg.flag_keepout > 0.0 && distance(self.pos, home) < cfg.flag_keepout {
+        if keepout && cfg.flag_keepout > 0.0 && near(self.pos, home, cfg.flag_keepout) {
             let hit = keepout::slide(self.pos, self.prev_pos, vel, home, cfg.flag_keepout);
             start = hit.pos;
             if new_speed.value > 0.1 {
@@ -339,6 +339,15 @@ fn mean_direction(s: f64, c: f64) -> (f64, f64) {
     } else {
         s.atan2(c).sin_cos()
     }
+}
+
+/// `distance(a, b) < r`, skipping the square root when the squared distance is clearly
+/// beyond `r²` (the square root is only needed to decide the borderline case exactly).
+#[inline]
+fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    let d2 = dx * dx + dy * dy;
+    d2 <= 1.01 * r * r && d2.sqrt() < r
 }
 
 /// The reference's `clip`: `max` if above, `min` if below, else the value.
@@ -480,7 +489,7 @@ mod tests {
         let mut min_dist = f64::INFINITY;
         for _ in 0..300 {
             p.substep(&cfg, straight(), 0.1, home, true).unwrap();
-            min_dist = min_dist.min(distance(p.pos, home));
+            min_dist = min_dist.min(crate::geometry::distance(p.pos, home));
         }
         assert!(min_dist > 4.5, "closest approach {min_dist}");
     }

@@ -465,3 +465,170 @@ impl CtfEnv {
         &self.normalizer
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::distance;
+    use crate::observation::idx;
+
+    const STOP4: [Action; 4] = [Action::STOP; 4];
+
+    fn env() -> CtfEnv {
+        CtfEnv::new(CtfConfig::default()).unwrap()
+    }
+
+    fn place(env: &mut CtfEnv, player: usize, pos: [f64; 2], heading: f64) {
+        let p = &mut env.players[player];
+        p.pos = pos;
+        p.prev_pos = pos;
+        p.heading = heading;
+    }
+
+    #[test]
+    fn a_player_near_the_opponent_flag_picks_it_up() {
+        let mut e = env();
+        e.set_rewards(RewardFn::CustomRew2);
+        // The first step's snapshot is compared with itself (no edges), so take one first.
+        e.step(&STOP4).unwrap();
+        place(&mut e, 0, [30.0, 50.0], -90.0); // blue, 5 m from the red flag
+        e.step(&STOP4).unwrap();
+        assert!(e.players[0].has_flag && e.flags[1].taken);
+        assert_eq!(e.score.blue_grabs, 1);
+        assert_eq!(e.rewards()[0], 1.0, "custom_rew2: +1 for the grab");
+        assert_eq!(
+            e.rewards()[2],
+            -1.0,
+            "custom_rew2: −1 for the opponents' grab"
+        );
+        let obs = e.observation(PlayerId(0));
+        assert_eq!(obs[idx::HAS_FLAG], 1.0);
+    }
+
+    #[test]
+    fn defenders_tag_intruders_who_then_drive_home_and_untag() {
+        let mut e = env();
+        // Blue player 0 deep in red's half, red player 2 (on its own side) right next to it.
+        place(&mut e, 0, [60.0, 50.0], -90.0);
+        place(&mut e, 2, [55.0, 50.0], 90.0);
+        e.step(&STOP4).unwrap();
+        assert!(e.players[0].is_tagged);
+        assert_eq!(e.score.red_tags, 1);
+        assert_eq!(e.players[2].tagging_cooldown, 0.0);
+        assert_eq!(e.agent_captures[2], Some(0));
+        // The tagged player ignores its actions and heads home at full speed.
+        let mut steps = 0;
+        while e.players[0].is_tagged {
+            e.step(&STOP4).unwrap();
+            steps += 1;
+            assert!(steps < 200, "never untagged");
+        }
+        assert!(distance(e.players[0].pos, e.field.flag_home[0]) < 10.0);
+        assert_eq!(
+            e.players[2].tagging_cooldown,
+            (steps as f64 + 1.0).min(30.0)
+        );
+    }
+
+    #[test]
+    fn carrying_the_flag_home_wins_the_game() {
+        let mut e = env();
+        place(&mut e, 0, [101.5, 50.0], 90.0); // just on red's side, facing home
+        e.players[0].has_flag = true;
+        e.flags[1].taken = true;
+        e.flag_pickup[0] = true;
+        let status = e
+            .step(&[Action::FULL_AHEAD, Action::STOP, Action::STOP, Action::STOP])
+            .unwrap();
+        assert_eq!(status, Status::Won(Team::Blue));
+        assert!(e.terminated() && !e.truncated());
+        assert_eq!(e.score.blue_captures, 1);
+        assert!(!e.flags[1].taken && e.flags[1].pos == e.field.flag_home[1]);
+        assert_eq!(e.step(&STOP4), Err(StepError::GameOver));
+    }
+
+    fn drive_out_of_bounds(oob_counts_as_tag: bool) -> CtfEnv {
+        let cfg = CtfConfig {
+            oob_counts_as_tag,
+            ..CtfConfig::default()
+        };
+        let mut e = CtfEnv::new(cfg).unwrap();
+        place(&mut e, 0, [150.0, 3.0], 180.0); // heading south, 1 m from the margin
+        e.players[0].has_flag = true;
+        e.flags[1].taken = true;
+        for _ in 0..3 {
+            e.step(&[Action::FULL_AHEAD, Action::STOP, Action::STOP, Action::STOP])
+                .unwrap();
+        }
+        e
+    }
+
+    #[test]
+    fn leaving_the_field_costs_the_flag_and_counts_as_a_tag_by_default() {
+        let e = drive_out_of_bounds(true);
+        assert!(!e.players[0].has_flag && !e.flags[1].taken);
+        assert!(e.score.red_tags >= 1, "OOB credits the opponents (A1)");
+        assert!(
+            e.players[0].pos[1] >= 2.0 - 0.2,
+            "bounced back in: {:?}",
+            e.players[0].pos
+        );
+        let e = drive_out_of_bounds(false);
+        assert_eq!(e.score.red_tags, 0, "the option turns the credit off");
+        assert!(!e.players[0].has_flag);
+    }
+
+    #[test]
+    fn games_without_a_capture_are_truncated_at_max_time() {
+        let mut e = env();
+        for _ in 0..420 {
+            assert_eq!(e.status(), Status::Running);
+            e.step(&STOP4).unwrap();
+        }
+        assert_eq!(e.status(), Status::TimeUp);
+        assert!(e.truncated() && !e.terminated());
+        assert_eq!(e.time(), 420.0);
+    }
+
+    #[test]
+    fn reset_observation_matches_the_geometry() {
+        let e = env();
+        let o = e.observation(PlayerId(0)); // blue at (150, 33.3), facing west
+        let dmax = e.field.max_distance() as f32;
+        let dist = |n: f32| (n + 1.0) * dmax / 2.0;
+        assert!((dist(o[idx::OPPONENT_HOME_DISTANCE]) - 126.11).abs() < 0.01);
+        assert!((dist(o[idx::OWN_HOME_DISTANCE]) - 30.05).abs() < 0.01);
+        assert_eq!(o[idx::SPEED], -1.0);
+        assert_eq!(o[idx::ON_SIDE], 1.0);
+        assert_eq!(o[idx::TAGGING_COOLDOWN], 1.0);
+        assert_eq!(
+            o[idx::SCRIMMAGE_BEARING],
+            0.0,
+            "facing west, the line is dead ahead"
+        );
+        assert!(
+            (o[idx::SCRIMMAGE_DISTANCE] - 0.0).abs() < 1e-6,
+            "50 m away: 2·50/100 − 1 = 0"
+        );
+    }
+
+    #[test]
+    fn any_team_size_plays() {
+        let cfg = CtfConfig {
+            team_size: 3,
+            ..CtfConfig::default()
+        };
+        let mut e = CtfEnv::new(cfg.clone()).unwrap();
+        assert_eq!(e.observation(PlayerId(5)).len(), 61);
+        assert_eq!(cfg.obs_len(), 61);
+        assert_eq!(
+            e.step(&STOP4),
+            Err(StepError::ActionCount {
+                expected: 6,
+                got: 4
+            })
+        );
+        e.step(&[Action::FULL_AHEAD; 6]).unwrap();
+        assert_eq!(e.players[4].start, [50.0, 50.0]);
+    }
+}

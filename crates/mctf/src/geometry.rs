@@ -48,10 +48,29 @@ pub fn angle180(mut deg: f64) -> f64 {
     deg
 }
 
+/// `atan2(y, x)`, with the axis-aligned cases (a zero component, as for the closest point of
+/// a wall or of the scrimmage line) answered inline: C99 Annex F fixes those results (±0,
+/// ±π/2, ±π), so the bits are libm's, without the call.
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    if x == 0.0 && y.is_finite() && y != 0.0 {
+        FRAC_PI_2.copysign(y)
+    } else if y == 0.0 && x.is_finite() && x != 0.0 {
+        if x.is_sign_positive() {
+            y
+        } else {
+            PI.copysign(y)
+        }
+    } else {
+        y.atan2(x)
+    }
+}
+
 /// Heading of a vector from its components, `angle180((90 − atan2d(y, x)) mod 360)`.
 #[inline]
 pub fn heading_of(x: f64, y: f64) -> f64 {
-    let angle = y.atan2(x) * RAD_TO_DEG;
+    let angle = atan2(y, x) * RAD_TO_DEG;
     angle180(py_mod(90.0 - angle, 360.0))
 }
 
@@ -197,6 +216,28 @@ mod tests {
             };
             assert_eq!(py_mod(x, 360.0).to_bits(), reference.to_bits(), "{x}");
             x += 0.123_456_789_012_345;
+        }
+    }
+
+    #[test]
+    fn axis_aligned_atan2_equals_libm() {
+        for (y, x) in [
+            (1.5, 0.0),
+            (-2.0, 0.0),
+            (3.0, -0.0),
+            (-3.0, -0.0),
+            (0.0, 2.0),
+            (-0.0, 2.0),
+            (0.0, -2.0),
+            (-0.0, -2.0),
+            (0.0, 0.0),
+            (1.0, 1.0),
+        ] {
+            assert_eq!(
+                atan2(y, x).to_bits(),
+                y.atan2(x).to_bits(),
+                "atan2({y}, {x})"
+            );
         }
     }
 

@@ -1,0 +1,149 @@
+//! End-to-end tests of the `berteam` binary.
+
+use std::process::Command;
+
+fn berteam(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_berteam"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("berteam-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn play_json_reports_the_recorded_game() {
+    // The first recorded Pyquaticus episode: blue [2, 5] beats red [2, 2] after 258 steps.
+    let out = berteam(&["play", "--blue", "2,5", "--red", "2,2", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["blue"], serde_json::json!([2, 5]));
+    assert_eq!(v["red"], serde_json::json!([2, 2]));
+    assert_eq!(v["blue_outcome"], 1.0);
+    assert_eq!(v["steps"], 258);
+    for key in [
+        "blue_captures",
+        "blue_tags",
+        "blue_grabs",
+        "red_captures",
+        "red_tags",
+        "red_grabs",
+    ] {
+        assert!(v["score"][key].is_u64(), "score.{key}");
+    }
+    let text = berteam(&["play", "--blue", "2,5", "--red", "2,2"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("blue wins"));
+}
+
+#[test]
+fn bad_arguments_get_a_clear_error() {
+    for (args, needle) in [
+        (
+            vec!["play", "--blue", "2,9", "--red", "2,2"],
+            "unknown agent 9",
+        ),
+        (
+            vec!["play", "--blue", "2", "--red", "2,2"],
+            "a team has 2 members",
+        ),
+        (
+            vec!["play", "--blue", "x,2", "--red", "2,2"],
+            "not an agent index",
+        ),
+        (
+            vec!["tournament", "--pool", "0,1", "--samples", "0"],
+            "--samples must be at least 1",
+        ),
+        (
+            vec![
+                "play",
+                "--blue",
+                "2,5",
+                "--red",
+                "2,2",
+                "--config",
+                "/nonexistent.json",
+            ],
+            "cannot read config",
+        ),
+    ] {
+        let out = berteam(&args);
+        assert!(!out.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let cfg = tmp("bad.json");
+    std::fs::write(&cfg, r#"{"team_size": 2, "bogus": 1}"#).unwrap();
+    let out = berteam(&[
+        "play",
+        "--blue",
+        "2,5",
+        "--red",
+        "2,2",
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown field `bogus`"));
+}
+
+#[test]
+fn tournament_output_does_not_depend_on_threads() {
+    let (a, b) = (tmp("t1.jsonl"), tmp("t2.jsonl"));
+    for (path, threads) in [(&a, "1"), (&b, "2")] {
+        let out = berteam(&[
+            "tournament",
+            "--pool",
+            "2,5,6",
+            "--seed",
+            "4",
+            "--threads",
+            threads,
+            "--jsonl",
+            path.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            table.contains("elo") && table.contains("2 att hard + 5 def hard"),
+            "{table}"
+        );
+    }
+    let (ta, tb) = (
+        std::fs::read_to_string(&a).unwrap(),
+        std::fs::read_to_string(&b).unwrap(),
+    );
+    assert_eq!(ta, tb);
+    // 6 unordered teams of {2, 5, 6}, every ordered pairing once.
+    assert_eq!(ta.lines().count(), 36);
+    let first: serde_json::Value = serde_json::from_str(ta.lines().next().unwrap()).unwrap();
+    assert_eq!(first["blue"], serde_json::json!([2, 2]));
+}
+
+#[test]
+fn render_writes_an_svg() {
+    let path = tmp("game.svg");
+    let out = berteam(&[
+        "render",
+        "--blue",
+        "2,5",
+        "--red",
+        "2,2",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("blue wins after 258 steps"));
+}
