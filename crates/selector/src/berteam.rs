@@ -1,0 +1,369 @@
+//! BERTeam as a team selector: batched masked-token training on the buffer of winning teams
+//! (spec §2.1), team generation by filling masks in random order (§3.1–3.3), and the exact
+//! distribution over teams (§3.5).
+
+use std::collections::BTreeMap;
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::tensor::activation::log_softmax;
+use burn::tensor::TensorData;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::buffer::{BufferConfig, ReplayBuffer};
+use crate::distribution::{normalise, NoiseModel, TeamDistribution};
+use crate::model::{Berteam, BerteamConfig};
+use crate::selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector};
+
+/// How the weighted per-item losses of a minibatch are combined.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossNormalization {
+    /// `Σ wᵢ·CEᵢ / count`, as the original. Weights then also scale the step size: IPW
+    /// weights up to 13 and age decay change the effective learning rate (spec §9.8). Default,
+    /// to match the paper's training dynamics.
+    #[default]
+    SampleCount,
+    /// `Σ wᵢ·CEᵢ / Σ wᵢ`: a weighted average whose step size does not depend on the weights'
+    /// scale.
+    WeightSum,
+}
+
+/// Training settings (spec §2.1); defaults are the original's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Adam learning rate. Default 1e-3 (torch's default; the experiments keep it).
+    pub learning_rate: f64,
+    /// Probabilities that a masked position shows `[MASK]`, a uniformly random agent, or the
+    /// true agent. Default (0.8, 0.1, 0.1).
+    pub replacement: [f64; 3],
+    /// How the weighted loss is normalised. Default: by the sample count.
+    pub normalization: LossNormalization,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self { learning_rate: 1e-3, replacement: [0.8, 0.1, 0.1], normalization: LossNormalization::SampleCount }
+    }
+}
+
+/// The BERTeam team selector: network, optimiser and replay buffer.
+pub struct BerteamSelector {
+    config: BerteamConfig,
+    train: TrainConfig,
+    device: Device,
+    model: Berteam,
+    optim: ModuleOptimizer,
+    buffer: ReplayBuffer,
+}
+
+/// One masked training example: inputs, targets, which positions count, and the weight.
+struct MaskedBatch {
+    inputs: Vec<i64>,
+    targets: Vec<i64>,
+    masked: Vec<f32>,
+    weights: Vec<f32>,
+    batch: usize,
+    k: usize,
+}
+
+impl BerteamSelector {
+    /// A fresh selector on `device` (e.g. `Device::flex()`; training uses its autodiff
+    /// decorator). `seed` initialises the network's weights.
+    pub fn new(config: BerteamConfig, train: TrainConfig, buffer: BufferConfig, device: &Device, seed: u64) -> Result<Self, SelectorError> {
+        config.validate().map_err(SelectorError::Config)?;
+        let device = device.clone().autodiff();
+        device.seed(seed);
+        let model = config.init(&device).train();
+        let optim = AdamConfig::new().with_epsilon(1e-8).init();
+        Ok(Self { config, train, device, model, optim, buffer: ReplayBuffer::new(buffer) })
+    }
+
+    /// The architecture.
+    pub fn config(&self) -> &BerteamConfig {
+        &self.config
+    }
+
+    /// The replay buffer.
+    pub fn buffer(&self) -> &ReplayBuffer {
+        &self.buffer
+    }
+
+    /// The network in evaluation mode (no dropout, no autodiff).
+    pub fn inference_model(&self) -> Berteam {
+        self.model.valid()
+    }
+
+    fn mask_id(&self) -> i64 {
+        self.config.mask() as i64
+    }
+
+    /// Masks teams for the BERT loss: a mask rate drawn from `{0, 1/k, …, 1}` per team, one
+    /// uniformly random position always masked, masked positions shown as `[MASK]`, a random
+    /// agent or the truth (80/10/10 by default).
+    fn mask_batch(&self, items: &[(Vec<usize>, f64)], rng: &mut SelectorRng) -> MaskedBatch {
+        let k = items[0].0.len();
+        let n = self.config.num_agents;
+        let [p_mask, p_random, _] = self.train.replacement;
+        let mut b = MaskedBatch { inputs: vec![], targets: vec![], masked: vec![], weights: vec![], batch: items.len(), k };
+        for (team, weight) in items {
+            let rate = rng.random_range(0..=k) as f64 / k as f64;
+            let mut masked: Vec<bool> = (0..k).map(|_| rng.random::<f64>() < rate).collect();
+            masked[rng.random_range(0..k)] = true;
+            for (j, &a) in team.iter().enumerate() {
+                let shown = if masked[j] {
+                    let r = rng.random::<f64>();
+                    if r < p_mask {
+                        self.mask_id()
+                    } else if r < p_mask + p_random {
+                        rng.random_range(0..n) as i64
+                    } else {
+                        a as i64
+                    }
+                } else {
+                    a as i64
+                };
+                b.inputs.push(shown);
+                b.targets.push(a as i64);
+                b.masked.push(if masked[j] { 1.0 } else { 0.0 });
+            }
+            b.weights.push(*weight as f32);
+        }
+        b
+    }
+
+    /// One Adam step on a minibatch of `(team, weight)` items; returns the loss.
+    pub fn train_step(&mut self, items: &[(Vec<usize>, f64)], rng: &mut SelectorRng) -> Result<f32, SelectorError> {
+        if items.is_empty() {
+            return Err(SelectorError::EmptyBatch);
+        }
+        let k = items[0].0.len();
+        if items.iter().any(|(t, _)| t.len() != k || t.iter().any(|&a| a >= self.config.num_agents)) {
+            return Err(SelectorError::BadTeam);
+        }
+        let mb = self.mask_batch(items, rng);
+        // Dropout draws from the device generator: seed it from the run's generator.
+        self.device.seed(rng.random());
+        let d = &self.device;
+        let (bsz, k) = (mb.batch, mb.k);
+        let inputs = Tensor::<2, Int>::from_data(TensorData::new(mb.inputs, [bsz, k]), d);
+        let targets = Tensor::<3, Int>::from_data(TensorData::new(mb.targets, [bsz, k, 1]), d);
+        let masked = Tensor::<2>::from_data(TensorData::new(mb.masked, [bsz, k]), d);
+        let weights = Tensor::<1>::from_data(TensorData::new(mb.weights.clone(), [bsz]), d);
+        let memory = self.model.empty_context(d);
+        let logp = log_softmax(self.model.logits(inputs, &memory, true), 2);
+        let nll = -logp.gather(2, targets).reshape([bsz, k]);
+        let per_item = (nll * masked.clone()).sum_dim(1).reshape([bsz]) / masked.sum_dim(1).reshape([bsz]);
+        let denominator = match self.train.normalization {
+            LossNormalization::SampleCount => bsz as f32,
+            LossNormalization::WeightSum => mb.weights.iter().sum::<f32>().max(f32::MIN_POSITIVE),
+        };
+        let loss = (per_item * weights).sum() / denominator;
+        let value = loss.clone().into_scalar::<f32>();
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        self.model = self.optim.step(self.train.learning_rate, self.model.clone(), grads);
+        Ok(value)
+    }
+
+    /// Per-position probabilities for a batch of partial teams (rows of agent ids or `None`
+    /// for a masked position), in evaluation mode: `[row][position][agent]`, flattened.
+    fn position_probs(&self, model: &Berteam, rows: &[Vec<Option<usize>>]) -> Vec<f32> {
+        let d = self.device.clone().inner();
+        let k = rows[0].len();
+        let ids: Vec<i64> = rows
+            .iter()
+            .flat_map(|r| r.iter().map(|m| m.map_or(self.mask_id(), |a| a as i64)))
+            .collect();
+        let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
+        let memory = model.empty_context(&d);
+        model.probabilities(teams, &memory).into_data().try_to_vec::<f32>().expect("f32 probabilities")
+    }
+
+    /// The exact distribution over ordered teams of size `k` under the sampler (random fill
+    /// order, optional noise and valid-member masks `[position][agent]`), in evaluation mode.
+    /// Computed level by level: all partial teams with the same number of filled positions are
+    /// evaluated in one forward pass (`k` passes in all).
+    pub fn exact_distribution(&self, k: usize, noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>) -> Result<TeamDistribution, SelectorError> {
+        let n = self.config.num_agents;
+        check_size(n, k)?;
+        let model = self.inference_model();
+        let mut level: BTreeMap<Vec<Option<usize>>, f64> = BTreeMap::new();
+        level.insert(vec![None; k], 1.0);
+        for _ in 0..k {
+            let rows: Vec<Vec<Option<usize>>> = level.keys().cloned().collect();
+            let probs = self.position_probs(&model, &rows);
+            let mut next = BTreeMap::new();
+            for (r, row) in rows.iter().enumerate() {
+                let mass = level[row];
+                let open: Vec<usize> = (0..k).filter(|&j| row[j].is_none()).collect();
+                for &j in &open {
+                    let p = member_distribution(&probs[(r * k + j) * n..(r * k + j + 1) * n], j, noise, valid);
+                    for (a, pa) in p.into_iter().enumerate() {
+                        if pa > 0.0 {
+                            let mut child = row.clone();
+                            child[j] = Some(a);
+                            *next.entry(child).or_insert(0.0) += mass * pa / open.len() as f64;
+                        }
+                    }
+                }
+            }
+            level = next;
+        }
+        let mut dist = TeamDistribution { num_agents: n, team_size: k, probs: vec![0.0; n.pow(k as u32)] };
+        for (team, p) in level {
+            let t: Vec<usize> = team.into_iter().map(|m| m.expect("full team")).collect();
+            let i = dist.index(&t);
+            dist.probs[i] += p;
+        }
+        Ok(dist)
+    }
+
+    /// Fills the masked positions of `rows` one at a time, each time at a uniformly random
+    /// masked position, sampling from the (noisy, valid-masked) distribution there.
+    fn fill(&self, rows: &mut [Vec<Option<usize>>], noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>, rng: &mut SelectorRng) -> Vec<(f64, f64)> {
+        let n = self.config.num_agents;
+        let k = rows[0].len();
+        let model = self.inference_model();
+        let mut logp = vec![(0.0, 0.0); rows.len()];
+        while rows.iter().any(|r| r.contains(&None)) {
+            let probs = self.position_probs(&model, rows);
+            for (r, row) in rows.iter_mut().enumerate() {
+                let open: Vec<usize> = (0..k).filter(|&j| row[j].is_none()).collect();
+                if open.is_empty() {
+                    continue;
+                }
+                let j = open[rng.random_range(0..open.len())];
+                let raw = &probs[(r * k + j) * n..(r * k + j + 1) * n];
+                let clean = member_distribution(raw, j, None, valid);
+                let noisy = member_distribution(raw, j, noise, valid);
+                let a = sample_index(&noisy, rng);
+                logp[r].0 += noisy[a].ln();
+                logp[r].1 += clean[a].ln();
+                row[j] = Some(a);
+            }
+        }
+        logp
+    }
+
+    /// Samples `count` teams of size `k`, optionally each around a required `captain`
+    /// (placed first at a position drawn ∝ P(captain there | empty team), without noise,
+    /// spec §3.2).
+    pub fn sample(&self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+        let n = self.config.num_agents;
+        check_size(n, k)?;
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let mut rows = vec![vec![None; k]; count];
+        let mut captain_logp = vec![0.0; count];
+        if let Some(c) = captain {
+            if c >= n {
+                return Err(SelectorError::BadTeam);
+            }
+            let probs = self.position_probs(&self.inference_model(), &[vec![None; k]]);
+            let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
+            normalise(&mut at);
+            for (row, lp) in rows.iter_mut().zip(&mut captain_logp) {
+                let j = sample_index(&at, rng);
+                row[j] = Some(c);
+                *lp = at[j].ln();
+            }
+        }
+        let logp = self.fill(&mut rows, noise, None, rng);
+        Ok(rows
+            .into_iter()
+            .zip(logp)
+            .zip(captain_logp)
+            .map(|((row, (noisy, clean)), cap)| SampledTeam {
+                members: row.into_iter().map(|m| m.expect("filled")).collect(),
+                path_log_prob: noisy + cap,
+                path_log_prob_clean: clean + cap,
+            })
+            .collect())
+    }
+
+    /// Stores a game result in the buffer (kept if the outcome passes its filter).
+    pub fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
+        self.buffer.push(team, outcome, weight)
+    }
+
+    /// One update: `ceil(batch / minibatch)` Adam steps, each on `minibatch` items drawn
+    /// i.i.d. from the buffer (the last one smaller); returns the mean loss, or `None` if the
+    /// buffer is empty.
+    pub fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+        if self.buffer.is_empty() || batch == 0 {
+            return Ok(None);
+        }
+        let minibatch = minibatch.clamp(1, batch);
+        let (mut done, mut total) = (0, 0.0);
+        while done < batch {
+            let m = minibatch.min(batch - done);
+            let items = self.buffer.sample(m, rng);
+            total += self.train_step(&items, rng)? as f64 * m as f64;
+            done += m;
+        }
+        Ok(Some((total / batch as f64) as f32))
+    }
+}
+
+fn check_size(n: usize, k: usize) -> Result<(), SelectorError> {
+    if k == 0 || (n as f64).powi(k as i32) > 1e7 {
+        return Err(SelectorError::TooManyTeams { num_agents: n, team_size: k });
+    }
+    Ok(())
+}
+
+/// The distribution at one position: the network's, then the noise model, then the valid
+/// members of that position, renormalised.
+fn member_distribution(raw: &[f32], position: usize, noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>) -> Vec<f64> {
+    let mut p: Vec<f64> = raw.iter().map(|&v| v as f64).collect();
+    if let Some(noise) = noise {
+        noise.apply(&mut p);
+    }
+    if let Some(valid) = valid {
+        for (pi, ok) in p.iter_mut().zip(&valid[position]) {
+            if !ok {
+                *pi = 0.0;
+            }
+        }
+    }
+    normalise(&mut p);
+    p
+}
+
+/// Inverse-CDF sampling of an index.
+fn sample_index(p: &[f64], rng: &mut SelectorRng) -> usize {
+    let u = rng.random::<f64>();
+    let mut acc = 0.0;
+    for (i, &pi) in p.iter().enumerate() {
+        acc += pi;
+        if u < acc {
+            return i;
+        }
+    }
+    p.iter().rposition(|&v| v > 0.0).unwrap_or(p.len() - 1)
+}
+
+impl TeamSelector for BerteamSelector {
+    fn num_agents(&self) -> usize {
+        self.config.num_agents
+    }
+
+    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+        BerteamSelector::sample(self, count, k, captain, noise, rng)
+    }
+
+    fn distribution(&self, k: usize, noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError> {
+        self.exact_distribution(k, noise, None)
+    }
+
+    fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
+        BerteamSelector::record(self, team, outcome, weight)
+    }
+
+    fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+        BerteamSelector::update(self, batch, minibatch, rng)
+    }
+}

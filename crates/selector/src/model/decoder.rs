@@ -1,0 +1,152 @@
+//! A post-norm transformer decoder layer (ReLU, no causal mask) whose cross-attention has a
+//! shortcut for a memory of one token.
+//!
+//! With no observation the encoder sees only `[CLS2]`: the memory is one vector, identical for
+//! every sample, and attention over a single key puts weight 1 on it. Cross-attention then
+//! returns `W_o · (W_v · m + b_v) + b_o` whatever the query — a constant per layer, computed
+//! once per batch instead of per sample and position. Attention dropout (applied to the
+//! weight 1) is reproduced exactly: per sample, position and head the value is kept, scaled
+//! by `1/(1−p)`, or dropped, as the full computation would do.
+
+use burn::module::Module;
+use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
+use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
+use burn::nn::activation::ActivationConfig;
+use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+
+/// The encoder output the decoder attends to.
+#[derive(Debug, Clone)]
+pub enum Memory {
+    /// One token shared by the whole batch: `[1, 1, d]`.
+    Single(Tensor<3>),
+    /// Per-sample tokens `[batch, s, d]` with a padding mask `[batch, s]` (true = padding).
+    Tokens(Tensor<3>, Tensor<2, Bool>),
+}
+
+/// Configuration of a [`DecoderLayer`].
+#[derive(Config, Debug)]
+pub struct DecoderLayerConfig {
+    /// Model size.
+    pub d_model: usize,
+    /// Attention heads.
+    pub n_heads: usize,
+    /// Feed-forward size.
+    pub d_ff: usize,
+    /// Dropout (residuals, attention weights, feed-forward). Default 0.1.
+    #[config(default = 0.1)]
+    pub dropout: f64,
+}
+
+/// Self-attention, cross-attention, feed-forward; each `x = norm(x + dropout(f(x)))`.
+#[derive(Module, Debug)]
+pub struct DecoderLayer {
+    self_attn: MultiHeadAttention,
+    cross_attn: MultiHeadAttention,
+    pwff: PositionWiseFeedForward,
+    norm_1: LayerNorm,
+    norm_2: LayerNorm,
+    norm_3: LayerNorm,
+    dropout: Dropout,
+    attn_dropout: f64,
+    n_heads: usize,
+}
+
+impl DecoderLayerConfig {
+    /// Builds the layer.
+    pub fn init(&self, device: &Device) -> DecoderLayer {
+        let mha = || {
+            MultiHeadAttentionConfig::new(self.d_model, self.n_heads)
+                .with_dropout(self.dropout)
+                .init(device)
+        };
+        DecoderLayer {
+            self_attn: mha(),
+            cross_attn: mha(),
+            pwff: PositionWiseFeedForwardConfig::new(self.d_model, self.d_ff)
+                .with_dropout(self.dropout)
+                .with_activation(ActivationConfig::Relu)
+                .init(device),
+            norm_1: LayerNormConfig::new(self.d_model).init(device),
+            norm_2: LayerNormConfig::new(self.d_model).init(device),
+            norm_3: LayerNormConfig::new(self.d_model).init(device),
+            dropout: DropoutConfig::new(self.dropout).init(),
+            attn_dropout: self.dropout,
+            n_heads: self.n_heads,
+        }
+    }
+}
+
+impl DecoderLayer {
+    /// `x`: `[batch, t, d]` → `[batch, t, d]`. `training` enables attention dropout in the
+    /// single-token shortcut (the other dropouts follow the module's own mode).
+    pub fn forward(&self, x: Tensor<3>, memory: &Memory, training: bool) -> Tensor<3> {
+        let res = self.self_attn.forward(MhaInput::self_attn(x.clone())).context;
+        let x = self.norm_1.forward(x + self.dropout.forward(res));
+        let res = match memory {
+            Memory::Single(m) => self.single_token_cross_attention(&x, m, training),
+            Memory::Tokens(m, pad) => {
+                let input = MhaInput::new(x.clone(), m.clone(), m.clone()).mask_pad(pad.clone());
+                self.cross_attn.forward(input).context
+            }
+        };
+        let x = self.norm_2.forward(x + self.dropout.forward(res));
+        let res = self.pwff.forward(x.clone());
+        self.norm_3.forward(x + self.dropout.forward(res))
+    }
+
+    /// Cross-attention over one memory token (see the module docs).
+    fn single_token_cross_attention(&self, x: &Tensor<3>, memory: &Tensor<3>, training: bool) -> Tensor<3> {
+        let [batch, t, d] = x.dims();
+        let device = x.device();
+        let value = self.cross_attn.value.forward(memory.clone()).reshape([1, d]); // [1, d]
+        let output = &self.cross_attn.output;
+        if !training || self.attn_dropout == 0.0 {
+            return output.forward(value.reshape([1, 1, d])).expand([batch, t, d]);
+        }
+        // Per-head contributions: U[h] = W_o restricted to head h's inputs, applied to v_h.
+        let h = self.n_heads;
+        let d_k = d / h;
+        let block: Vec<f32> = (0..h * d).map(|i| if (i % d) / d_k == i / d { 1.0 } else { 0.0 }).collect();
+        let block = Tensor::<1>::from_floats(block.as_slice(), &device).reshape([h, d]);
+        let per_head = (block * value.expand([h, d])).matmul(output.weight.val()); // [h, d]
+        let keep = 1.0 - self.attn_dropout;
+        let mask = Tensor::<2>::random([batch * t, h], Distribution::Bernoulli(keep), &device) / keep;
+        let mut out = mask.matmul(per_head); // [batch·t, d]
+        if let Some(bias) = &output.bias {
+            out = out + bias.val().reshape([1, d]);
+        }
+        out.reshape([batch, t, d])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_token_shortcut_equals_full_cross_attention() {
+        let device = Device::flex();
+        let layer = DecoderLayerConfig::new(16, 4, 32).with_dropout(0.0).init(&device);
+        let x = Tensor::<3>::random([5, 3, 16], Distribution::Normal(0.0, 1.0), &device);
+        let m = Tensor::<3>::random([1, 1, 16], Distribution::Normal(0.0, 1.0), &device);
+        let fast = layer.forward(x.clone(), &Memory::Single(m.clone()), false);
+        let pad = Tensor::<2, Bool>::from_data([[false]; 5], &device);
+        let full = layer.forward(x, &Memory::Tokens(m.expand([5, 1, 16]), pad), false);
+        fast.into_data().assert_approx_eq::<f32>(&full.into_data(), burn::tensor::Tolerance::absolute(1e-5));
+    }
+
+    #[test]
+    fn attention_dropout_shortcut_keeps_the_expected_value() {
+        // With dropout, each (sample, head) keeps the value scaled by 1/(1-p) or drops it;
+        // averaged over many samples the result is the dropout-free value.
+        let device = Device::flex();
+        let layer = DecoderLayerConfig::new(8, 2, 16).with_dropout(0.5).init(&device);
+        let x = Tensor::<3>::zeros([4000, 1, 8], &device);
+        let m = Tensor::<3>::random([1, 1, 8], Distribution::Normal(0.0, 1.0), &device);
+        let noisy = layer.single_token_cross_attention(&x, &m, true).mean_dim(0);
+        let clean = layer.single_token_cross_attention(&x, &m, false).mean_dim(0);
+        noisy.into_data().assert_approx_eq::<f32>(&clean.into_data(), burn::tensor::Tolerance::absolute(0.1));
+    }
+}

@@ -1,0 +1,110 @@
+//! The team-selector interface the rest of the project uses, and the uniform baseline.
+
+use rand::Rng;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::distribution::{NoiseModel, TeamDistribution};
+
+/// The generator every random draw of a selector comes from (the run's, split per use).
+pub type SelectorRng = rand_chacha::ChaCha8Rng;
+
+/// Why a selector refused a request.
+#[derive(Debug, Error, PartialEq)]
+pub enum SelectorError {
+    /// The architecture or settings are invalid.
+    #[error("selector config: {0}")]
+    Config(String),
+    /// A team has the wrong size or names an unknown agent.
+    #[error("a team has the wrong size or names an agent outside the population")]
+    BadTeam,
+    /// An empty minibatch.
+    #[error("cannot train on an empty minibatch")]
+    EmptyBatch,
+    /// The number of teams `N^k` is too large to enumerate (or `k` is 0).
+    #[error("{num_agents}^{team_size} teams are too many to enumerate (limit 1e7; team size must be >= 1)")]
+    TooManyTeams {
+        /// Agents.
+        num_agents: usize,
+        /// Team size.
+        team_size: usize,
+    },
+    /// A checkpoint could not be read or written.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+/// A sampled team and the probability of the path that produced it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampledTeam {
+    /// Members by position.
+    pub members: Vec<usize>,
+    /// Log-probability of the sampled fill path under the noisy distribution (excluding the
+    /// choice of fill order, as the original's "formation probability").
+    pub path_log_prob: f64,
+    /// The same without noise.
+    pub path_log_prob_clean: f64,
+}
+
+/// What a team selector does.
+pub trait TeamSelector {
+    /// Number of agents it chooses from.
+    fn num_agents(&self) -> usize;
+
+    /// `count` teams of size `k`, optionally each containing `captain`, under an optional
+    /// exploration noise.
+    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError>;
+
+    /// The exact distribution over ordered teams of size `k` (unordered: see
+    /// [`TeamDistribution::unordered`]).
+    fn distribution(&self, k: usize, noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError>;
+
+    /// Learns from a game result of `team` (outcome 1 / ½ / 0, weight e.g. inverse
+    /// probability). Returns whether it was kept.
+    fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool;
+
+    /// One training update from what was recorded; the mean loss if there was anything to
+    /// learn from.
+    fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError>;
+}
+
+/// Every member uniformly at random, independently.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformSelector {
+    /// Agents.
+    pub num_agents: usize,
+}
+
+impl TeamSelector for UniformSelector {
+    fn num_agents(&self) -> usize {
+        self.num_agents
+    }
+
+    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, _noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+        if k == 0 || captain.is_some_and(|c| c >= self.num_agents) {
+            return Err(SelectorError::BadTeam);
+        }
+        let lp = -(k as f64) * (self.num_agents as f64).ln();
+        Ok((0..count)
+            .map(|_| {
+                let mut members: Vec<usize> = (0..k).map(|_| rng.random_range(0..self.num_agents)).collect();
+                if let Some(c) = captain {
+                    members[rng.random_range(0..k)] = c;
+                }
+                SampledTeam { members, path_log_prob: lp, path_log_prob_clean: lp }
+            })
+            .collect())
+    }
+
+    fn distribution(&self, k: usize, _noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError> {
+        Ok(TeamDistribution::uniform(self.num_agents, k))
+    }
+
+    fn record(&mut self, _team: Vec<usize>, _outcome: f64, _weight: f64) -> bool {
+        false
+    }
+
+    fn update(&mut self, _batch: usize, _minibatch: usize, _rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+        Ok(None)
+    }
+}
