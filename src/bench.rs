@@ -23,6 +23,15 @@ pub enum Target {
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
     },
+    /// The BERTeam selector: training update, sampling, exact distributions.
+    Berteam {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions of each measurement (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+    },
 }
 
 #[derive(Debug, Serialize)]
@@ -37,6 +46,7 @@ struct SimFigures {
 /// Runs a benchmark target.
 pub fn run(target: Target) -> Result<()> {
     match target {
+        Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {

@@ -1,7 +1,7 @@
 //! `berteam`: the command-line front end. It parses and reports; the library crates do the work.
 
 mod bench;
-mod output;
+mod bench_berteam;
 mod play;
 mod teams;
 mod tournament;

@@ -7,9 +7,9 @@ use berteam_arena::{play_one, FixedRoster, GameRecord, Seed};
 use mctf::render::render_svg;
 use mctf::{play_game, FixedAgent, GameOptions, Policy};
 
-use crate::output::write_atomic;
 use crate::teams::{describe, load_config, parse_team};
 use crate::GameArgs;
+use berteam_arena::io::write_atomic;
 
 fn outcome_text(blue_outcome: f64) -> &'static str {
     if blue_outcome == 1.0 {

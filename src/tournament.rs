@@ -7,9 +7,9 @@ use anyhow::{bail, Result};
 use berteam_arena::{summarize, FixedRoster, Roster, Seed, Tournament};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::output::write_atomic;
 use crate::teams::{load_config, parse_agents};
 use crate::GameArgs;
+use berteam_arena::io::write_atomic;
 
 /// Sets the size of rayon's global pool (once per process).
 pub fn set_threads(threads: Option<usize>) -> Result<()> {

@@ -3,10 +3,11 @@
 //! Playing many games reproducibly: seeds split per game ([`Seed`]), rosters of agents
 //! ([`Roster`]), round-robin tournaments between teams played in parallel ([`Tournament`]),
 //! and ratings ([`ratings`]: maximum-likelihood Bradley–Terry on the Elo scale, and the online
-//! Elo update). Results never depend on the number of threads.
+//! Elo update), and atomic file writes ([`io`]). Results never depend on the number of threads.
 
 #![warn(missing_docs)]
 
+pub mod io;
 pub mod ratings;
 pub mod roster;
 pub mod seed;

@@ -16,6 +16,9 @@ use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
 use crate::selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector};
 
+/// Serialises use of the backend's process-wide random generator (see `train_step`).
+static BACKEND_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// How the weighted per-item losses of a minibatch are combined.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -41,11 +44,20 @@ pub struct TrainConfig {
     pub replacement: [f64; 3],
     /// How the weighted loss is normalised. Default: by the sample count.
     pub normalization: LossNormalization,
+    /// Compute the cross-attention over the single `[CLS2]` memory token once per batch
+    /// (exactly the same function, see `model::DecoderLayer`). Default true; false runs the
+    /// full per-sample attention, for measuring the saving.
+    pub single_token_shortcut: bool,
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { learning_rate: 1e-3, replacement: [0.8, 0.1, 0.1], normalization: LossNormalization::SampleCount }
+        Self {
+            learning_rate: 1e-3,
+            replacement: [0.8, 0.1, 0.1],
+            normalization: LossNormalization::SampleCount,
+            single_token_shortcut: true,
+        }
     }
 }
 
@@ -72,13 +84,31 @@ struct MaskedBatch {
 impl BerteamSelector {
     /// A fresh selector on `device` (e.g. `Device::flex()`; training uses its autodiff
     /// decorator). `seed` initialises the network's weights.
-    pub fn new(config: BerteamConfig, train: TrainConfig, buffer: BufferConfig, device: &Device, seed: u64) -> Result<Self, SelectorError> {
+    pub fn new(
+        config: BerteamConfig,
+        train: TrainConfig,
+        buffer: BufferConfig,
+        device: &Device,
+        seed: u64,
+    ) -> Result<Self, SelectorError> {
         config.validate().map_err(SelectorError::Config)?;
         let device = device.clone().autodiff();
-        device.seed(seed);
-        let model = config.init(&device).train();
+        let model = {
+            let _guard = BACKEND_RNG
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+            device.seed(seed);
+            config.init(&device).train()
+        };
         let optim = AdamConfig::new().with_epsilon(1e-8).init();
-        Ok(Self { config, train, device, model, optim, buffer: ReplayBuffer::new(buffer) })
+        Ok(Self {
+            config,
+            train,
+            device,
+            model,
+            optim,
+            buffer: ReplayBuffer::new(buffer),
+        })
     }
 
     /// The architecture.
@@ -89,6 +119,27 @@ impl BerteamSelector {
     /// The replay buffer.
     pub fn buffer(&self) -> &ReplayBuffer {
         &self.buffer
+    }
+
+    /// The training settings.
+    pub fn train_config(&self) -> &TrainConfig {
+        &self.train
+    }
+
+    /// The network (training copy, on the autodiff device).
+    pub fn network(&self) -> &Berteam {
+        &self.model
+    }
+
+    pub(crate) fn optimizer(&self) -> &ModuleOptimizer {
+        &self.optim
+    }
+
+    /// Replaces the trained state (used when loading a checkpoint).
+    pub(crate) fn restore(&mut self, model: Berteam, optim: ModuleOptimizer, buffer: ReplayBuffer) {
+        self.model = model.train();
+        self.optim = optim;
+        self.buffer = buffer;
     }
 
     /// The network in evaluation mode (no dropout, no autodiff).
@@ -107,7 +158,14 @@ impl BerteamSelector {
         let k = items[0].0.len();
         let n = self.config.num_agents;
         let [p_mask, p_random, _] = self.train.replacement;
-        let mut b = MaskedBatch { inputs: vec![], targets: vec![], masked: vec![], weights: vec![], batch: items.len(), k };
+        let mut b = MaskedBatch {
+            inputs: vec![],
+            targets: vec![],
+            masked: vec![],
+            weights: vec![],
+            batch: items.len(),
+            k,
+        };
         for (team, weight) in items {
             let rate = rng.random_range(0..=k) as f64 / k as f64;
             let mut masked: Vec<bool> = (0..k).map(|_| rng.random::<f64>() < rate).collect();
@@ -135,16 +193,28 @@ impl BerteamSelector {
     }
 
     /// One Adam step on a minibatch of `(team, weight)` items; returns the loss.
-    pub fn train_step(&mut self, items: &[(Vec<usize>, f64)], rng: &mut SelectorRng) -> Result<f32, SelectorError> {
+    pub fn train_step(
+        &mut self,
+        items: &[(Vec<usize>, f64)],
+        rng: &mut SelectorRng,
+    ) -> Result<f32, SelectorError> {
         if items.is_empty() {
             return Err(SelectorError::EmptyBatch);
         }
         let k = items[0].0.len();
-        if items.iter().any(|(t, _)| t.len() != k || t.iter().any(|&a| a >= self.config.num_agents)) {
+        if items
+            .iter()
+            .any(|(t, _)| t.len() != k || t.iter().any(|&a| a >= self.config.num_agents))
+        {
             return Err(SelectorError::BadTeam);
         }
         let mb = self.mask_batch(items, rng);
-        // Dropout draws from the device generator: seed it from the run's generator.
+        // Dropout draws from the backend's generator, which is global to the process: seed it
+        // from the run's generator and hold it for the whole step, so training is reproducible
+        // even with other selectors training on other threads.
+        let _guard = BACKEND_RNG
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
         self.device.seed(rng.random());
         let d = &self.device;
         let (bsz, k) = (mb.batch, mb.k);
@@ -152,10 +222,14 @@ impl BerteamSelector {
         let targets = Tensor::<3, Int>::from_data(TensorData::new(mb.targets, [bsz, k, 1]), d);
         let masked = Tensor::<2>::from_data(TensorData::new(mb.masked, [bsz, k]), d);
         let weights = Tensor::<1>::from_data(TensorData::new(mb.weights.clone(), [bsz]), d);
-        let memory = self.model.empty_context(d);
+        let mut memory = self.model.empty_context(d);
+        if !self.train.single_token_shortcut {
+            memory = memory.per_sample(bsz);
+        }
         let logp = log_softmax(self.model.logits(inputs, &memory, true), 2);
         let nll = -logp.gather(2, targets).reshape([bsz, k]);
-        let per_item = (nll * masked.clone()).sum_dim(1).reshape([bsz]) / masked.sum_dim(1).reshape([bsz]);
+        let per_item =
+            (nll * masked.clone()).sum_dim(1).reshape([bsz]) / masked.sum_dim(1).reshape([bsz]);
         let denominator = match self.train.normalization {
             LossNormalization::SampleCount => bsz as f32,
             LossNormalization::WeightSum => mb.weights.iter().sum::<f32>().max(f32::MIN_POSITIVE),
@@ -163,7 +237,9 @@ impl BerteamSelector {
         let loss = (per_item * weights).sum() / denominator;
         let value = loss.clone().into_scalar::<f32>();
         let grads = GradientsParams::from_grads(loss.backward(), &self.model);
-        self.model = self.optim.step(self.train.learning_rate, self.model.clone(), grads);
+        self.model = self
+            .optim
+            .step(self.train.learning_rate, self.model.clone(), grads);
         Ok(value)
     }
 
@@ -178,14 +254,23 @@ impl BerteamSelector {
             .collect();
         let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
         let memory = model.empty_context(&d);
-        model.probabilities(teams, &memory).into_data().try_to_vec::<f32>().expect("f32 probabilities")
+        model
+            .probabilities(teams, &memory)
+            .into_data()
+            .try_to_vec::<f32>()
+            .expect("f32 probabilities")
     }
 
     /// The exact distribution over ordered teams of size `k` under the sampler (random fill
     /// order, optional noise and valid-member masks `[position][agent]`), in evaluation mode.
     /// Computed level by level: all partial teams with the same number of filled positions are
     /// evaluated in one forward pass (`k` passes in all).
-    pub fn exact_distribution(&self, k: usize, noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>) -> Result<TeamDistribution, SelectorError> {
+    pub fn exact_distribution(
+        &self,
+        k: usize,
+        noise: Option<&NoiseModel>,
+        valid: Option<&[Vec<bool>]>,
+    ) -> Result<TeamDistribution, SelectorError> {
         let n = self.config.num_agents;
         check_size(n, k)?;
         let model = self.inference_model();
@@ -199,7 +284,12 @@ impl BerteamSelector {
                 let mass = level[row];
                 let open: Vec<usize> = (0..k).filter(|&j| row[j].is_none()).collect();
                 for &j in &open {
-                    let p = member_distribution(&probs[(r * k + j) * n..(r * k + j + 1) * n], j, noise, valid);
+                    let p = member_distribution(
+                        &probs[(r * k + j) * n..(r * k + j + 1) * n],
+                        j,
+                        noise,
+                        valid,
+                    );
                     for (a, pa) in p.into_iter().enumerate() {
                         if pa > 0.0 {
                             let mut child = row.clone();
@@ -211,7 +301,11 @@ impl BerteamSelector {
             }
             level = next;
         }
-        let mut dist = TeamDistribution { num_agents: n, team_size: k, probs: vec![0.0; n.pow(k as u32)] };
+        let mut dist = TeamDistribution {
+            num_agents: n,
+            team_size: k,
+            probs: vec![0.0; n.pow(k as u32)],
+        };
         for (team, p) in level {
             let t: Vec<usize> = team.into_iter().map(|m| m.expect("full team")).collect();
             let i = dist.index(&t);
@@ -222,7 +316,13 @@ impl BerteamSelector {
 
     /// Fills the masked positions of `rows` one at a time, each time at a uniformly random
     /// masked position, sampling from the (noisy, valid-masked) distribution there.
-    fn fill(&self, rows: &mut [Vec<Option<usize>>], noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>, rng: &mut SelectorRng) -> Vec<(f64, f64)> {
+    fn fill(
+        &self,
+        rows: &mut [Vec<Option<usize>>],
+        noise: Option<&NoiseModel>,
+        valid: Option<&[Vec<bool>]>,
+        rng: &mut SelectorRng,
+    ) -> Vec<(f64, f64)> {
         let n = self.config.num_agents;
         let k = rows[0].len();
         let model = self.inference_model();
@@ -250,7 +350,14 @@ impl BerteamSelector {
     /// Samples `count` teams of size `k`, optionally each around a required `captain`
     /// (placed first at a position drawn ∝ P(captain there | empty team), without noise,
     /// spec §3.2).
-    pub fn sample(&self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+    pub fn sample(
+        &self,
+        count: usize,
+        k: usize,
+        captain: Option<usize>,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
         let n = self.config.num_agents;
         check_size(n, k)?;
         if count == 0 {
@@ -292,7 +399,12 @@ impl BerteamSelector {
     /// One update: `ceil(batch / minibatch)` Adam steps, each on `minibatch` items drawn
     /// i.i.d. from the buffer (the last one smaller); returns the mean loss, or `None` if the
     /// buffer is empty.
-    pub fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+    pub fn update(
+        &mut self,
+        batch: usize,
+        minibatch: usize,
+        rng: &mut SelectorRng,
+    ) -> Result<Option<f32>, SelectorError> {
         if self.buffer.is_empty() || batch == 0 {
             return Ok(None);
         }
@@ -310,14 +422,22 @@ impl BerteamSelector {
 
 fn check_size(n: usize, k: usize) -> Result<(), SelectorError> {
     if k == 0 || (n as f64).powi(k as i32) > 1e7 {
-        return Err(SelectorError::TooManyTeams { num_agents: n, team_size: k });
+        return Err(SelectorError::TooManyTeams {
+            num_agents: n,
+            team_size: k,
+        });
     }
     Ok(())
 }
 
 /// The distribution at one position: the network's, then the noise model, then the valid
 /// members of that position, renormalised.
-fn member_distribution(raw: &[f32], position: usize, noise: Option<&NoiseModel>, valid: Option<&[Vec<bool>]>) -> Vec<f64> {
+fn member_distribution(
+    raw: &[f32],
+    position: usize,
+    noise: Option<&NoiseModel>,
+    valid: Option<&[Vec<bool>]>,
+) -> Vec<f64> {
     let mut p: Vec<f64> = raw.iter().map(|&v| v as f64).collect();
     if let Some(noise) = noise {
         noise.apply(&mut p);
@@ -351,11 +471,22 @@ impl TeamSelector for BerteamSelector {
         self.config.num_agents
     }
 
-    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+    fn sample(
+        &mut self,
+        count: usize,
+        k: usize,
+        captain: Option<usize>,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
         BerteamSelector::sample(self, count, k, captain, noise, rng)
     }
 
-    fn distribution(&self, k: usize, noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError> {
+    fn distribution(
+        &self,
+        k: usize,
+        noise: Option<&NoiseModel>,
+    ) -> Result<TeamDistribution, SelectorError> {
         self.exact_distribution(k, noise, None)
     }
 
@@ -363,7 +494,12 @@ impl TeamSelector for BerteamSelector {
         BerteamSelector::record(self, team, outcome, weight)
     }
 
-    fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+    fn update(
+        &mut self,
+        batch: usize,
+        minibatch: usize,
+        rng: &mut SelectorRng,
+    ) -> Result<Option<f32>, SelectorError> {
         BerteamSelector::update(self, batch, minibatch, rng)
     }
 }

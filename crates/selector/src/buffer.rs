@@ -21,7 +21,12 @@ pub struct BufferConfig {
 
 impl Default for BufferConfig {
     fn default() -> Self {
-        Self { capacity: 5000, min_outcome: 0.5, max_outcome: 1.0, half_life: None }
+        Self {
+            capacity: 5000,
+            min_outcome: 0.5,
+            max_outcome: 1.0,
+            half_life: None,
+        }
     }
 }
 
@@ -48,7 +53,12 @@ pub struct ReplayBuffer {
 impl ReplayBuffer {
     /// An empty buffer.
     pub fn new(config: BufferConfig) -> Self {
-        Self { items: Vec::with_capacity(config.capacity.min(1 << 16)), config, next: 0, pushes: 0 }
+        Self {
+            items: Vec::with_capacity(config.capacity.min(1 << 16)),
+            config,
+            next: 0,
+            pushes: 0,
+        }
     }
 
     /// The settings.
@@ -59,10 +69,16 @@ impl ReplayBuffer {
     /// Offers a team with its game outcome; kept only if the outcome passes the filter.
     /// Returns whether it was stored.
     pub fn push(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
-        if !(outcome > self.config.min_outcome && outcome <= self.config.max_outcome) || self.config.capacity == 0 {
+        if !(outcome > self.config.min_outcome && outcome <= self.config.max_outcome)
+            || self.config.capacity == 0
+        {
             return false;
         }
-        let item = BufferItem { team, weight, pushed_at: self.pushes };
+        let item = BufferItem {
+            team,
+            weight,
+            pushed_at: self.pushes,
+        };
         self.pushes += 1;
         if self.items.len() < self.config.capacity {
             self.items.push(item);
@@ -117,7 +133,10 @@ mod tests {
 
     #[test]
     fn keeps_wins_only_and_overwrites_the_oldest() {
-        let mut b = ReplayBuffer::new(BufferConfig { capacity: 2, ..BufferConfig::default() });
+        let mut b = ReplayBuffer::new(BufferConfig {
+            capacity: 2,
+            ..BufferConfig::default()
+        });
         assert!(!b.push(vec![0, 1], 0.5, 1.0), "ties are dropped");
         assert!(!b.push(vec![0, 1], 0.0, 1.0), "losses are dropped");
         assert!(b.push(vec![0, 1], 1.0, 1.0));
@@ -129,12 +148,18 @@ mod tests {
 
     #[test]
     fn age_decay_halves_per_half_life() {
-        let mut b = ReplayBuffer::new(BufferConfig { half_life: Some(2.0), ..BufferConfig::default() });
+        let mut b = ReplayBuffer::new(BufferConfig {
+            half_life: Some(2.0),
+            ..BufferConfig::default()
+        });
         for _ in 0..5 {
             b.push(vec![0, 0], 1.0, 4.0);
         }
         let w: Vec<f64> = b.items().iter().map(|i| b.weight_of(i)).collect();
-        assert_eq!(w, vec![1.0, 4.0 * 0.5f64.powf(1.5), 2.0, 4.0 * 0.5f64.sqrt(), 4.0]);
+        assert_eq!(
+            w,
+            vec![1.0, 4.0 * 0.5f64.powf(1.5), 2.0, 4.0 * 0.5f64.sqrt(), 4.0]
+        );
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         assert_eq!(b.sample(7, &mut rng).len(), 7);
     }

@@ -18,7 +18,11 @@ impl TeamDistribution {
     /// The uniform distribution.
     pub fn uniform(num_agents: usize, team_size: usize) -> Self {
         let n = num_agents.pow(team_size as u32);
-        Self { num_agents, team_size, probs: vec![1.0 / n as f64; n] }
+        Self {
+            num_agents,
+            team_size,
+            probs: vec![1.0 / n as f64; n],
+        }
     }
 
     /// Index of an ordered team.
@@ -82,7 +86,9 @@ pub struct NoiseModel {
 impl NoiseModel {
     /// `t_i = 2^(−age_i / half_life)`.
     pub fn from_ages(ages: &[f64], half_life: f64) -> Self {
-        Self { towards_uniform: ages.iter().map(|a| 0.5f64.powf(a / half_life)).collect() }
+        Self {
+            towards_uniform: ages.iter().map(|a| 0.5f64.powf(a / half_life)).collect(),
+        }
     }
 
     /// Applies the noise to one distribution over agents, in place.
@@ -119,7 +125,9 @@ mod tests {
 
     #[test]
     fn noise_mixes_per_agent_then_renormalises() {
-        let noise = NoiseModel { towards_uniform: vec![1.0, 0.0] };
+        let noise = NoiseModel {
+            towards_uniform: vec![1.0, 0.0],
+        };
         let mut p = vec![0.0, 1.0];
         noise.apply(&mut p);
         // (1−1)·0 + 1/2 = 0.5 and (1−0)·1 + 0 = 1, renormalised: 1/3, 2/3.

@@ -16,6 +16,7 @@
 
 pub mod berteam;
 pub mod buffer;
+pub mod checkpoint;
 pub mod distribution;
 pub mod model;
 pub mod selector;

@@ -53,11 +53,22 @@ pub trait TeamSelector {
 
     /// `count` teams of size `k`, optionally each containing `captain`, under an optional
     /// exploration noise.
-    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError>;
+    fn sample(
+        &mut self,
+        count: usize,
+        k: usize,
+        captain: Option<usize>,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError>;
 
     /// The exact distribution over ordered teams of size `k` (unordered: see
     /// [`TeamDistribution::unordered`]).
-    fn distribution(&self, k: usize, noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError>;
+    fn distribution(
+        &self,
+        k: usize,
+        noise: Option<&NoiseModel>,
+    ) -> Result<TeamDistribution, SelectorError>;
 
     /// Learns from a game result of `team` (outcome 1 / ½ / 0, weight e.g. inverse
     /// probability). Returns whether it was kept.
@@ -65,7 +76,12 @@ pub trait TeamSelector {
 
     /// One training update from what was recorded; the mean loss if there was anything to
     /// learn from.
-    fn update(&mut self, batch: usize, minibatch: usize, rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError>;
+    fn update(
+        &mut self,
+        batch: usize,
+        minibatch: usize,
+        rng: &mut SelectorRng,
+    ) -> Result<Option<f32>, SelectorError>;
 }
 
 /// Every member uniformly at random, independently.
@@ -80,23 +96,40 @@ impl TeamSelector for UniformSelector {
         self.num_agents
     }
 
-    fn sample(&mut self, count: usize, k: usize, captain: Option<usize>, _noise: Option<&NoiseModel>, rng: &mut SelectorRng) -> Result<Vec<SampledTeam>, SelectorError> {
+    fn sample(
+        &mut self,
+        count: usize,
+        k: usize,
+        captain: Option<usize>,
+        _noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
         if k == 0 || captain.is_some_and(|c| c >= self.num_agents) {
             return Err(SelectorError::BadTeam);
         }
         let lp = -(k as f64) * (self.num_agents as f64).ln();
         Ok((0..count)
             .map(|_| {
-                let mut members: Vec<usize> = (0..k).map(|_| rng.random_range(0..self.num_agents)).collect();
+                let mut members: Vec<usize> = (0..k)
+                    .map(|_| rng.random_range(0..self.num_agents))
+                    .collect();
                 if let Some(c) = captain {
                     members[rng.random_range(0..k)] = c;
                 }
-                SampledTeam { members, path_log_prob: lp, path_log_prob_clean: lp }
+                SampledTeam {
+                    members,
+                    path_log_prob: lp,
+                    path_log_prob_clean: lp,
+                }
             })
             .collect())
     }
 
-    fn distribution(&self, k: usize, _noise: Option<&NoiseModel>) -> Result<TeamDistribution, SelectorError> {
+    fn distribution(
+        &self,
+        k: usize,
+        _noise: Option<&NoiseModel>,
+    ) -> Result<TeamDistribution, SelectorError> {
         Ok(TeamDistribution::uniform(self.num_agents, k))
     }
 
@@ -104,7 +137,12 @@ impl TeamSelector for UniformSelector {
         false
     }
 
-    fn update(&mut self, _batch: usize, _minibatch: usize, _rng: &mut SelectorRng) -> Result<Option<f32>, SelectorError> {
+    fn update(
+        &mut self,
+        _batch: usize,
+        _minibatch: usize,
+        _rng: &mut SelectorRng,
+    ) -> Result<Option<f32>, SelectorError> {
         Ok(None)
     }
 }

@@ -1,18 +1,39 @@
 //! Tests that BERTeam learns, on toy team games whose best teams are known.
 
-use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TeamDistribution, TrainConfig};
+use berteam_selector::{
+    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TeamDistribution,
+    TrainConfig,
+};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 
 fn small(num_agents: usize, seed: u64) -> BerteamSelector {
-    let config = BerteamConfig { d_model: 32, n_heads: 2, encoder_layers: 1, decoder_layers: 2, d_ff: 64, dropout: 0.1, ..BerteamConfig::new(num_agents) };
-    BerteamSelector::new(config, TrainConfig::default(), BufferConfig::default(), &Device::flex(), seed).unwrap()
+    let config = BerteamConfig {
+        d_model: 32,
+        n_heads: 2,
+        encoder_layers: 1,
+        decoder_layers: 2,
+        d_ff: 64,
+        dropout: 0.1,
+        ..BerteamConfig::new(num_agents)
+    };
+    BerteamSelector::new(
+        config,
+        TrainConfig::default(),
+        BufferConfig::default(),
+        &Device::flex(),
+        seed,
+    )
+    .unwrap()
 }
 
 fn mass(d: &TeamDistribution, team: &[usize]) -> f64 {
     let mut t = team.to_vec();
     t.sort_unstable();
-    d.unordered().into_iter().find(|(u, _)| *u == t).map_or(0.0, |(_, p)| p)
+    d.unordered()
+        .into_iter()
+        .find(|(u, _)| *u == t)
+        .map_or(0.0, |(_, p)| p)
 }
 
 /// Win probability of a team in the "dominant pair" game: {1, 3} always wins, every other
@@ -36,7 +57,9 @@ fn exact_distribution_sums_to_one_and_matches_sampling() {
         sel.record(vec![rng.random_range(0..2), 3], 1.0, 1.0);
     }
     sel.update(256, 64, &mut rng).unwrap();
-    let noise = NoiseModel { towards_uniform: vec![0.3, 0.0, 0.1, 0.5] };
+    let noise = NoiseModel {
+        towards_uniform: vec![0.3, 0.0, 0.1, 0.5],
+    };
     for noise in [None, Some(&noise)] {
         let d = sel.exact_distribution(2, noise, None).unwrap();
         assert!((d.total() - 1.0).abs() < 1e-9, "total {}", d.total());
@@ -47,7 +70,11 @@ fn exact_distribution_sums_to_one_and_matches_sampling() {
         }
         // 20 000 samples: the standard error of a frequency is at most 0.0035; allow 4 of them.
         for (i, (f, p)) in freq.iter().zip(&d.probs).enumerate() {
-            assert!((f - p).abs() < 0.015, "team {:?}: sampled {f:.4}, exact {p:.4}", d.team(i));
+            assert!(
+                (f - p).abs() < 0.015,
+                "team {:?}: sampled {f:.4}, exact {p:.4}",
+                d.team(i)
+            );
         }
     }
     assert!(sel.exact_distribution(0, None, None).is_err());
@@ -67,11 +94,19 @@ fn learns_the_dominant_pair_from_uniform_play() {
         sel.update(256, 64, &mut rng).unwrap();
     }
     let d = sel.exact_distribution(2, None, None).unwrap();
-    let best = d.unordered().into_iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    let best = d
+        .unordered()
+        .into_iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
     // Expected mass of {1,3} in the data: 2 orderings × 1.0 against 23 × 0.05 → 0.63.
     println!("mass on the dominant pair: {:.3}", mass(&d, &[1, 3]));
     assert_eq!(best.0, vec![1, 3], "{:?}", d.unordered());
-    assert!(mass(&d, &[1, 3]) > 0.45, "mass on the dominant pair: {}", mass(&d, &[1, 3]));
+    assert!(
+        mass(&d, &[1, 3]) > 0.45,
+        "mass on the dominant pair: {}",
+        mass(&d, &[1, 3])
+    );
 }
 
 #[test]
@@ -82,7 +117,9 @@ fn inverse_probability_weights_track_win_rates_under_self_play() {
     let win = |t: &[usize]| (strengths[t[0]] * strengths[t[1]]).sqrt();
     let mut rng = SelectorRng::seed_from_u64(5);
     let mut sel = small(4, 6);
-    let noise = NoiseModel { towards_uniform: vec![0.5; 4] };
+    let noise = NoiseModel {
+        towards_uniform: vec![0.5; 4],
+    };
     for _round in 0..30 {
         let d = sel.exact_distribution(2, Some(&noise), None).unwrap();
         for s in sel.sample(100, 2, None, Some(&noise), &mut rng).unwrap() {
@@ -97,7 +134,10 @@ fn inverse_probability_weights_track_win_rates_under_self_play() {
     }
     let d = sel.exact_distribution(2, None, None).unwrap();
     let total: f64 = (0..16).map(|i| win(&d.team(i))).sum();
-    let tv: f64 = (0..16).map(|i| (d.probs[i] - win(&d.team(i)) / total).abs()).sum::<f64>() / 2.0;
+    let tv: f64 = (0..16)
+        .map(|i| (d.probs[i] - win(&d.team(i)) / total).abs())
+        .sum::<f64>()
+        / 2.0;
     // Tolerance: total-variation distance 0.15 between the learned distribution and the
     // normalised win rates (sampling noise of ~3000 games plus the ordering symmetry).
     println!("total variation to the win rates: {tv:.4}");

@@ -9,20 +9,39 @@
 //! by `1/(1−p)`, or dropped, as the full computation would do.
 
 use burn::module::Module;
+use burn::nn::activation::ActivationConfig;
 use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
-use burn::nn::activation::ActivationConfig;
 use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig};
 use burn::prelude::*;
 use burn::tensor::Distribution;
 
 /// The encoder output the decoder attends to.
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // built once per batch; boxing would buy nothing
 pub enum Memory {
     /// One token shared by the whole batch: `[1, 1, d]`.
     Single(Tensor<3>),
     /// Per-sample tokens `[batch, s, d]` with a padding mask `[batch, s]` (true = padding).
     Tokens(Tensor<3>, Tensor<2, Bool>),
+}
+
+impl Memory {
+    /// The same memory as explicit per-sample tokens (no padding): the full attention path.
+    pub fn per_sample(self, batch: usize) -> Memory {
+        match self {
+            Memory::Single(m) => {
+                let [_, s, d] = m.dims();
+                let device = m.device();
+                let no_padding = burn::tensor::TensorData::new(vec![false; batch * s], [batch, s]);
+                Memory::Tokens(
+                    m.expand([batch, s, d]),
+                    Tensor::<2, Bool>::from_data(no_padding, &device),
+                )
+            }
+            tokens => tokens,
+        }
+    }
 }
 
 /// Configuration of a [`DecoderLayer`].
@@ -82,7 +101,10 @@ impl DecoderLayer {
     /// `x`: `[batch, t, d]` → `[batch, t, d]`. `training` enables attention dropout in the
     /// single-token shortcut (the other dropouts follow the module's own mode).
     pub fn forward(&self, x: Tensor<3>, memory: &Memory, training: bool) -> Tensor<3> {
-        let res = self.self_attn.forward(MhaInput::self_attn(x.clone())).context;
+        let res = self
+            .self_attn
+            .forward(MhaInput::self_attn(x.clone()))
+            .context;
         let x = self.norm_1.forward(x + self.dropout.forward(res));
         let res = match memory {
             Memory::Single(m) => self.single_token_cross_attention(&x, m, training),
@@ -97,22 +119,36 @@ impl DecoderLayer {
     }
 
     /// Cross-attention over one memory token (see the module docs).
-    fn single_token_cross_attention(&self, x: &Tensor<3>, memory: &Tensor<3>, training: bool) -> Tensor<3> {
+    fn single_token_cross_attention(
+        &self,
+        x: &Tensor<3>,
+        memory: &Tensor<3>,
+        training: bool,
+    ) -> Tensor<3> {
         let [batch, t, d] = x.dims();
         let device = x.device();
-        let value = self.cross_attn.value.forward(memory.clone()).reshape([1, d]); // [1, d]
+        let value = self
+            .cross_attn
+            .value
+            .forward(memory.clone())
+            .reshape([1, d]); // [1, d]
         let output = &self.cross_attn.output;
         if !training || self.attn_dropout == 0.0 {
-            return output.forward(value.reshape([1, 1, d])).expand([batch, t, d]);
+            return output
+                .forward(value.reshape([1, 1, d]))
+                .expand([batch, t, d]);
         }
         // Per-head contributions: U[h] = W_o restricted to head h's inputs, applied to v_h.
         let h = self.n_heads;
         let d_k = d / h;
-        let block: Vec<f32> = (0..h * d).map(|i| if (i % d) / d_k == i / d { 1.0 } else { 0.0 }).collect();
+        let block: Vec<f32> = (0..h * d)
+            .map(|i| if (i % d) / d_k == i / d { 1.0 } else { 0.0 })
+            .collect();
         let block = Tensor::<1>::from_floats(block.as_slice(), &device).reshape([h, d]);
         let per_head = (block * value.expand([h, d])).matmul(output.weight.val()); // [h, d]
         let keep = 1.0 - self.attn_dropout;
-        let mask = Tensor::<2>::random([batch * t, h], Distribution::Bernoulli(keep), &device) / keep;
+        let mask =
+            Tensor::<2>::random([batch * t, h], Distribution::Bernoulli(keep), &device) / keep;
         let mut out = mask.matmul(per_head); // [batch·t, d]
         if let Some(bias) = &output.bias {
             out = out + bias.val().reshape([1, d]);
@@ -128,13 +164,16 @@ mod tests {
     #[test]
     fn single_token_shortcut_equals_full_cross_attention() {
         let device = Device::flex();
-        let layer = DecoderLayerConfig::new(16, 4, 32).with_dropout(0.0).init(&device);
+        let layer = DecoderLayerConfig::new(16, 4, 32)
+            .with_dropout(0.0)
+            .init(&device);
         let x = Tensor::<3>::random([5, 3, 16], Distribution::Normal(0.0, 1.0), &device);
         let m = Tensor::<3>::random([1, 1, 16], Distribution::Normal(0.0, 1.0), &device);
         let fast = layer.forward(x.clone(), &Memory::Single(m.clone()), false);
         let pad = Tensor::<2, Bool>::from_data([[false]; 5], &device);
         let full = layer.forward(x, &Memory::Tokens(m.expand([5, 1, 16]), pad), false);
-        fast.into_data().assert_approx_eq::<f32>(&full.into_data(), burn::tensor::Tolerance::absolute(1e-5));
+        fast.into_data()
+            .assert_approx_eq::<f32>(&full.into_data(), burn::tensor::Tolerance::absolute(1e-5));
     }
 
     #[test]
@@ -142,11 +181,17 @@ mod tests {
         // With dropout, each (sample, head) keeps the value scaled by 1/(1-p) or drops it;
         // averaged over many samples the result is the dropout-free value.
         let device = Device::flex();
-        let layer = DecoderLayerConfig::new(8, 2, 16).with_dropout(0.5).init(&device);
+        let layer = DecoderLayerConfig::new(8, 2, 16)
+            .with_dropout(0.5)
+            .init(&device);
         let x = Tensor::<3>::zeros([4000, 1, 8], &device);
         let m = Tensor::<3>::random([1, 1, 8], Distribution::Normal(0.0, 1.0), &device);
         let noisy = layer.single_token_cross_attention(&x, &m, true).mean_dim(0);
-        let clean = layer.single_token_cross_attention(&x, &m, false).mean_dim(0);
-        noisy.into_data().assert_approx_eq::<f32>(&clean.into_data(), burn::tensor::Tolerance::absolute(0.1));
+        let clean = layer
+            .single_token_cross_attention(&x, &m, false)
+            .mean_dim(0);
+        noisy
+            .into_data()
+            .assert_approx_eq::<f32>(&clean.into_data(), burn::tensor::Tolerance::absolute(0.1));
     }
 }

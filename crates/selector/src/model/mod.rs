@@ -13,8 +13,10 @@ pub use appender::{sinusoid, PositionalAppender, PositionalAppenderConfig};
 pub use decoder::{DecoderLayer, DecoderLayerConfig, Memory};
 
 use burn::module::Module;
-use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
 use burn::nn::activation::ActivationConfig;
+use burn::nn::transformer::{
+    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
+};
 use burn::nn::{Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -43,7 +45,15 @@ pub struct BerteamConfig {
 impl BerteamConfig {
     /// The experiments' architecture for `num_agents` agents.
     pub fn new(num_agents: usize) -> Self {
-        Self { num_agents, d_model: 128, n_heads: 4, encoder_layers: 3, decoder_layers: 3, d_ff: 512, dropout: 0.1 }
+        Self {
+            num_agents,
+            d_model: 128,
+            n_heads: 4,
+            encoder_layers: 3,
+            decoder_layers: 3,
+            d_ff: 512,
+            dropout: 0.1,
+        }
     }
 
     /// Id of the `[CLS2]` token.
@@ -62,7 +72,10 @@ impl BerteamConfig {
             return Err("num_agents must be at least 1".into());
         }
         if self.d_model == 0 || self.n_heads == 0 || self.d_model % self.n_heads != 0 {
-            return Err(format!("d_model ({}) must be a positive multiple of n_heads ({})", self.d_model, self.n_heads));
+            return Err(format!(
+                "d_model ({}) must be a positive multiple of n_heads ({})",
+                self.d_model, self.n_heads
+            ));
         }
         if self.d_ff == 0 || self.decoder_layers == 0 {
             return Err("d_ff and decoder_layers must be at least 1".into());
@@ -86,9 +99,15 @@ impl BerteamConfig {
                     .init(device)
             }),
             encoder_norm: LayerNormConfig::new(d).init(device),
-            positions: PositionalAppenderConfig::new(d).with_dropout(self.dropout).init(device),
+            positions: PositionalAppenderConfig::new(d)
+                .with_dropout(self.dropout)
+                .init(device),
             decoder: (0..self.decoder_layers)
-                .map(|_| DecoderLayerConfig::new(d, self.n_heads, self.d_ff).with_dropout(self.dropout).init(device))
+                .map(|_| {
+                    DecoderLayerConfig::new(d, self.n_heads, self.d_ff)
+                        .with_dropout(self.dropout)
+                        .init(device)
+                })
                 .collect(),
             decoder_norm: LayerNormConfig::new(d).init(device),
             output: LinearConfig::new(d, self.num_agents).init(device),
