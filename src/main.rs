@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_berteam;
+mod fixed;
 mod play;
 mod teams;
 mod tournament;
@@ -34,6 +35,9 @@ struct GameArgs {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The fixed-policy experiment (paper Table 1): BERTeam learns which teams of the seven
+    /// fixed agents are strong, compared with a tournament's true ranking.
+    Fixed(fixed::FixedArgs),
     /// Play one game between two teams of fixed agents and print the result.
     Play {
         /// Blue team: agent indices (0-2 attacker easy/medium/hard, 3-5 defender, 6 random).
@@ -89,6 +93,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Fixed(args) => fixed::run(&args),
         Command::Play {
             blue,
             red,

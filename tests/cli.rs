@@ -147,3 +147,95 @@ fn render_writes_an_svg() {
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("blue wins after 258 steps"));
 }
+
+#[test]
+fn fixed_writes_every_output_and_resumes() {
+    let out = tmp("fixed");
+    let dir = out.to_str().unwrap();
+    let common = [
+        "fixed",
+        "--out",
+        dir,
+        "--truth-samples",
+        "1",
+        "--d-model",
+        "16",
+        "--heads",
+        "2",
+        "--encoder-layers",
+        "1",
+        "--decoder-layers",
+        "1",
+        "--batch-size",
+        "64",
+        "--minibatch",
+        "32",
+        "--threads",
+        "2",
+    ];
+    let first = berteam(&[&common[..], &["--games", "100"]].concat());
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    assert!(String::from_utf8_lossy(&first.stdout).contains("Spearman"));
+    for file in [
+        "table1.md",
+        "results.json",
+        "history.json",
+        "total_distribution.png",
+        "empty_team_marginal.png",
+        "checkpoint.bin",
+    ] {
+        let len = std::fs::metadata(out.join(file))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        assert!(len > 0, "{file} written");
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["games"], 100);
+    assert_eq!(v["teams"].as_array().unwrap().len(), 28);
+    for key in [
+        "team",
+        "true_elo",
+        "true_rank",
+        "occurrence",
+        "berteam_rank",
+    ] {
+        assert!(!v["teams"][0][key].is_null(), "teams[].{key}");
+    }
+    for key in ["spearman", "kendall", "seed", "wall_seconds"] {
+        assert!(v[key].is_number(), "{key}");
+    }
+    let more = berteam(&[&common[..], &["--games", "150", "--resume"]].concat());
+    assert!(
+        more.status.success(),
+        "{}",
+        String::from_utf8_lossy(&more.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["games"], 150);
+}
+
+#[test]
+fn fixed_rejects_bad_settings() {
+    let dir = tmp("fixed-bad");
+    let dir = dir.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--games", "0"],
+            "games and games_per_epoch must be at least 1",
+        ),
+        (vec!["--lr=-1"], "learning rate must be positive"),
+        (vec!["--resume"], "--resume: cannot read"),
+    ] {
+        let out = berteam(&[&["fixed", "--out", dir][..], &args[..]].concat());
+        assert!(!out.status.success(), "{args:?} must fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

@@ -315,18 +315,19 @@ impl BerteamSelector {
     }
 
     /// Fills the masked positions of `rows` one at a time, each time at a uniformly random
-    /// masked position, sampling from the (noisy, valid-masked) distribution there.
+    /// masked position, sampling from the (noisy, valid-masked) distribution there. Returns per
+    /// row the (noisy, clean) log-probability of the path and the first position filled.
     fn fill(
         &self,
         rows: &mut [Vec<Option<usize>>],
         noise: Option<&NoiseModel>,
         valid: Option<&[Vec<bool>]>,
         rng: &mut SelectorRng,
-    ) -> Vec<(f64, f64)> {
+    ) -> Vec<(f64, f64, Option<usize>)> {
         let n = self.config.num_agents;
         let k = rows[0].len();
         let model = self.inference_model();
-        let mut logp = vec![(0.0, 0.0); rows.len()];
+        let mut logp = vec![(0.0, 0.0, None); rows.len()];
         while rows.iter().any(|r| r.contains(&None)) {
             let probs = self.position_probs(&model, rows);
             for (r, row) in rows.iter_mut().enumerate() {
@@ -341,6 +342,7 @@ impl BerteamSelector {
                 let a = sample_index(&noisy, rng);
                 logp[r].0 += noisy[a].ln();
                 logp[r].1 += clean[a].ln();
+                logp[r].2.get_or_insert(j);
                 row[j] = Some(a);
             }
         }
@@ -365,6 +367,7 @@ impl BerteamSelector {
         }
         let mut rows = vec![vec![None; k]; count];
         let mut captain_logp = vec![0.0; count];
+        let mut captain_at = vec![None; count];
         if let Some(c) = captain {
             if c >= n {
                 return Err(SelectorError::BadTeam);
@@ -372,22 +375,37 @@ impl BerteamSelector {
             let probs = self.position_probs(&self.inference_model(), &[vec![None; k]]);
             let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
             normalise(&mut at);
-            for (row, lp) in rows.iter_mut().zip(&mut captain_logp) {
+            for ((row, lp), pos) in rows.iter_mut().zip(&mut captain_logp).zip(&mut captain_at) {
                 let j = sample_index(&at, rng);
                 row[j] = Some(c);
                 *lp = at[j].ln();
+                *pos = Some(j);
             }
         }
         let logp = self.fill(&mut rows, noise, None, rng);
         Ok(rows
             .into_iter()
             .zip(logp)
-            .zip(captain_logp)
-            .map(|((row, (noisy, clean)), cap)| SampledTeam {
-                members: row.into_iter().map(|m| m.expect("filled")).collect(),
-                path_log_prob: noisy + cap,
-                path_log_prob_clean: clean + cap,
-            })
+            .zip(captain_logp.into_iter().zip(captain_at))
+            .map(
+                |((row, (noisy, clean, first)), (cap, cap_at))| SampledTeam {
+                    members: row.into_iter().map(|m| m.expect("filled")).collect(),
+                    first: cap_at.or(first).expect("a team has at least one position"),
+                    path_log_prob: noisy + cap,
+                    path_log_prob_clean: clean + cap,
+                },
+            )
+            .collect())
+    }
+
+    /// The distribution of a member placed into an empty team of size `k`, averaged over the
+    /// positions (the paper's "initial" plot): `[agent]`, no noise.
+    pub fn empty_team_marginal(&self, k: usize) -> Result<Vec<f64>, SelectorError> {
+        check_size(self.config.num_agents, k)?;
+        let n = self.config.num_agents;
+        let probs = self.position_probs(&self.inference_model(), &[vec![None; k]]);
+        Ok((0..n)
+            .map(|a| (0..k).map(|j| probs[j * n + a] as f64).sum::<f64>() / k as f64)
             .collect())
     }
 

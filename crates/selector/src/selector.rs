@@ -39,6 +39,9 @@ pub enum SelectorError {
 pub struct SampledTeam {
     /// Members by position.
     pub members: Vec<usize>,
+    /// The position filled first: the required captain's, or the first sampled member's
+    /// (whom the fixed-policy experiment makes captain, spec §5.3).
+    pub first: usize,
     /// Log-probability of the sampled fill path under the noisy distribution (excluding the
     /// choice of fill order, as the original's "formation probability").
     pub path_log_prob: f64,
@@ -113,11 +116,13 @@ impl TeamSelector for UniformSelector {
                 let mut members: Vec<usize> = (0..k)
                     .map(|_| rng.random_range(0..self.num_agents))
                     .collect();
+                let first = rng.random_range(0..k);
                 if let Some(c) = captain {
-                    members[rng.random_range(0..k)] = c;
+                    members[first] = c;
                 }
                 SampledTeam {
                     members,
+                    first,
                     path_log_prob: lp,
                     path_log_prob_clean: lp,
                 }

@@ -1,0 +1,420 @@
+//! The fixed-policy experiment (paper Table 1; the research's `pyquaticus_teams_from_basic_v3.py`,
+//! spec §5 and §8): BERTeam learns which teams of the seven fixed agents win, from games it
+//! schedules itself.
+//!
+//! Each epoch: the exploration noise `t_i = 2^(−age/400)` (all agents age one per epoch);
+//! 25 games, each between two whole teams sampled from the noisy BERTeam, the first member
+//! sampled being the team's captain; the games run in parallel, each on its own generator;
+//! then, in game order, the captain Elo update and one buffer push per team, kept if it won,
+//! weighted by the inverse of the team's exact probability under the noisy sampler
+//! (`min(1 / (p · N^k), 13)`). Every 10 epochs one BERTeam update (1024 samples in minibatches
+//! of 256). The buffer's age decay has a half-life of capacity/8 pushes.
+
+use std::time::Instant;
+
+use berteam_arena::{play_one, FixedRoster, GameRecord, Seed};
+use berteam_selector::{
+    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainConfig,
+};
+use burn::prelude::Device;
+use mctf::{CtfConfig, FixedAgent};
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::elo::CaptainElo;
+
+/// Generator streams derived from the run's seed.
+const SELECTOR_STREAM: u64 = 0;
+const GAME_STREAM: u64 = 1;
+/// Stream of the true-strength tournament.
+pub const TRUTH_STREAM: u64 = 2;
+
+/// Why the experiment stopped.
+#[derive(Debug, Error)]
+pub enum FixedError {
+    /// Invalid settings.
+    #[error("fixed experiment: {0}")]
+    Config(String),
+    /// The team selector failed.
+    #[error(transparent)]
+    Selector(#[from] berteam_selector::SelectorError),
+    /// A game could not be played.
+    #[error(transparent)]
+    Game(#[from] mctf::GameError),
+    /// A checkpoint could not be used.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+/// Every setting of the run, with the research's values as defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedConfig {
+    /// Games in all. Default 15 000 (600 epochs of 25).
+    pub games: usize,
+    /// Games per epoch. Default 25.
+    pub games_per_epoch: usize,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Samples per BERTeam update. Default 1024.
+    pub batch_size: usize,
+    /// Minibatch size. Default 256.
+    pub minibatch: usize,
+    /// Epochs between updates. Default 10.
+    pub train_freq: usize,
+    /// Buffer capacity. Default 5000.
+    pub capacity: usize,
+    /// Age-decay half-life of buffer items, in pushes. Default capacity / 8 = 625.
+    pub buffer_half_life: f64,
+    /// Exploration-noise half-life in epochs. Default 400.
+    pub noise_half_life: f64,
+    /// Upper bound of the inverse-probability weights. Default 13.
+    pub ipw_cap: f64,
+    /// Classic Elo step of the captain. Default 32.
+    pub k_captain: f64,
+    /// Classic Elo step of every member. Default 1.
+    pub k_member: f64,
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    /// The network (N = 7 agents).
+    pub model: BerteamConfig,
+    /// Games per pairing and side in the true-strength tournament. Default 5.
+    pub truth_samples: usize,
+}
+
+impl Default for FixedConfig {
+    fn default() -> Self {
+        Self {
+            games: 15_000,
+            games_per_epoch: 25,
+            seed: 0,
+            batch_size: 1024,
+            minibatch: 256,
+            train_freq: 10,
+            capacity: 5000,
+            buffer_half_life: 625.0,
+            noise_half_life: 400.0,
+            ipw_cap: 13.0,
+            k_captain: 32.0,
+            k_member: 1.0,
+            learning_rate: 1e-3,
+            model: BerteamConfig::new(FixedAgent::ALL.len()),
+            truth_samples: 5,
+        }
+    }
+}
+
+impl FixedConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), FixedError> {
+        let bad = |m: &str| Err(FixedError::Config(m.to_string()));
+        if self.games == 0 || self.games_per_epoch == 0 {
+            return bad("games and games_per_epoch must be at least 1");
+        }
+        if self.batch_size == 0 || self.minibatch == 0 || self.train_freq == 0 || self.capacity == 0
+        {
+            return bad("batch_size, minibatch, train_freq and capacity must be at least 1");
+        }
+        if !(self.buffer_half_life > 0.0
+            && self.noise_half_life > 0.0
+            && self.ipw_cap > 0.0
+            && self.learning_rate > 0.0)
+        {
+            return bad("half-lives, the weight bound and the learning rate must be positive");
+        }
+        if self.model.num_agents != FixedAgent::ALL.len() {
+            return bad("the fixed population has 7 agents");
+        }
+        if self.truth_samples == 0 {
+            return bad("truth_samples must be at least 1");
+        }
+        self.model.validate().map_err(FixedError::Config)
+    }
+
+    /// Number of epochs (the last one may have fewer games).
+    pub fn epochs(&self) -> usize {
+        self.games.div_ceil(self.games_per_epoch)
+    }
+}
+
+/// What the run records as it goes, at every update.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct History {
+    /// Games played at each record.
+    pub games: Vec<usize>,
+    /// Unordered total distribution (teams in sorted order) at each record.
+    pub unordered: Vec<Vec<f64>>,
+    /// Empty-team marginal per agent at each record.
+    pub empty_marginal: Vec<Vec<f64>>,
+    /// Mean training loss of each update.
+    pub loss: Vec<f32>,
+}
+
+/// Seconds spent, by part.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    /// Playing games.
+    pub simulation: f64,
+    /// Sampling teams, exact distributions, updates.
+    pub training: f64,
+}
+
+/// A run in progress: everything needed to continue it exactly.
+pub struct FixedRun {
+    config: FixedConfig,
+    selector: BerteamSelector,
+    rng: SelectorRng,
+    elo: CaptainElo,
+    epoch: usize,
+    games_played: usize,
+    history: History,
+    timings: Timings,
+    sim: CtfConfig,
+}
+
+impl FixedRun {
+    /// A fresh run.
+    pub fn new(config: FixedConfig) -> Result<Self, FixedError> {
+        config.validate()?;
+        let train = TrainConfig {
+            learning_rate: config.learning_rate,
+            ..TrainConfig::default()
+        };
+        let buffer = BufferConfig {
+            capacity: config.capacity,
+            half_life: Some(config.buffer_half_life),
+            ..BufferConfig::default()
+        };
+        let weights_seed = Seed(config.seed).derive(SELECTOR_STREAM).derive(0).0;
+        let selector = BerteamSelector::new(
+            config.model.clone(),
+            train,
+            buffer,
+            &Device::flex(),
+            weights_seed,
+        )?;
+        let rng = SelectorRng::seed_from_u64(Seed(config.seed).derive(SELECTOR_STREAM).0);
+        let elo = CaptainElo::new(config.model.num_agents, config.k_captain, config.k_member);
+        let mut run = Self {
+            config,
+            selector,
+            rng,
+            elo,
+            epoch: 0,
+            games_played: 0,
+            history: History::default(),
+            timings: Timings::default(),
+            sim: CtfConfig::default(),
+        };
+        run.record(None)?;
+        Ok(run)
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &FixedConfig {
+        &self.config
+    }
+
+    /// Epochs completed.
+    pub fn epoch(&self) -> usize {
+        self.epoch
+    }
+
+    /// Games played so far.
+    pub fn games_played(&self) -> usize {
+        self.games_played
+    }
+
+    /// Whether every game has been played.
+    pub fn finished(&self) -> bool {
+        self.games_played >= self.config.games
+    }
+
+    /// The history so far.
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+
+    /// Time spent so far.
+    pub fn timings(&self) -> Timings {
+        self.timings
+    }
+
+    /// Captain Elo per agent (classic, mean 1000).
+    pub fn agent_elo(&self) -> Vec<f64> {
+        self.elo.classic()
+    }
+
+    /// The selector.
+    pub fn selector(&self) -> &BerteamSelector {
+        &self.selector
+    }
+
+    fn record(&mut self, loss: Option<f32>) -> Result<(), FixedError> {
+        let dist = self.selector.exact_distribution(2, None, None)?;
+        self.history.games.push(self.games_played);
+        self.history
+            .unordered
+            .push(dist.unordered().into_iter().map(|(_, p)| p).collect());
+        self.history
+            .empty_marginal
+            .push(self.selector.empty_team_marginal(2)?);
+        if let Some(l) = loss {
+            self.history.loss.push(l);
+        }
+        Ok(())
+    }
+
+    /// Plays one epoch (and the update that follows it, when due). Returns whether the
+    /// selector was updated.
+    pub fn step_epoch(&mut self) -> Result<bool, FixedError> {
+        let n = self.config.model.num_agents;
+        let games = self
+            .config
+            .games_per_epoch
+            .min(self.config.games - self.games_played);
+        if games == 0 {
+            return Ok(false);
+        }
+        let start = Instant::now();
+        let ages = vec![self.epoch as f64; n];
+        let noise = NoiseModel::from_ages(&ages, self.config.noise_half_life);
+        let sampler = self.selector.exact_distribution(2, Some(&noise), None)?;
+        let teams = self
+            .selector
+            .sample(2 * games, 2, None, Some(&noise), &mut self.rng)?;
+        self.timings.training += start.elapsed().as_secs_f64();
+
+        let start = Instant::now();
+        let roster = FixedRoster(FixedAgent::ALL.to_vec());
+        let first_game = self.games_played as u64;
+        let game_seed = Seed(self.config.seed).derive(GAME_STREAM);
+        let results: Vec<GameRecord> = (0..games)
+            .into_par_iter()
+            .map(|g| {
+                play_one(
+                    &roster,
+                    &self.sim,
+                    &teams[2 * g].members,
+                    &teams[2 * g + 1].members,
+                    game_seed,
+                    first_game + g as u64,
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        self.timings.simulation += start.elapsed().as_secs_f64();
+
+        let start = Instant::now();
+        let all_teams = (n as f64).powi(2);
+        for (g, result) in results.iter().enumerate() {
+            let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
+            let s = result.blue_outcome;
+            self.elo.update(
+                &blue.members,
+                blue.members[blue.first],
+                &red.members,
+                red.members[red.first],
+                s,
+            );
+            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+                let weight =
+                    (1.0 / (sampler.prob(&team.members) * all_teams)).min(self.config.ipw_cap);
+                self.selector.record(team.members.clone(), outcome, weight);
+            }
+        }
+        self.games_played += games;
+        self.epoch += 1;
+        let due = self.epoch % self.config.train_freq == 0 || self.finished();
+        if due {
+            let loss = self.selector.update(
+                self.config.batch_size,
+                self.config.minibatch,
+                &mut self.rng,
+            )?;
+            self.record(loss)?;
+        }
+        self.timings.training += start.elapsed().as_secs_f64();
+        Ok(due)
+    }
+}
+
+/// Magic number of a run checkpoint.
+const MAGIC: &[u8; 8] = b"BTFIXED\x01";
+
+#[derive(Serialize, Deserialize)]
+struct RunHeader {
+    config: FixedConfig,
+    elo: CaptainElo,
+    epoch: usize,
+    games_played: usize,
+    history: History,
+    timings: Timings,
+}
+
+impl FixedRun {
+    /// The whole run state as bytes (selector, generator, Elo, history).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, FixedError> {
+        let header = RunHeader {
+            config: self.config.clone(),
+            elo: self.elo.clone(),
+            epoch: self.epoch,
+            games_played: self.games_played,
+            history: self.history.clone(),
+            timings: self.timings,
+        };
+        let header =
+            serde_json::to_vec(&header).map_err(|e| FixedError::Checkpoint(e.to_string()))?;
+        let selector = self.selector.to_bytes(Some(&self.rng))?;
+        let mut out = MAGIC.to_vec();
+        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&selector);
+        Ok(out)
+    }
+
+    /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
+    /// except for `games`, which may grow to extend the run.
+    pub fn from_bytes(bytes: &[u8], config: &FixedConfig) -> Result<Self, FixedError> {
+        let bad = |m: String| FixedError::Checkpoint(m);
+        if bytes.len() < 16 || &bytes[..8] != MAGIC {
+            return Err(bad("not a fixed-experiment checkpoint".into()));
+        }
+        let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+        let header_bytes = bytes
+            .get(16..16usize.saturating_add(len))
+            .ok_or_else(|| bad("truncated header".into()))?;
+        let header: RunHeader =
+            serde_json::from_slice(header_bytes).map_err(|e| bad(format!("bad header: {e}")))?;
+        let saved = FixedConfig {
+            games: config.games,
+            ..header.config.clone()
+        };
+        if saved != *config {
+            return Err(bad(
+                "the checkpoint was made with other settings (only --games may change on --resume)"
+                    .into(),
+            ));
+        }
+        if config.games < header.games_played {
+            return Err(bad(format!(
+                "the checkpoint has already played {} games",
+                header.games_played
+            )));
+        }
+        let (selector, rng) =
+            BerteamSelector::from_bytes(&bytes[16 + len..], &Device::flex(), Some(&config.model))?;
+        Ok(Self {
+            config: config.clone(),
+            selector,
+            rng: rng.ok_or_else(|| bad("the checkpoint has no generator state".into()))?,
+            elo: header.elo,
+            epoch: header.epoch,
+            games_played: header.games_played,
+            history: header.history,
+            timings: header.timings,
+            sim: CtfConfig::default(),
+        })
+    }
+}

@@ -1,0 +1,18 @@
+//! # berteam-experiments
+//!
+//! The paper's experiments, each a library entry point the `berteam` binary drives:
+//!
+//! * [`fixed`] — the fixed-policy experiment (Table 1): BERTeam trained from games among the
+//!   seven fixed agents, compared with the teams' true strength ([`report`]), with plots
+//!   ([`plots`]) and exact resume from checkpoints.
+
+#![warn(missing_docs)]
+
+pub mod elo;
+pub mod fixed;
+pub mod plots;
+pub mod report;
+pub mod stats;
+
+pub use fixed::{FixedConfig, FixedError, FixedRun, History};
+pub use report::{compare, markdown, true_strength, FixedResults, TeamRow, TrueStrength};

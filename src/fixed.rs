@@ -1,0 +1,191 @@
+//! `berteam fixed`: the fixed-policy experiment (paper Table 1), end to end.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use berteam_arena::io::write_atomic;
+use berteam_experiments::{compare, markdown, plots, true_strength, FixedConfig, FixedRun};
+use berteam_selector::BerteamConfig;
+use mctf::FixedAgent;
+
+use crate::tournament::{progress, set_threads};
+
+/// The experiment's options; defaults are the paper's (the research's v3 script).
+#[derive(Debug, Clone, clap::Args)]
+pub struct FixedArgs {
+    /// Training games in all (600 epochs of 25).
+    #[arg(long, default_value_t = 15_000)]
+    games: usize,
+    /// Seed of the run.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (table, results.json, plots, checkpoint).
+    #[arg(long, default_value = "out/fixed")]
+    out: PathBuf,
+    /// Continue from the checkpoint in --out (same settings; --games may grow).
+    #[arg(long)]
+    resume: bool,
+    /// Worker threads for games (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Games per epoch.
+    #[arg(long, default_value_t = 25)]
+    games_per_epoch: usize,
+    /// Samples per BERTeam update.
+    #[arg(long, default_value_t = 1024)]
+    batch_size: usize,
+    /// Minibatch size of an update.
+    #[arg(long, default_value_t = 256)]
+    minibatch: usize,
+    /// Epochs between BERTeam updates.
+    #[arg(long, default_value_t = 10)]
+    train_freq: usize,
+    /// Replay-buffer capacity.
+    #[arg(long, default_value_t = 5000)]
+    capacity: usize,
+    /// Age-decay half-life of buffer items, in pushes [default: capacity / 8].
+    #[arg(long)]
+    buffer_half_life: Option<f64>,
+    /// Exploration-noise half-life, in epochs.
+    #[arg(long, default_value_t = 400.0)]
+    noise_half_life: f64,
+    /// Upper bound of the inverse-probability weights.
+    #[arg(long, default_value_t = 13.0)]
+    ipw_cap: f64,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Embedding size.
+    #[arg(long, default_value_t = 128)]
+    d_model: usize,
+    /// Attention heads.
+    #[arg(long, default_value_t = 4)]
+    heads: usize,
+    /// Encoder layers.
+    #[arg(long, default_value_t = 3)]
+    encoder_layers: usize,
+    /// Decoder layers.
+    #[arg(long, default_value_t = 3)]
+    decoder_layers: usize,
+    /// Feed-forward size [default: 4 · d_model].
+    #[arg(long)]
+    d_ff: Option<usize>,
+    /// Dropout.
+    #[arg(long, default_value_t = 0.1)]
+    dropout: f64,
+    /// Games per pairing and side in the true-strength tournament.
+    #[arg(long, default_value_t = 5)]
+    truth_samples: usize,
+}
+
+impl FixedArgs {
+    fn config(&self) -> FixedConfig {
+        FixedConfig {
+            games: self.games,
+            games_per_epoch: self.games_per_epoch,
+            seed: self.seed,
+            batch_size: self.batch_size,
+            minibatch: self.minibatch,
+            train_freq: self.train_freq,
+            capacity: self.capacity,
+            buffer_half_life: self.buffer_half_life.unwrap_or(self.capacity as f64 / 8.0),
+            noise_half_life: self.noise_half_life,
+            ipw_cap: self.ipw_cap,
+            k_captain: 32.0,
+            k_member: 1.0,
+            learning_rate: self.lr,
+            model: BerteamConfig {
+                num_agents: FixedAgent::ALL.len(),
+                d_model: self.d_model,
+                n_heads: self.heads,
+                encoder_layers: self.encoder_layers,
+                decoder_layers: self.decoder_layers,
+                d_ff: self.d_ff.unwrap_or(4 * self.d_model),
+                dropout: self.dropout,
+            },
+            truth_samples: self.truth_samples,
+        }
+    }
+}
+
+fn checkpoint_path(out: &Path) -> PathBuf {
+    out.join("checkpoint.bin")
+}
+
+/// Runs (or resumes) the experiment and writes every output.
+pub fn run(args: &FixedArgs) -> Result<()> {
+    set_threads(args.threads)?;
+    let config = args.config();
+    config.validate()?;
+    let started = Instant::now();
+    let ckpt = checkpoint_path(&args.out);
+    let mut run = if args.resume {
+        let bytes = std::fs::read(&ckpt)
+            .with_context(|| format!("--resume: cannot read {}", ckpt.display()))?;
+        let run = FixedRun::from_bytes(&bytes, &config)?;
+        eprintln!(
+            "resuming from {} ({} games played)",
+            ckpt.display(),
+            run.games_played()
+        );
+        run
+    } else {
+        FixedRun::new(config.clone())?
+    };
+    let bar = progress(config.epochs() as u64, "epochs");
+    bar.set_position(run.epoch() as u64);
+    while !run.finished() {
+        if run.step_epoch()? {
+            write_atomic(&ckpt, &run.to_bytes()?)?;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    write_atomic(&ckpt, &run.to_bytes()?)?;
+
+    let truth_games = 28 * 28 * config.truth_samples;
+    let bar = progress(truth_games as u64, "true strength");
+    let t0 = Instant::now();
+    let truth = true_strength(config.truth_samples, config.seed, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let tournament_seconds = t0.elapsed().as_secs_f64();
+    let results = compare(
+        &run,
+        &truth,
+        tournament_seconds,
+        started.elapsed().as_secs_f64(),
+    )?;
+    if results.teams.len() != 28 {
+        bail!("expected 28 teams, got {}", results.teams.len());
+    }
+
+    let table = markdown(&results);
+    write_atomic(&args.out.join("table1.md"), table.as_bytes())?;
+    write_atomic(
+        &args.out.join("results.json"),
+        serde_json::to_string_pretty(&results)?.as_bytes(),
+    )?;
+    write_atomic(
+        &args.out.join("history.json"),
+        serde_json::to_string(run.history())?.as_bytes(),
+    )?;
+    plots::total_distribution(
+        &args.out.join("total_distribution.png"),
+        run.history(),
+        &truth.teams,
+        10,
+    )?;
+    plots::empty_team_marginal(&args.out.join("empty_team_marginal.png"), run.history())?;
+
+    println!("{table}");
+    println!(
+        "wall {:.1} s (simulation {:.1} s, BERTeam {:.1} s, true-strength tournament {:.1} s); outputs in {}",
+        results.wall_seconds,
+        results.simulation_seconds,
+        results.training_seconds,
+        results.tournament_seconds,
+        args.out.display()
+    );
+    Ok(())
+}
