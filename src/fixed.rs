@@ -5,7 +5,9 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use berteam_arena::io::write_atomic;
-use berteam_experiments::{compare, markdown, plots, true_strength, FixedConfig, FixedRun};
+use berteam_experiments::{
+    compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
+};
 use berteam_selector::BerteamConfig;
 use mctf::FixedAgent;
 
@@ -53,6 +55,10 @@ pub struct FixedArgs {
     /// Upper bound of the inverse-probability weights.
     #[arg(long, default_value_t = 13.0)]
     ipw_cap: f64,
+    /// Which team probability the inverse-probability weights invert: `ordered` (the
+    /// original's) or `unordered` (no ordering factor in the learned occurrence).
+    #[arg(long, value_enum, default_value_t = IpwArg::Ordered)]
+    ipw_team: IpwArg,
     /// Adam learning rate.
     #[arg(long, default_value_t = 1e-3)]
     lr: f64,
@@ -79,6 +85,13 @@ pub struct FixedArgs {
     truth_samples: usize,
 }
 
+/// `--ipw-team` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum IpwArg {
+    Ordered,
+    Unordered,
+}
+
 impl FixedArgs {
     fn config(&self) -> FixedConfig {
         FixedConfig {
@@ -92,6 +105,10 @@ impl FixedArgs {
             buffer_half_life: self.buffer_half_life.unwrap_or(self.capacity as f64 / 8.0),
             noise_half_life: self.noise_half_life,
             ipw_cap: self.ipw_cap,
+            ipw_team: match self.ipw_team {
+                IpwArg::Ordered => IpwTeam::Ordered,
+                IpwArg::Unordered => IpwTeam::Unordered,
+            },
             k_captain: 32.0,
             k_member: 1.0,
             learning_rate: self.lr,

@@ -7,7 +7,8 @@
 //! sampled being the team's captain; the games run in parallel, each on its own generator;
 //! then, in game order, the captain Elo update and one buffer push per team, kept if it won,
 //! weighted by the inverse of the team's exact probability under the noisy sampler
-//! (`min(1 / (p · N^k), 13)`). Every 10 epochs one BERTeam update (1024 samples in minibatches
+//! (`min(1 / (p · N^k), 13)`; `p` is the ordered team's probability as in the original, or the
+//! unordered team's with [`IpwTeam::Unordered`]). Every 10 epochs one BERTeam update (1024 samples in minibatches
 //! of 256). The buffer's age decay has a half-life of capacity/8 pushes.
 
 use std::time::Instant;
@@ -48,6 +49,21 @@ pub enum FixedError {
     Checkpoint(String),
 }
 
+/// Which probability of a sampled team its inverse-probability weight uses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IpwTeam {
+    /// The ordered team's probability, as the original (`p_form` of the sequence, spec §4.2).
+    /// The learned unordered occurrence then tracks `(orderings of the team) × win rate`, which
+    /// halves repeated-member teams such as {2, 2} relative to the rest; the original corrects
+    /// for it afterwards (`order_compensate_dist`, the report's compensated columns).
+    #[default]
+    Ordered,
+    /// The unordered team's probability (sum over its distinct orderings). The learned
+    /// unordered occurrence then tracks the win rate itself, without the ordering factor.
+    Unordered,
+}
+
 /// Every setting of the run, with the research's values as defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +88,9 @@ pub struct FixedConfig {
     pub noise_half_life: f64,
     /// Upper bound of the inverse-probability weights. Default 13.
     pub ipw_cap: f64,
+    /// Which team probability the weights invert. Default: ordered, as the original.
+    #[serde(default)]
+    pub ipw_team: IpwTeam,
     /// Classic Elo step of the captain. Default 32.
     pub k_captain: f64,
     /// Classic Elo step of every member. Default 1.
@@ -97,6 +116,7 @@ impl Default for FixedConfig {
             buffer_half_life: 625.0,
             noise_half_life: 400.0,
             ipw_cap: 13.0,
+            ipw_team: IpwTeam::Ordered,
             k_captain: 32.0,
             k_member: 1.0,
             learning_rate: 1e-3,
@@ -319,8 +339,11 @@ impl FixedRun {
                 s,
             );
             for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                let weight =
-                    (1.0 / (sampler.prob(&team.members) * all_teams)).min(self.config.ipw_cap);
+                let p = match self.config.ipw_team {
+                    IpwTeam::Ordered => sampler.prob(&team.members),
+                    IpwTeam::Unordered => sampler.unordered_prob(&team.members),
+                };
+                let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
                 self.selector.record(team.members.clone(), outcome, weight);
             }
         }

@@ -14,5 +14,5 @@ pub mod plots;
 pub mod report;
 pub mod stats;
 
-pub use fixed::{FixedConfig, FixedError, FixedRun, History};
+pub use fixed::{FixedConfig, FixedError, FixedRun, History, IpwTeam};
 pub use report::{compare, markdown, true_strength, FixedResults, TeamRow, TrueStrength};

@@ -45,6 +45,20 @@ impl TeamDistribution {
         self.probs[self.index(team)]
     }
 
+    /// Probability of an unordered team: the sum over its distinct orderings.
+    pub fn unordered_prob(&self, team: &[usize]) -> f64 {
+        let mut key = team.to_vec();
+        key.sort_unstable();
+        (0..self.probs.len())
+            .filter(|&i| {
+                let mut t = self.team(i);
+                t.sort_unstable();
+                t == key
+            })
+            .map(|i| self.probs[i])
+            .sum()
+    }
+
     /// The distribution over **unordered** teams (multisets, members sorted), summing the
     /// orderings, sorted by team.
     pub fn unordered(&self) -> Vec<(Vec<usize>, f64)> {
@@ -121,6 +135,12 @@ mod tests {
         assert_eq!(u.len(), 6);
         assert!((u.iter().find(|(t, _)| t == &vec![1, 2]).unwrap().1 - 2.0 / 9.0).abs() < 1e-12);
         assert!((d.total() - 1.0).abs() < 1e-12);
+        assert!((d.unordered_prob(&[2, 1]) - 2.0 / 9.0).abs() < 1e-12);
+        assert!((d.unordered_prob(&[1, 1]) - 1.0 / 9.0).abs() < 1e-12);
+        let k3 = TeamDistribution::uniform(3, 3);
+        // {0, 0, 1} has 3 orderings, {0, 1, 2} has 6.
+        assert!((k3.unordered_prob(&[1, 0, 0]) - 3.0 / 27.0).abs() < 1e-12);
+        assert!((k3.unordered_prob(&[2, 0, 1]) - 6.0 / 27.0).abs() < 1e-12);
     }
 
     #[test]

@@ -1,0 +1,302 @@
+//! A PPO agent: the learner (networks, optimiser, rollout buffer, generator) and the actors it
+//! hands to games.
+//!
+//! Games run in parallel on snapshots of the weights ([`PpoAgent::actor`]); each actor records
+//! its own transitions with its own reward. After the games, the caller gives the records back
+//! in a fixed order ([`PpoAgent::absorb`]); the agent appends them to its rollout buffer and runs
+//! an update each time the buffer fills, as the research does (spec §5.6). Results therefore do
+//! not depend on how many games ran at once.
+//!
+//! Episode ends: a terminated game is not bootstrapped; a game truncated at the time limit adds
+//! `γ·V(final observation)` to the last reward (SB3's time-limit handling). When the buffer fills
+//! in the middle of a game, the update bootstraps from the value of the game's next observation,
+//! recorded when it was seen (the original bootstraps from a stale observation, spec §9.16).
+//! The transitions after an update were collected with the weights from before it, as in the
+//! research (every game of an epoch uses the weights from its start).
+
+use std::sync::Arc;
+
+use mctf::{Action, Decision, Feedback, GameRng, Policy};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::actor_critic::ActorCritic;
+use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
+use crate::rollout::RolloutBuffer;
+
+/// Why an agent could not be built or loaded.
+#[derive(Debug, Error)]
+pub enum PpoError {
+    /// Invalid settings.
+    #[error("PPO config: {0}")]
+    Config(String),
+    /// A saved agent could not be read.
+    #[error("PPO agent file: {0}")]
+    Load(String),
+}
+
+/// One game's transitions of one player, in order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    /// Observations `[steps][obs_len]`.
+    pub obs: Vec<f32>,
+    /// Actions.
+    pub actions: Vec<u32>,
+    /// Log-probabilities of the actions.
+    pub log_probs: Vec<f32>,
+    /// Value estimates of the observations.
+    pub values: Vec<f32>,
+    /// Rewards (the last one includes `γ·V(final)` after a truncation).
+    pub rewards: Vec<f32>,
+    /// The episode is over (terminated or truncated).
+    pub ended: bool,
+    /// The episode was truncated at the time limit.
+    pub truncated: bool,
+    /// The `γ·V(final)` term added to the last reward after a truncation.
+    pub bootstrap: f32,
+}
+
+impl EpisodeRecord {
+    /// Steps recorded.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    /// The undiscounted return (the bootstrap term of a truncation excluded).
+    pub fn reward_sum(&self) -> f64 {
+        self.rewards.iter().map(|&r| r as f64).sum::<f64>() - self.bootstrap as f64
+    }
+}
+
+/// A player in a game, acting from a snapshot of an agent's weights.
+#[derive(Debug, Clone)]
+pub struct PpoActor {
+    net: Arc<ActorCritic>,
+    gamma: f32,
+    deterministic: bool,
+    record: Option<EpisodeRecord>,
+    scratch: Vec<f32>,
+}
+
+impl PpoActor {
+    /// An actor on given weights: stochastic and recording, or deterministic (argmax) and not.
+    pub fn new(net: Arc<ActorCritic>, gamma: f32, deterministic: bool) -> Self {
+        Self {
+            net,
+            gamma,
+            deterministic,
+            record: (!deterministic).then(EpisodeRecord::default),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The transitions recorded so far (none in deterministic mode).
+    pub fn record(&self) -> Option<&EpisodeRecord> {
+        self.record.as_ref()
+    }
+
+    /// Takes the recorded transitions.
+    pub fn into_record(self) -> Option<EpisodeRecord> {
+        self.record
+    }
+}
+
+impl Policy for PpoActor {
+    fn act(&mut self, decision: &Decision<'_>, rng: &mut GameRng) -> Action {
+        let out = self
+            .net
+            .act_one(decision.obs, self.deterministic, rng, &mut self.scratch);
+        if let Some(rec) = self.record.as_mut() {
+            let value = self.net.value_one(decision.obs, &mut self.scratch);
+            rec.obs.extend_from_slice(decision.obs);
+            rec.actions.push(out.action as u32);
+            rec.log_probs.push(out.log_prob);
+            rec.values.push(value);
+        }
+        // `PpoAgent::actor` checks the network has one output per action.
+        Action::new(out.action as u8).unwrap_or(Action::STOP)
+    }
+
+    fn observe(&mut self, feedback: &Feedback<'_>) {
+        let Some(rec) = self.record.as_mut() else {
+            return;
+        };
+        let mut reward = feedback.reward as f32;
+        if feedback.truncated && !feedback.terminated {
+            let v = self.net.value_one(feedback.next_obs, &mut self.scratch);
+            reward += self.gamma * v;
+            rec.bootstrap = self.gamma * v;
+            rec.truncated = true;
+        }
+        rec.rewards.push(reward);
+        rec.ended |= feedback.terminated || feedback.truncated;
+    }
+}
+
+/// Magic string and format version of a saved agent.
+const FORMAT: &str = "berteam-ppo-agent/1";
+
+/// A learning agent: weights, optimiser moments, rollout buffer and its own generator
+/// (minibatch order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PpoAgent {
+    format: String,
+    config: PpoConfig,
+    net: Arc<ActorCritic>,
+    optim: Optimizer,
+    buffer: RolloutBuffer,
+    rng: ChaCha8Rng,
+    updates: u64,
+    transitions: u64,
+}
+
+impl PpoAgent {
+    /// A fresh agent, initialised from `seed`.
+    pub fn new(config: PpoConfig, seed: u64) -> Result<Self, PpoError> {
+        config.validate().map_err(PpoError::Config)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let net = ActorCritic::new(&config.net, &mut rng);
+        Ok(Self {
+            format: FORMAT.into(),
+            optim: Optimizer::new(&net),
+            buffer: RolloutBuffer::new(config.n_steps, config.net.obs_len),
+            net: Arc::new(net),
+            config,
+            rng,
+            updates: 0,
+            transitions: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PpoConfig {
+        &self.config
+    }
+
+    /// The current networks.
+    pub fn net(&self) -> &ActorCritic {
+        &self.net
+    }
+
+    /// The rollout buffer (transitions not yet learned from).
+    pub fn buffer(&self) -> &RolloutBuffer {
+        &self.buffer
+    }
+
+    /// Updates run so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Transitions absorbed so far.
+    pub fn transitions(&self) -> u64 {
+        self.transitions
+    }
+
+    /// An actor for a Marine CTF game on the current weights: stochastic and recording, or
+    /// deterministic for evaluation.
+    pub fn actor(&self, deterministic: bool) -> Result<PpoActor, PpoError> {
+        if self.config.net.n_actions != mctf::NUM_ACTIONS {
+            return Err(PpoError::Config(format!(
+                "a Marine CTF player needs {} actions, the network has {}",
+                mctf::NUM_ACTIONS,
+                self.config.net.n_actions
+            )));
+        }
+        Ok(PpoActor::new(
+            Arc::clone(&self.net),
+            self.config.gamma,
+            deterministic,
+        ))
+    }
+
+    /// Appends one episode's transitions, running an update each time the buffer fills.
+    /// Returns the statistics of the updates it ran.
+    pub fn absorb(&mut self, ep: &EpisodeRecord) -> Result<Vec<UpdateStats>, PpoError> {
+        let d = self.config.net.obs_len;
+        let n = ep.len();
+        let consistent = ep.obs.len() == n * d
+            && [ep.log_probs.len(), ep.values.len(), ep.rewards.len()] == [n; 3];
+        if !consistent {
+            return Err(PpoError::Config(format!(
+                "an episode record of {n} actions with {} observation values for length {d}",
+                ep.obs.len()
+            )));
+        }
+        let mut stats = Vec::new();
+        for t in 0..n {
+            let b = &mut self.buffer;
+            b.obs.extend_from_slice(&ep.obs[t * d..(t + 1) * d]);
+            b.actions.push(ep.actions[t]);
+            b.rewards.push(ep.rewards[t]);
+            b.values.push(ep.values[t]);
+            b.log_probs.push(ep.log_probs[t]);
+            b.episode_starts.push(t == 0);
+            self.transitions += 1;
+            if b.is_full() {
+                // What follows the buffer: the next step of this game, or the episode's end.
+                let last = t + 1 == n;
+                let next_value = if last { 0.0 } else { ep.values[t + 1] };
+                stats.push(self.learn(next_value, last && ep.ended));
+            }
+        }
+        Ok(stats)
+    }
+
+    fn learn(&mut self, last_value: f32, last_done: bool) -> UpdateStats {
+        let mut net = (*self.net).clone();
+        let stats = update(
+            &self.config,
+            &mut net,
+            &mut self.optim,
+            &self.buffer,
+            last_value,
+            last_done,
+            &mut self.rng,
+        );
+        self.net = Arc::new(net);
+        self.buffer.clear();
+        self.updates += 1;
+        stats
+    }
+
+    /// The whole agent as bytes (JSON: weights, moments, buffer, generator).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        serde_json::to_vec(self).expect("an agent serialises")
+    }
+
+    /// Restores an agent saved by [`PpoAgent::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, PpoError> {
+        let agent: Self =
+            serde_json::from_slice(bytes).map_err(|e| PpoError::Load(e.to_string()))?;
+        if agent.format != FORMAT {
+            return Err(PpoError::Load(format!(
+                "format {:?}, expected {FORMAT:?}",
+                agent.format
+            )));
+        }
+        agent.config.validate().map_err(PpoError::Load)?;
+        let fresh = ActorCritic::new(&agent.config.net, &mut ChaCha8Rng::seed_from_u64(0));
+        let shapes_match = agent.net.policy.sizes == fresh.policy.sizes
+            && agent.net.value.sizes == fresh.value.sizes
+            && agent.net.policy.params.len() == fresh.policy.params.len()
+            && agent.net.value.params.len() == fresh.value.params.len()
+            && agent.optim.policy.m.len() == fresh.policy.params.len()
+            && agent.optim.policy.v.len() == fresh.policy.params.len()
+            && agent.optim.value.m.len() == fresh.value.params.len()
+            && agent.optim.value.v.len() == fresh.value.params.len();
+        if !shapes_match {
+            return Err(PpoError::Load(
+                "the networks or moments do not match the saved config".into(),
+            ));
+        }
+        Ok(agent)
+    }
+}

@@ -1,0 +1,32 @@
+//! PPO agents for Marine Capture-the-Flag, equivalent to stable-baselines3's `PPO` with its
+//! defaults as the BERTeam research uses them (spec `algorithms.md` §5.6), fast enough for a
+//! population of 50.
+//!
+//! * [`mlp`]: the networks' forward and backward passes, hand-written in `f32` on
+//!   `matrixmultiply`'s SGEMM (batched) and a vectorised matrix–vector loop (one sample);
+//! * [`init`]: SB3's orthogonal initialisation; [`adam`]: PyTorch's Adam;
+//! * [`rollout`]: the rollout buffer and GAE; [`ppo`]: the update;
+//! * [`agent`]: the learner and the [`mctf::Policy`] actors it hands to games;
+//! * [`reference`]: the same network and loss in `burn`, to test the kernels against and to
+//!   measure them by.
+//!
+//! Differences from SB3, all deliberate: random draws come from per-agent and per-game ChaCha8
+//! generators, not NumPy/PyTorch; the buffer boundary bootstraps from the real next
+//! observation; the hidden-layer `tanh` is a vectorised one (absolute error < 3e-7).
+
+pub mod actor_critic;
+pub mod adam;
+pub mod agent;
+pub mod init;
+pub mod mlp;
+pub mod ppo;
+pub mod reference;
+pub mod rollout;
+mod simd;
+pub mod tanh;
+
+pub use actor_critic::{ActOutput, ActorCritic, NetConfig};
+pub use adam::{AdamConfig, AdamState};
+pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
+pub use ppo::{update, PpoConfig, UpdateStats};
+pub use rollout::RolloutBuffer;

@@ -1,0 +1,301 @@
+//! A multi-layer perceptron with `tanh` hidden layers and a linear output, its forward pass
+//! (batched and single-sample) and its backward pass, in plain `f32`.
+//!
+//! Parameters live in one flat vector, layer by layer: the weight `[n_in][n_out]` (row-major,
+//! the transpose of PyTorch's `[out][in]`, the layout of burn's `Linear`), then the bias
+//! `[n_out]`. Gradients and optimiser moments use the same layout, so Adam and gradient-norm
+//! clipping work on flat slices.
+
+use serde::{Deserialize, Serialize};
+
+use crate::simd::dispatch;
+use crate::tanh::tanh_in_place;
+
+/// Offsets of one layer's parameters in the flat vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LayerShape {
+    /// Inputs.
+    pub n_in: usize,
+    /// Outputs.
+    pub n_out: usize,
+    /// Offset of the weight `[n_in][n_out]`.
+    pub w: usize,
+    /// Offset of the bias `[n_out]`.
+    pub b: usize,
+}
+
+/// An MLP `sizes[0] → sizes[1] → … → sizes[L]`, `tanh` after every layer but the last.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Mlp {
+    /// Layer widths, input first.
+    pub sizes: Vec<usize>,
+    /// All parameters, layer by layer (weight then bias).
+    pub params: Vec<f32>,
+}
+
+/// The activations a batched forward pass keeps for the backward pass.
+#[derive(Debug, Clone, Default)]
+pub struct ForwardCache {
+    /// Batch size.
+    pub batch: usize,
+    /// `acts[0]` is the input `[batch][sizes[0]]`; `acts[l]` the output of layer `l − 1`
+    /// (after `tanh` for hidden layers).
+    pub acts: Vec<Vec<f32>>,
+}
+
+impl ForwardCache {
+    /// The network's output `[batch][sizes[L]]`.
+    pub fn output(&self) -> &[f32] {
+        self.acts.last().map_or(&[], |v| v)
+    }
+}
+
+impl Mlp {
+    /// An MLP with every parameter 0.
+    pub fn zeros(sizes: &[usize]) -> Self {
+        let n = sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+        Self {
+            sizes: sizes.to_vec(),
+            params: vec![0.0; n],
+        }
+    }
+
+    /// Number of layers.
+    pub fn layers(&self) -> usize {
+        self.sizes.len() - 1
+    }
+
+    /// Shape and offsets of layer `l`.
+    pub fn layer(&self, l: usize) -> LayerShape {
+        let mut off = 0;
+        for w in self.sizes.windows(2).take(l) {
+            off += w[0] * w[1] + w[1];
+        }
+        let (n_in, n_out) = (self.sizes[l], self.sizes[l + 1]);
+        LayerShape {
+            n_in,
+            n_out,
+            w: off,
+            b: off + n_in * n_out,
+        }
+    }
+
+    /// Output width.
+    pub fn n_out(&self) -> usize {
+        *self.sizes.last().expect("at least one layer")
+    }
+
+    /// Forward pass of one input; `out` receives the output.
+    pub fn forward_one(&self, x: &[f32], out: &mut Vec<f32>) {
+        let mut cur = x.to_vec();
+        for l in 0..self.layers() {
+            let s = self.layer(l);
+            let mut y = self.params[s.b..s.b + s.n_out].to_vec();
+            let w = &self.params[s.w..s.b];
+            dispatch!(axpy_rows(&mut y, &cur, w));
+            if l + 1 < self.layers() {
+                tanh_in_place(&mut y);
+            }
+            cur = y;
+        }
+        *out = cur;
+    }
+
+    /// Batched forward pass of `x = [batch][sizes[0]]`, keeping what the backward pass needs.
+    pub fn forward(&self, x: &[f32], batch: usize, cache: &mut ForwardCache) {
+        assert_eq!(x.len(), batch * self.sizes[0], "input shape");
+        cache.batch = batch;
+        cache.acts.resize(self.sizes.len(), Vec::new());
+        cache.acts[0].clear();
+        cache.acts[0].extend_from_slice(x);
+        for l in 0..self.layers() {
+            let s = self.layer(l);
+            let (before, after) = cache.acts.split_at_mut(l + 1);
+            let (input, y) = (&before[l], &mut after[0]);
+            y.clear();
+            for _ in 0..batch {
+                y.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
+            }
+            // y[batch][out] += input[batch][in] · W[in][out]
+            // SAFETY: every pointer and stride describes a matrix inside its slice.
+            unsafe {
+                matrixmultiply::sgemm(
+                    batch,
+                    s.n_in,
+                    s.n_out,
+                    1.0,
+                    input.as_ptr(),
+                    s.n_in as isize,
+                    1,
+                    self.params[s.w..].as_ptr(),
+                    s.n_out as isize,
+                    1,
+                    1.0,
+                    y.as_mut_ptr(),
+                    s.n_out as isize,
+                    1,
+                );
+            }
+            if l + 1 < self.layers() {
+                tanh_in_place(y);
+            }
+        }
+    }
+
+    /// Backward pass: given `d_out = ∂loss/∂output` `[batch][sizes[L]]` for the batch of
+    /// `cache`, writes `∂loss/∂params` into `grad` (same layout as `params`, overwritten).
+    /// `d_out` is used as scratch.
+    pub fn backward(&self, cache: &ForwardCache, d_out: &mut Vec<f32>, grad: &mut [f32]) {
+        let batch = cache.batch;
+        assert_eq!(grad.len(), self.params.len(), "gradient shape");
+        let mut d = std::mem::take(d_out);
+        let mut d_prev = Vec::new();
+        for l in (0..self.layers()).rev() {
+            let s = self.layer(l);
+            let input = &cache.acts[l];
+            // ∂W[in][out] = inputᵀ · d
+            // SAFETY: as in `forward`.
+            unsafe {
+                matrixmultiply::sgemm(
+                    s.n_in,
+                    batch,
+                    s.n_out,
+                    1.0,
+                    input.as_ptr(),
+                    1,
+                    s.n_in as isize,
+                    d.as_ptr(),
+                    s.n_out as isize,
+                    1,
+                    0.0,
+                    grad[s.w..].as_mut_ptr(),
+                    s.n_out as isize,
+                    1,
+                );
+            }
+            let db = &mut grad[s.b..s.b + s.n_out];
+            db.fill(0.0);
+            for row in d.chunks_exact(s.n_out) {
+                dispatch!(add_assign(db, row));
+            }
+            if l == 0 {
+                break;
+            }
+            // ∂input[batch][in] = d · Wᵀ, then through tanh: · (1 − h²).
+            d_prev.clear();
+            d_prev.resize(batch * s.n_in, 0.0);
+            // SAFETY: as in `forward`.
+            unsafe {
+                matrixmultiply::sgemm(
+                    batch,
+                    s.n_out,
+                    s.n_in,
+                    1.0,
+                    d.as_ptr(),
+                    s.n_out as isize,
+                    1,
+                    self.params[s.w..].as_ptr(),
+                    1,
+                    s.n_out as isize,
+                    0.0,
+                    d_prev.as_mut_ptr(),
+                    s.n_in as isize,
+                    1,
+                );
+            }
+            dispatch!(tanh_grad(&mut d_prev, input));
+            std::mem::swap(&mut d, &mut d_prev);
+        }
+        *d_out = d;
+    }
+}
+
+/// `y[o] += Σ_i x[i] · w[i][o]`, accumulated over `i` in order (vectorised across `o`).
+#[inline(always)]
+fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
+    let n_out = y.len();
+    for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
+        for (yo, wo) in y.iter_mut().zip(row) {
+            *yo += xi * wo;
+        }
+    }
+}
+
+#[inline(always)]
+fn add_assign(acc: &mut [f32], row: &[f32]) {
+    for (a, r) in acc.iter_mut().zip(row) {
+        *a += r;
+    }
+}
+
+#[inline(always)]
+fn tanh_grad(d: &mut [f32], h: &[f32]) {
+    for (di, hi) in d.iter_mut().zip(h) {
+        *di *= 1.0 - hi * hi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn net() -> Mlp {
+        let mut m = Mlp::zeros(&[3, 4, 2]);
+        for (i, p) in m.params.iter_mut().enumerate() {
+            *p = ((i * 7919) % 23) as f32 / 23.0 - 0.5;
+        }
+        m
+    }
+
+    #[test]
+    fn batched_and_single_forward_agree() {
+        let m = net();
+        let x = [0.3, -0.2, 0.9, -1.0, 0.5, 0.1];
+        let mut cache = ForwardCache::default();
+        m.forward(&x, 2, &mut cache);
+        for b in 0..2 {
+            let mut y = Vec::new();
+            m.forward_one(&x[3 * b..3 * b + 3], &mut y);
+            for (a, c) in y.iter().zip(&cache.output()[2 * b..2 * b + 2]) {
+                assert!((a - c).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn backward_matches_finite_differences() {
+        let mut m = net();
+        let x = [0.3, -0.2, 0.9, -1.0, 0.5, 0.1];
+        // loss = Σ output · c for fixed c.
+        let c = [0.7f32, -1.3, 0.2, 0.9];
+        let loss = |m: &Mlp| -> f64 {
+            let mut cache = ForwardCache::default();
+            m.forward(&x, 2, &mut cache);
+            cache
+                .output()
+                .iter()
+                .zip(&c)
+                .map(|(o, c)| (o * c) as f64)
+                .sum()
+        };
+        let mut cache = ForwardCache::default();
+        m.forward(&x, 2, &mut cache);
+        let mut d = c.to_vec();
+        let mut grad = vec![0.0; m.params.len()];
+        m.backward(&cache, &mut d, &mut grad);
+        for i in 0..m.params.len() {
+            let p = m.params[i];
+            m.params[i] = p + 1e-2;
+            let up = loss(&m);
+            m.params[i] = p - 1e-2;
+            let down = loss(&m);
+            m.params[i] = p;
+            let numeric = (up - down) / 2e-2;
+            assert!(
+                (numeric - grad[i] as f64).abs() < 2e-3,
+                "param {i}: {numeric} vs {}",
+                grad[i]
+            );
+        }
+    }
+}
