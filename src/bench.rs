@@ -32,6 +32,15 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         reps: usize,
     },
+    /// The PPO learner: update, decision, game of four PPO agents, and burn's update.
+    Ppo {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions of each measurement (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+    },
 }
 
 #[derive(Debug, Serialize)]
@@ -47,6 +56,7 @@ struct SimFigures {
 pub fn run(target: Target) -> Result<()> {
     match target {
         Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
+        Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {

@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_berteam;
+mod bench_ppo;
 mod fixed;
 mod play;
 mod teams;

@@ -82,9 +82,10 @@ impl ActorCritic {
     }
 
     /// The value of one observation.
-    pub fn value_one(&self, obs: &[f32], scratch: &mut Vec<f32>) -> f32 {
-        self.value.forward_one(obs, scratch);
-        scratch[0]
+    pub fn value_one(&self, obs: &[f32], scratch: &mut Scratch) -> f32 {
+        self.value
+            .forward_one(obs, &mut scratch.out, &mut scratch.tmp);
+        scratch.out[0]
     }
 
     /// Chooses an action for one observation: sampled from the softmax of the logits, or the
@@ -94,13 +95,16 @@ impl ActorCritic {
         obs: &[f32],
         deterministic: bool,
         rng: &mut impl Rng,
-        scratch: &mut Vec<f32>,
+        scratch: &mut Scratch,
     ) -> ActOutput {
-        self.policy.forward_one(obs, scratch);
-        let logits = &scratch[..];
+        self.policy
+            .forward_one(obs, &mut scratch.out, &mut scratch.tmp);
+        let logits = &scratch.out[..];
         let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let sum: f32 = logits.iter().map(|l| (l - max).exp()).sum();
-        let log_z = max + sum.ln();
+        let exps = &mut scratch.tmp;
+        exps.clear();
+        exps.extend(logits.iter().map(|l| (l - max).exp()));
+        let sum: f32 = exps.iter().sum();
         let action = if deterministic {
             // First maximum, as `argmax`.
             logits
@@ -108,21 +112,26 @@ impl ActorCritic {
                 .enumerate()
                 .fold(0, |best, (i, &l)| if l > logits[best] { i } else { best })
         } else {
+            // Inverse CDF of one uniform draw.
             let u = rng.random::<f32>() * sum;
             let mut acc = 0.0;
-            let mut chosen = logits.len() - 1;
-            for (i, l) in logits.iter().enumerate() {
-                acc += (l - max).exp();
-                if u < acc {
-                    chosen = i;
-                    break;
-                }
-            }
-            chosen
+            exps.iter()
+                .position(|e| {
+                    acc += e;
+                    u < acc
+                })
+                .unwrap_or(exps.len() - 1)
         };
         ActOutput {
             action,
-            log_prob: logits[action] - log_z,
+            log_prob: logits[action] - (max + sum.ln()),
         }
     }
+}
+
+/// Reusable memory for single-sample passes.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    out: Vec<f32>,
+    tmp: Vec<f32>,
 }

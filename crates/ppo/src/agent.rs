@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::actor_critic::ActorCritic;
+use crate::actor_critic::{ActorCritic, Scratch};
 use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
 use crate::rollout::RolloutBuffer;
 
@@ -58,7 +58,22 @@ pub struct EpisodeRecord {
     pub bootstrap: f32,
 }
 
+/// Steps a record reserves memory for up front (a full-length research game is 420).
+const RESERVED_STEPS: usize = 421;
+
 impl EpisodeRecord {
+    /// An empty record with room for `steps` steps of `obs_len` observations.
+    pub fn with_capacity(steps: usize, obs_len: usize) -> Self {
+        Self {
+            obs: Vec::with_capacity(steps * obs_len),
+            actions: Vec::with_capacity(steps),
+            log_probs: Vec::with_capacity(steps),
+            values: Vec::with_capacity(steps),
+            rewards: Vec::with_capacity(steps),
+            ..Self::default()
+        }
+    }
+
     /// Steps recorded.
     pub fn len(&self) -> usize {
         self.actions.len()
@@ -82,18 +97,19 @@ pub struct PpoActor {
     gamma: f32,
     deterministic: bool,
     record: Option<EpisodeRecord>,
-    scratch: Vec<f32>,
+    scratch: Scratch,
 }
 
 impl PpoActor {
     /// An actor on given weights: stochastic and recording, or deterministic (argmax) and not.
     pub fn new(net: Arc<ActorCritic>, gamma: f32, deterministic: bool) -> Self {
+        let obs_len = net.policy.sizes[0];
         Self {
             net,
             gamma,
             deterministic,
-            record: (!deterministic).then(EpisodeRecord::default),
-            scratch: Vec::new(),
+            record: (!deterministic).then(|| EpisodeRecord::with_capacity(RESERVED_STEPS, obs_len)),
+            scratch: Scratch::default(),
         }
     }
 

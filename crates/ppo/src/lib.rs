@@ -17,6 +17,7 @@
 pub mod actor_critic;
 pub mod adam;
 pub mod agent;
+pub mod game;
 pub mod init;
 pub mod mlp;
 pub mod ppo;
@@ -25,8 +26,9 @@ pub mod rollout;
 mod simd;
 pub mod tanh;
 
-pub use actor_critic::{ActOutput, ActorCritic, NetConfig};
+pub use actor_critic::{ActOutput, ActorCritic, NetConfig, Scratch};
 pub use adam::{AdamConfig, AdamState};
 pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
+pub use game::{play_with_records, Seat};
 pub use ppo::{update, PpoConfig, UpdateStats};
 pub use rollout::RolloutBuffer;

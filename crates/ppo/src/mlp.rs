@@ -85,20 +85,25 @@ impl Mlp {
         *self.sizes.last().expect("at least one layer")
     }
 
-    /// Forward pass of one input; `out` receives the output.
-    pub fn forward_one(&self, x: &[f32], out: &mut Vec<f32>) {
-        let mut cur = x.to_vec();
-        for l in 0..self.layers() {
+    /// Forward pass of one input; `out` receives the output (`scratch` is reused memory).
+    pub fn forward_one(&self, x: &[f32], out: &mut Vec<f32>, scratch: &mut Vec<f32>) {
+        let layers = self.layers();
+        let (mut cur, mut next) = (scratch, out);
+        cur.clear();
+        cur.extend_from_slice(x);
+        for l in 0..layers {
             let s = self.layer(l);
-            let mut y = self.params[s.b..s.b + s.n_out].to_vec();
+            next.clear();
+            next.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
             let w = &self.params[s.w..s.b];
-            dispatch!(axpy_rows(&mut y, &cur, w));
-            if l + 1 < self.layers() {
-                tanh_in_place(&mut y);
-            }
-            cur = y;
+            let hidden = l + 1 < layers;
+            dispatch!(dense_one(next, cur, w, hidden));
+            std::mem::swap(&mut cur, &mut next);
         }
-        *out = cur;
+        // `cur` holds the output; make sure it ends in `out`.
+        if layers % 2 == 0 {
+            std::mem::swap(cur, next);
+        }
     }
 
     /// Batched forward pass of `x = [batch][sizes[0]]`, keeping what the backward pass needs.
@@ -210,15 +215,51 @@ impl Mlp {
     }
 }
 
+/// `y ← y + x·W`, then `tanh` if `hidden`.
+#[inline(always)]
+fn dense_one(y: &mut [f32], x: &[f32], w: &[f32], hidden: bool) {
+    axpy_rows(y, x, w);
+    if hidden {
+        for v in y.iter_mut() {
+            *v = crate::tanh::tanh(*v);
+        }
+    }
+}
+
 /// `y[o] += Σ_i x[i] · w[i][o]`, accumulated over `i` in order (vectorised across `o`).
+///
+/// Outputs go in blocks of 32, then 16, then one by one, each block's sums held in registers
+/// over the whole input.
 #[inline(always)]
 fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
     let n_out = y.len();
-    for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
-        for (yo, wo) in y.iter_mut().zip(row) {
-            *yo += xi * wo;
+    let mut o = 0;
+    while o + 32 <= n_out {
+        axpy_block::<32>(&mut y[o..o + 32], x, w, o, n_out);
+        o += 32;
+    }
+    while o + 16 <= n_out {
+        axpy_block::<16>(&mut y[o..o + 16], x, w, o, n_out);
+        o += 16;
+    }
+    for (k, yo) in y.iter_mut().enumerate().skip(o) {
+        for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
+            *yo += xi * row[k];
         }
     }
+}
+
+#[inline(always)]
+fn axpy_block<const B: usize>(y: &mut [f32], x: &[f32], w: &[f32], o: usize, n_out: usize) {
+    let mut acc = [0.0f32; B];
+    acc.copy_from_slice(y);
+    for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
+        let r: &[f32; B] = row[o..o + B].try_into().expect("block inside the row");
+        for k in 0..B {
+            acc[k] += xi * r[k];
+        }
+    }
+    y.copy_from_slice(&acc);
 }
 
 #[inline(always)]
@@ -254,8 +295,8 @@ mod tests {
         let mut cache = ForwardCache::default();
         m.forward(&x, 2, &mut cache);
         for b in 0..2 {
-            let mut y = Vec::new();
-            m.forward_one(&x[3 * b..3 * b + 3], &mut y);
+            let (mut y, mut scratch) = (Vec::new(), Vec::new());
+            m.forward_one(&x[3 * b..3 * b + 3], &mut y, &mut scratch);
             for (a, c) in y.iter().zip(&cache.output()[2 * b..2 * b + 2]) {
                 assert!((a - c).abs() < 1e-6);
             }

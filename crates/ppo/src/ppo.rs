@@ -354,3 +354,61 @@ pub fn update(
         approx_kl: stats.approx_kl / n,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn advantages_are_normalised_per_minibatch() {
+        let mut buf = RolloutBuffer::new(4, 1);
+        for i in 0..4 {
+            buf.obs.push(i as f32);
+            buf.actions.push(0);
+            buf.log_probs.push(0.0);
+        }
+        let adv = [1.0f32, 2.0, 3.0, 4.0];
+        let mut mb = Minibatch::default();
+        mb.gather(&buf, &[0, 1, 2, 3], &adv, &adv, true);
+        // mean 2.5, unbiased std √(5/3).
+        let std = (5.0f32 / 3.0).sqrt();
+        for (a, raw) in mb.advantages.iter().zip(adv) {
+            assert!((a - (raw - 2.5) / (std + 1e-8)).abs() < 1e-6);
+        }
+        mb.gather(&buf, &[2], &adv, &adv, true);
+        assert_eq!(mb.advantages, vec![3.0], "a single sample is left alone");
+    }
+
+    #[test]
+    fn clipped_surrogate_by_hand() {
+        // One linear layer with zero weights: logits = bias = (ln 3, 0), so π = (3/4, 1/4).
+        let mut net = Mlp::zeros(&[1, 2]);
+        net.params[2] = 3.0f32.ln();
+        let config = PpoConfig::new(1, 2);
+        let mb = Minibatch {
+            obs: vec![0.0, 0.0],
+            actions: vec![0, 1],
+            // Old probabilities 1/2 and 1/2: ratios 1.5 (clipped to 1.2) and 0.5 (to 0.8).
+            old_log_probs: vec![0.5f32.ln(), 0.5f32.ln()],
+            advantages: vec![-2.0, -2.0],
+            returns: vec![0.0, 0.0],
+        };
+        let mut pi = PolicyPass::default();
+        pi.run(&net, &mb, &config);
+        // min(−2·1.5, −2·1.2) = −3 (unclipped term); min(−2·0.5, −2·0.8) = −1.6 (clipped);
+        // loss = −(−3 − 1.6)/2 = 2.3.
+        assert!((pi.loss - 2.3).abs() < 1e-6, "{}", pi.loss);
+        assert_eq!(pi.clip_fraction, 1.0);
+        // Only sample 0 has a gradient: ∂loss/∂log π(0) = −(−2)·1.5/2 = 1.5, and
+        // ∂log π(0)/∂bias = (1 − 3/4, −1/4).
+        let grad_bias = &pi.grad[2..4];
+        assert!((grad_bias[0] - 0.375).abs() < 1e-6 && (grad_bias[1] + 0.375).abs() < 1e-6);
+        assert_eq!(
+            pi.grad[0..2],
+            [0.0, 0.0],
+            "zero input, zero weight gradient"
+        );
+        let h = -(0.75f32 * 0.75f32.ln() + 0.25 * 0.25f32.ln());
+        assert!((pi.entropy - h).abs() < 1e-6);
+    }
+}

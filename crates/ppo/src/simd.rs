@@ -1,8 +1,8 @@
-//! Runtime selection of an AVX2 build of the hand-written kernels.
+//! Runtime selection of AVX-512 or AVX2 builds of the hand-written kernels.
 //!
 //! The crate is compiled for the baseline x86-64 target (SSE2), so the kernels are written as
-//! plain loops that the compiler vectorises, and each is also compiled with AVX2 enabled and
-//! chosen at run time when the CPU has it. The loops never use fused multiply-add and keep the
+//! plain loops that the compiler vectorises, and each is also compiled with AVX-512 and with
+//! AVX2 enabled, chosen at run time by what the CPU has. The loops never use fused multiply-add and keep the
 //! same operation order in every lane, so both builds give bit-identical results.
 
 /// Calls `$f($args)` through an AVX2-enabled copy when the CPU supports it.
@@ -10,11 +10,18 @@ macro_rules! dispatch {
     ($f:ident($($arg:expr),*)) => {{
         #[cfg(target_arch = "x86_64")]
         {
+            #[target_feature(enable = "avx512f")]
+            unsafe fn avx512(f: impl FnOnce()) {
+                f()
+            }
             #[target_feature(enable = "avx2")]
             unsafe fn avx2(f: impl FnOnce()) {
                 f()
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                unsafe { avx512(|| $f($($arg),*)) }
+            } else if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2, checked just above.
                 unsafe { avx2(|| $f($($arg),*)) }
             } else {

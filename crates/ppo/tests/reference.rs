@@ -16,7 +16,7 @@ fn random_buffer(
 ) -> RolloutBuffer {
     let d = config.net.obs_len;
     let mut b = RolloutBuffer::new(n, d);
-    let mut scratch = Vec::new();
+    let mut scratch = berteam_ppo::Scratch::default();
     for t in 0..n {
         let obs: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0..1.0)).collect();
         let out = net.act_one(&obs, false, rng, &mut scratch);

@@ -1,0 +1,171 @@
+//! The agent in Marine CTF games: records, episode ends, buffer boundaries, save/load.
+
+use berteam_ppo::{play_with_records, EpisodeRecord, PpoAgent, PpoConfig, Seat};
+use mctf::{CtfConfig, Feedback, FixedAgent, GameRng, Policy, Team};
+use rand::SeedableRng;
+
+fn small_config() -> PpoConfig {
+    let mut c = PpoConfig::mctf();
+    c.n_steps = 300;
+    c
+}
+
+fn game(agent: &PpoAgent, seed: u64) -> (mctf::GameResult, Vec<Option<EpisodeRecord>>) {
+    let seats = vec![
+        Seat::Ppo(agent.actor(false).unwrap()),
+        Seat::Ppo(agent.actor(false).unwrap()),
+        Seat::fixed(FixedAgent::ALL[0]),
+        Seat::fixed(FixedAgent::ALL[3]),
+    ];
+    play_with_records(
+        &CtfConfig::default(),
+        seats,
+        &mut GameRng::seed_from_u64(seed),
+    )
+    .unwrap()
+}
+
+#[test]
+fn games_record_every_step_and_are_reproducible() {
+    let agent = PpoAgent::new(small_config(), 1).unwrap();
+    let (result, records) = game(&agent, 4);
+    assert_eq!(records.len(), 4);
+    assert!(
+        records[2].is_none() && records[3].is_none(),
+        "fixed seats record nothing"
+    );
+    for rec in records.iter().take(2) {
+        let rec = rec.as_ref().unwrap();
+        assert_eq!(rec.len(), result.steps);
+        assert_eq!(rec.obs.len(), 45 * result.steps);
+        assert_eq!(rec.rewards.len(), result.steps);
+        assert!(rec.ended);
+        assert_eq!(
+            rec.truncated,
+            result.blue_outcome == 0.5 && result.steps == 420
+        );
+        assert!(rec
+            .obs
+            .iter()
+            .all(|x| x.is_finite() && x.abs() <= 1.0 + 1e-6));
+    }
+    let (again, records_again) = game(&agent, 4);
+    assert_eq!(
+        (result.steps, result.blue_outcome),
+        (again.steps, again.blue_outcome)
+    );
+    assert_eq!(records, records_again);
+    let (_, other) = game(&agent, 5);
+    assert_ne!(records, other, "another seed, another game");
+}
+
+#[test]
+fn truncation_adds_the_discounted_final_value() {
+    let agent = PpoAgent::new(small_config(), 2).unwrap();
+    let mut actor = agent.actor(false).unwrap();
+    let obs = vec![0.1f32; 45];
+    let normalizer = mctf::CtfEnv::new(CtfConfig::default()).unwrap();
+    let decision = mctf::Decision {
+        obs: &obs,
+        normalizer: normalizer.normalizer(),
+        player: mctf::PlayerId(0),
+        team: Team::Blue,
+    };
+    let mut rng = GameRng::seed_from_u64(0);
+    actor.act(&decision, &mut rng);
+    let next = vec![-0.2f32; 45];
+    actor.observe(&Feedback {
+        next_obs: &next,
+        reward: 0.5,
+        terminated: false,
+        truncated: true,
+    });
+    let rec = actor.record().unwrap();
+    let v = agent
+        .net()
+        .value_one(&next, &mut berteam_ppo::Scratch::default());
+    assert!((rec.rewards[0] - (0.5 + 0.99 * v)).abs() < 1e-6);
+    assert!(rec.ended && rec.truncated);
+    assert!((rec.reward_sum() - 0.5).abs() < 1e-6);
+
+    // A terminated step is not bootstrapped.
+    let mut actor = agent.actor(false).unwrap();
+    actor.act(&decision, &mut rng);
+    actor.observe(&Feedback {
+        next_obs: &next,
+        reward: 1.0,
+        terminated: true,
+        truncated: false,
+    });
+    assert_eq!(actor.record().unwrap().rewards, vec![1.0]);
+}
+
+#[test]
+fn buffer_fills_across_games_and_continues_after_an_update() {
+    let mut agent = PpoAgent::new(small_config(), 3).unwrap();
+    let mut absorbed = 0;
+    let mut updates = 0;
+    let mut seed = 0;
+    while updates == 0 {
+        let (_, records) = game(&agent, seed);
+        seed += 1;
+        for rec in records.into_iter().flatten() {
+            absorbed += rec.len();
+            updates += agent.absorb(&rec).unwrap().len();
+        }
+    }
+    assert_eq!(agent.updates(), updates as u64);
+    assert_eq!(agent.buffer().len(), absorbed - 300 * updates);
+    // The update cut a game: the buffer resumes mid-episode (no episode start at 0) unless the
+    // game ended exactly at the boundary.
+    if agent.buffer().len() > 0 {
+        assert!(agent.buffer().episode_starts.iter().filter(|&&s| s).count() <= 1);
+    }
+}
+
+#[test]
+fn save_and_load_round_trip_exactly() {
+    let mut agent = PpoAgent::new(small_config(), 4).unwrap();
+    for seed in 0..2 {
+        let (_, records) = game(&agent, seed);
+        for rec in records.into_iter().flatten() {
+            agent.absorb(&rec).unwrap();
+        }
+    }
+    assert!(agent.updates() >= 1 && !agent.buffer().is_empty());
+    let mut loaded = PpoAgent::from_bytes(&agent.to_bytes()).unwrap();
+    assert_eq!(loaded, agent);
+    // Same next game, same next update.
+    let (_, a) = game(&agent, 10);
+    let (_, b) = game(&loaded, 10);
+    assert_eq!(a, b);
+    for (ra, rb) in a.iter().flatten().zip(b.iter().flatten()) {
+        assert_eq!(agent.absorb(ra).unwrap(), loaded.absorb(rb).unwrap());
+    }
+    assert_eq!(loaded, agent);
+}
+
+#[test]
+fn bad_files_and_settings_are_refused() {
+    assert!(PpoAgent::from_bytes(b"not json").is_err());
+    let agent = PpoAgent::new(small_config(), 5).unwrap();
+    let text = String::from_utf8(agent.to_bytes()).unwrap();
+    let other_format = text.replacen("berteam-ppo-agent/1", "berteam-ppo-agent/0", 1);
+    let err = PpoAgent::from_bytes(other_format.as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("format"), "{err}");
+    let truncated = &text.as_bytes()[..text.len() / 2];
+    assert!(PpoAgent::from_bytes(truncated).is_err());
+    let mut bad = small_config();
+    bad.minibatch = 0;
+    assert!(PpoAgent::new(bad, 0).is_err());
+    let mut bad = small_config();
+    bad.gamma = 1.5;
+    assert!(PpoAgent::new(bad, 0).is_err());
+    let toy = PpoAgent::new(PpoConfig::new(6, 2), 0).unwrap();
+    assert!(
+        toy.actor(false).is_err(),
+        "a 2-action network cannot play Marine CTF"
+    );
+}

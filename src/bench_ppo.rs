@@ -1,0 +1,164 @@
+//! `berteam bench ppo`: the PPO learner's update, decisions and games, with the same update
+//! through burn for comparison.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use berteam_ppo::reference::{self, BurnActorCritic};
+use berteam_ppo::{play_with_records, ppo, PpoAgent, PpoConfig, RolloutBuffer, Seat};
+use burn::prelude::Device;
+use mctf::{CtfConfig, GameRng};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// The figures (medians over the repetitions).
+#[derive(Debug, Serialize)]
+pub struct PpoFigures {
+    ppo_update_ms: f64,
+    ppo_update_ms_burn: f64,
+    decision_us: f64,
+    game_4ppo_ms: f64,
+    game_4ppo_steps: f64,
+    threads: usize,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// A full buffer of real game transitions (four fresh agents' games).
+fn full_buffer(config: &PpoConfig) -> Result<(PpoAgent, RolloutBuffer)> {
+    let agent = PpoAgent::new(config.clone(), 7)?;
+    let mut buf = RolloutBuffer::new(config.n_steps, config.net.obs_len);
+    let mut game = 0;
+    while !buf.is_full() {
+        let seats = (0..4)
+            .map(|_| agent.actor(false).map(Seat::Ppo))
+            .collect::<Result<_, _>>()?;
+        let (_, records) = play_with_records(
+            &CtfConfig::default(),
+            seats,
+            &mut GameRng::seed_from_u64(game),
+        )?;
+        game += 1;
+        for r in records.into_iter().flatten() {
+            for t in 0..r.len() {
+                if buf.is_full() {
+                    break;
+                }
+                buf.obs.extend_from_slice(&r.obs[t * 45..(t + 1) * 45]);
+                buf.actions.push(r.actions[t]);
+                buf.rewards.push(r.rewards[t]);
+                buf.values.push(r.values[t]);
+                buf.log_probs.push(r.log_probs[t]);
+                buf.episode_starts.push(t == 0);
+            }
+        }
+    }
+    Ok((agent, buf))
+}
+
+/// Measures and prints.
+pub fn run(json: bool, reps: usize) -> Result<()> {
+    let reps = reps.max(1);
+    let config = PpoConfig::mctf();
+    let (agent, buf) = full_buffer(&config)?;
+
+    let mut times = Vec::new();
+    for r in 0..=reps {
+        let mut net = agent.net().clone();
+        let mut optim = ppo::Optimizer::new(&net);
+        let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
+        let t = Instant::now();
+        ppo::update(&config, &mut net, &mut optim, &buf, 0.0, true, &mut rng);
+        if r > 0 {
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let ppo_update_ms = median(times);
+
+    let device = Device::flex().autodiff();
+    let mut times = Vec::new();
+    for r in 0..=reps.min(3) {
+        let model = BurnActorCritic::from_net(agent.net(), &device);
+        let mut optim = reference::optimizer(&config);
+        let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
+        let t = Instant::now();
+        let _ = reference::update(
+            &config, model, &mut optim, &buf, 0.0, true, &mut rng, &device,
+        );
+        if r > 0 {
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let ppo_update_ms_burn = median(times);
+
+    // A decision as in a game: action (sampled) and value of one observation.
+    let net = agent.net();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut scratch = berteam_ppo::Scratch::default();
+    let n = buf.len();
+    let rounds = 50;
+    let t = Instant::now();
+    let mut sink = 0.0f32;
+    for _ in 0..rounds {
+        for i in 0..n {
+            let obs = &buf.obs[i * 45..(i + 1) * 45];
+            let out = net.act_one(obs, false, &mut rng, &mut scratch);
+            sink += out.log_prob + net.value_one(obs, &mut scratch);
+        }
+    }
+    let decision_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
+    std::hint::black_box(sink);
+
+    let (mut times, mut steps) = (Vec::new(), Vec::new());
+    for g in 0..(20 * reps) as u64 {
+        let seats = (0..4)
+            .map(|_| agent.actor(false).map(Seat::Ppo))
+            .collect::<Result<_, _>>()?;
+        let t = Instant::now();
+        let (result, _) = play_with_records(
+            &CtfConfig::default(),
+            seats,
+            &mut GameRng::seed_from_u64(1000 + g),
+        )?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        steps.push(result.steps as f64);
+    }
+    let figures = PpoFigures {
+        ppo_update_ms,
+        ppo_update_ms_burn,
+        decision_us,
+        game_4ppo_ms: median(times),
+        game_4ppo_steps: steps.iter().sum::<f64>() / steps.len() as f64,
+        threads: rayon::current_num_threads(),
+    };
+    if json {
+        println!("{}", serde_json::to_string(&figures)?);
+    } else {
+        println!(
+            "PPO, 64x64 tanh policy and value MLPs ({} threads, median of {reps}):",
+            figures.threads
+        );
+        println!(
+            "  update, 2048 samples, 10 epochs, minibatch 64:  {:8.1} ms",
+            figures.ppo_update_ms
+        );
+        println!(
+            "  same update through burn (flex, autodiff):      {:8.1} ms  ({:.1}x)",
+            figures.ppo_update_ms_burn,
+            figures.ppo_update_ms_burn / figures.ppo_update_ms
+        );
+        println!(
+            "  one decision (sampled action + value):          {:8.2} us",
+            figures.decision_us
+        );
+        println!(
+            "  game of 4 PPO agents, recording ({:.0} steps):   {:8.2} ms",
+            figures.game_4ppo_steps, figures.game_4ppo_ms
+        );
+    }
+    Ok(())
+}
