@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use berteam_ppo::reference::{self, BurnActorCritic};
-use berteam_ppo::{play_with_records, ppo, PpoAgent, PpoConfig, RolloutBuffer, Seat};
+use berteam_ppo::{play_with_records, ppo, BufferEnd, PpoAgent, PpoConfig, RolloutBuffer, Seat};
 use burn::prelude::Device;
 use mctf::{CtfConfig, GameRng};
 use rand::SeedableRng;
@@ -27,6 +27,12 @@ fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
+
+/// The buffers end with a finished game.
+const END: BufferEnd = BufferEnd {
+    next_value: 0.0,
+    done: true,
+};
 
 /// A full buffer of real game transitions (four fresh agents' games).
 fn full_buffer(config: &PpoConfig) -> Result<(PpoAgent, RolloutBuffer)> {
@@ -72,7 +78,7 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         let mut optim = ppo::Optimizer::new(&net);
         let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
         let t = Instant::now();
-        ppo::update(&config, &mut net, &mut optim, &buf, 0.0, true, &mut rng);
+        ppo::update(&config, &mut net, &mut optim, &buf, END, &mut rng);
         if r > 0 {
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
@@ -86,9 +92,7 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         let mut optim = reference::optimizer(&config);
         let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
         let t = Instant::now();
-        let _ = reference::update(
-            &config, model, &mut optim, &buf, 0.0, true, &mut rng, &device,
-        );
+        let _ = reference::update(&config, model, &mut optim, &buf, END, &mut rng, &device);
         if r > 0 {
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }

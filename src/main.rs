@@ -7,6 +7,7 @@ mod fixed;
 mod play;
 mod teams;
 mod tournament;
+mod train_ppo;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,6 +40,8 @@ enum Command {
     /// The fixed-policy experiment (paper Table 1): BERTeam learns which teams of the seven
     /// fixed agents are strong, compared with a tournament's true ranking.
     Fixed(fixed::FixedArgs),
+    /// Train one PPO agent against a fixed team and print its learning curve.
+    TrainPpo(train_ppo::TrainPpoArgs),
     /// Play one game between two teams of fixed agents and print the result.
     Play {
         /// Blue team: agent indices (0-2 attacker easy/medium/hard, 3-5 defender, 6 random).
@@ -95,6 +98,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Fixed(args) => fixed::run(&args),
+        Command::TrainPpo(args) => train_ppo::run(&args),
         Command::Play {
             blue,
             red,

@@ -239,3 +239,53 @@ fn fixed_rejects_bad_settings() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn train_ppo_writes_a_curve_and_does_not_depend_on_threads() {
+    let run = |threads: &str| {
+        let out = tmp(&format!("train-ppo-{threads}"));
+        let o = berteam(&[
+            "train-ppo",
+            "--steps",
+            "2500",
+            "--n-steps",
+            "256",
+            "--games-per-round",
+            "4",
+            "--window",
+            "2",
+            "--eval-games",
+            "4",
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("trained (eval)"));
+        for file in ["report.json", "agent.json", "learning_curve.png"] {
+            assert!(out.join(file).exists(), "{file} written");
+        }
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        assert!(v["updates"].as_u64().unwrap() >= 1);
+        assert!(!v["curve"].as_array().unwrap().is_empty());
+        v["wall_seconds"] = serde_json::Value::Null;
+        (v, std::fs::read(out.join("agent.json")).unwrap())
+    };
+    assert_eq!(run("1"), run("2"));
+    for (args, needle) in [
+        (vec!["--opponents", "0"], "a team has 2 members"),
+        (vec!["--teammate", "0,1"], "--teammate"),
+        (vec!["--hidden", "64,x"], "--hidden"),
+        (vec!["--gamma", "2"], "gamma"),
+    ] {
+        let o = berteam(&[&["train-ppo", "--steps", "10"][..], &args[..]].concat());
+        assert!(!o.status.success(), "{args:?} must fail");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -4,7 +4,8 @@
 //!
 //! * [`fixed`] — the fixed-policy experiment (Table 1): BERTeam trained from games among the
 //!   seven fixed agents, compared with the teams' true strength ([`report`]), with plots
-//!   ([`plots`]) and exact resume from checkpoints.
+//!   ([`plots`]) and exact resume from checkpoints;
+//! * [`train_ppo`] — one PPO agent trained against a fixed team, with a learning curve.
 
 #![warn(missing_docs)]
 
@@ -13,6 +14,8 @@ pub mod fixed;
 pub mod plots;
 pub mod report;
 pub mod stats;
+pub mod train_ppo;
 
 pub use fixed::{FixedConfig, FixedError, FixedRun, History, IpwTeam};
 pub use report::{compare, markdown, true_strength, FixedResults, TeamRow, TrueStrength};
+pub use train_ppo::{train_ppo, Outcomes, Teammate, TrainPpoConfig, TrainPpoError, TrainPpoReport};

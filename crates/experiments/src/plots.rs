@@ -7,6 +7,7 @@ use plotters::prelude::*;
 use plotters::style::register_font;
 
 use crate::fixed::History;
+use crate::train_ppo::TrainPpoReport;
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
@@ -159,4 +160,72 @@ pub fn empty_team_marginal(path: &Path, history: &History) -> Result<(), PlotErr
         &series,
         &labels,
     )
+}
+
+/// The learning curve of a `train-ppo` run: win, tie, loss and win-or-tie rates per window of
+/// training games, over env steps, with the untrained and trained evaluations in the caption.
+pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotError> {
+    ensure_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let x_max = report
+        .curve
+        .last()
+        .map_or(1.0, |p| p.env_steps as f64)
+        .max(1.0);
+    let (u, t) = (&report.untrained, &report.trained);
+    let title = format!(
+        "PPO vs fixed team — win-or-tie {:.0}% untrained, {:.0}% trained",
+        100.0 * (u.win + u.tie),
+        100.0 * (t.win + t.tie)
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("env steps of training")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_desc("fraction of games")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| err(&e))?;
+    type Pick = fn(&crate::train_ppo::Outcomes) -> f64;
+    let lines: [(&str, Pick, RGBColor); 4] = [
+        ("win", |o| o.win, PALETTE[2]),
+        ("tie", |o| o.tie, PALETTE[7]),
+        ("loss", |o| o.loss, PALETTE[3]),
+        ("win or tie", |o| o.win + o.tie, PALETTE[0]),
+    ];
+    for (label, pick, colour) in lines {
+        let points: Vec<(f64, f64)> = report
+            .curve
+            .iter()
+            .map(|p| (p.env_steps as f64, pick(&p.outcomes)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points, colour.stroke_width(3)))
+            .map_err(|e| err(&e))?
+            .label(label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
 }

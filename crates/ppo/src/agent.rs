@@ -24,7 +24,7 @@ use thiserror::Error;
 
 use crate::actor_critic::{ActorCritic, Scratch};
 use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
-use crate::rollout::RolloutBuffer;
+use crate::rollout::{BufferEnd, RolloutBuffer};
 
 /// Why an agent could not be built or loaded.
 #[derive(Debug, Error)]
@@ -260,21 +260,23 @@ impl PpoAgent {
                 // What follows the buffer: the next step of this game, or the episode's end.
                 let last = t + 1 == n;
                 let next_value = if last { 0.0 } else { ep.values[t + 1] };
-                stats.push(self.learn(next_value, last && ep.ended));
+                stats.push(self.learn(BufferEnd {
+                    next_value,
+                    done: last && ep.ended,
+                }));
             }
         }
         Ok(stats)
     }
 
-    fn learn(&mut self, last_value: f32, last_done: bool) -> UpdateStats {
+    fn learn(&mut self, end: BufferEnd) -> UpdateStats {
         let mut net = (*self.net).clone();
         let stats = update(
             &self.config,
             &mut net,
             &mut self.optim,
             &self.buffer,
-            last_value,
-            last_done,
+            end,
             &mut self.rng,
         );
         self.net = Arc::new(net);

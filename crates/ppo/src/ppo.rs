@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::actor_critic::{ActorCritic, NetConfig};
 use crate::adam::{AdamConfig, AdamState};
 use crate::mlp::{ForwardCache, Mlp};
-use crate::rollout::RolloutBuffer;
+use crate::rollout::{BufferEnd, RolloutBuffer};
 
 /// Every PPO setting, with stable-baselines3's defaults (which the research uses unchanged).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -301,18 +301,17 @@ pub fn clip_grad_norm(a: &mut [f32], b: &mut [f32], max_norm: f32) -> f32 {
     norm
 }
 
-/// One PPO update of `net` from a full buffer. `last_value` / `last_done` describe what
-/// follows the buffer's last transition (see [`RolloutBuffer::advantages`]).
+/// One PPO update of `net` from a full buffer; `end` describes what follows its last
+/// transition.
 pub fn update(
     config: &PpoConfig,
     net: &mut ActorCritic,
     optim: &mut Optimizer,
     buf: &RolloutBuffer,
-    last_value: f32,
-    last_done: bool,
+    end: BufferEnd,
     rng: &mut impl Rng,
 ) -> UpdateStats {
-    let (adv, ret) = buf.advantages(last_value, last_done, config.gamma, config.gae_lambda);
+    let (adv, ret) = buf.advantages(end, config.gamma, config.gae_lambda);
     let mut order: Vec<usize> = (0..buf.len()).collect();
     let (mut mb, mut pi, mut vf) = (
         Minibatch::default(),

@@ -18,7 +18,7 @@ use rand::Rng;
 use crate::actor_critic::ActorCritic;
 use crate::mlp::Mlp;
 use crate::ppo::{Minibatch, PpoConfig};
-use crate::rollout::RolloutBuffer;
+use crate::rollout::{BufferEnd, RolloutBuffer};
 
 /// An MLP of burn `Linear` layers, `tanh` between them.
 #[derive(Module, Debug)]
@@ -167,12 +167,11 @@ pub fn update(
     mut model: BurnActorCritic,
     optim: &mut ModuleOptimizer,
     buf: &RolloutBuffer,
-    last_value: f32,
-    last_done: bool,
+    end: BufferEnd,
     rng: &mut impl Rng,
     device: &Device,
 ) -> BurnActorCritic {
-    let (adv, ret) = buf.advantages(last_value, last_done, config.gamma, config.gae_lambda);
+    let (adv, ret) = buf.advantages(end, config.gamma, config.gae_lambda);
     let mut order: Vec<usize> = (0..buf.len()).collect();
     let mut mb = Minibatch::default();
     for _ in 0..config.n_epochs {

@@ -2,6 +2,15 @@
 
 use serde::{Deserialize, Serialize};
 
+/// What follows a buffer's last transition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BufferEnd {
+    /// The value of the next observation (unused when `done`).
+    pub next_value: f32,
+    /// The episode ended with the last transition.
+    pub done: bool,
+}
+
 /// Transitions of one agent, pooled across games until `capacity` (SB3 `n_steps`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutBuffer {
@@ -63,16 +72,10 @@ impl RolloutBuffer {
         self.episode_starts.clear();
     }
 
-    /// GAE(λ) advantages and returns (SB3 `compute_returns_and_advantage`): `last_value` is
-    /// the value of the observation after the last transition, `last_done` whether the
-    /// episode ended there (then it is not used).
-    pub fn advantages(
-        &self,
-        last_value: f32,
-        last_done: bool,
-        gamma: f32,
-        lambda: f32,
-    ) -> (Vec<f32>, Vec<f32>) {
+    /// GAE(λ) advantages and returns (SB3 `compute_returns_and_advantage`), given what
+    /// follows the last transition.
+    pub fn advantages(&self, end: BufferEnd, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
+        let (last_value, last_done) = (end.next_value, end.done);
         let n = self.len();
         let mut adv = vec![0.0f32; n];
         let mut gae = 0.0f32;
@@ -116,7 +119,14 @@ mod tests {
         // Episode A: steps 0–1 (ends, terminated); episode B: step 2, cut by the buffer end
         // with V(next) = 0.5. γ = 0.9, λ = 0.8.
         let b = buffer(&[1.0, 2.0, 3.0], &[0.1, 0.2, 0.3], &[true, false, true]);
-        let (adv, ret) = b.advantages(0.5, false, 0.9, 0.8);
+        let (adv, ret) = b.advantages(
+            BufferEnd {
+                next_value: 0.5,
+                done: false,
+            },
+            0.9,
+            0.8,
+        );
         // t=2: δ = 3 + 0.9·0.5 − 0.3 = 3.15.
         // t=1: next step starts a new episode: δ = 2 − 0.2 = 1.8, gae = 1.8.
         // t=0: δ = 1 + 0.9·0.2 − 0.1 = 1.08, gae = 1.08 + 0.72·1.8 = 2.376.
@@ -126,7 +136,14 @@ mod tests {
             assert!((ret[i] - (want[i] + b.values[i])).abs() < 1e-6);
         }
         // Ending on a done ignores the last value.
-        let (adv, _) = b.advantages(100.0, true, 0.9, 0.8);
+        let (adv, _) = b.advantages(
+            BufferEnd {
+                next_value: 100.0,
+                done: true,
+            },
+            0.9,
+            0.8,
+        );
         assert!((adv[2] - 2.7).abs() < 1e-6);
     }
 }

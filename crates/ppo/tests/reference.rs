@@ -62,7 +62,14 @@ fn loss_and_gradients_match_burn() {
             *p *= 100.0;
         }
         let buf = random_buffer(&config, &net, 64, &mut rng);
-        let (adv, ret) = buf.advantages(0.3, false, config.gamma, config.gae_lambda);
+        let (adv, ret) = buf.advantages(
+            berteam_ppo::BufferEnd {
+                next_value: 0.3,
+                done: false,
+            },
+            config.gamma,
+            config.gae_lambda,
+        );
         let idx: Vec<usize> = (0..64).collect();
         let mut mb = Minibatch::default();
         mb.gather(&buf, &idx, &adv, &ret, true);

@@ -1,0 +1,260 @@
+//! Training one PPO agent against a fixed team (`berteam train-ppo`): does PPO learn Marine CTF?
+//!
+//! The agent plays member 0 of its team; its teammate is itself (a second actor on the same
+//! weights, both recording) or a fixed agent. It plays blue in even games and red in odd ones.
+//! Games run in rounds of `games_per_round` in parallel on the weights from the start of the
+//! round, each on its own generator; the records then go to the agent in game order, so the run
+//! does not depend on the thread count. Before and after training, `eval_games` games on frozen
+//! weights (stochastic actions, as in training) measure the untrained and trained agent.
+
+use berteam_arena::Seed;
+use berteam_ppo::{play_with_records, PpoAgent, PpoConfig, PpoError, Seat};
+use mctf::{CtfConfig, FixedAgent, GameError, GameRng};
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why training stopped.
+#[derive(Debug, Error)]
+pub enum TrainPpoError {
+    /// Invalid settings.
+    #[error("train-ppo: {0}")]
+    Config(String),
+    /// The agent failed.
+    #[error(transparent)]
+    Ppo(#[from] PpoError),
+    /// A game could not be played.
+    #[error(transparent)]
+    Game(#[from] GameError),
+}
+
+/// Who plays beside the learning agent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Teammate {
+    /// The agent itself (both members learn into the same agent).
+    Itself,
+    /// A fixed agent.
+    Fixed(FixedAgent),
+}
+
+/// The run's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainPpoConfig {
+    /// The opposing team.
+    pub opponents: Vec<FixedAgent>,
+    /// The teammate.
+    pub teammate: Teammate,
+    /// Env steps of training (each step gives one transition per learning seat).
+    pub env_steps: u64,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Games played in parallel on the same weights. Default 16.
+    pub games_per_round: usize,
+    /// Games per point of the learning curve. Default 100.
+    pub window: usize,
+    /// Games of the before and after evaluations. Default 300.
+    pub eval_games: usize,
+    /// PPO settings (SB3 defaults).
+    pub ppo: PpoConfig,
+}
+
+impl TrainPpoConfig {
+    /// Defaults: 2v2 against `opponents`, 500,000 env steps.
+    pub fn new(opponents: Vec<FixedAgent>, teammate: Teammate) -> Self {
+        Self {
+            opponents,
+            teammate,
+            env_steps: 500_000,
+            seed: 0,
+            games_per_round: 16,
+            window: 100,
+            eval_games: 300,
+            ppo: PpoConfig::mctf(),
+        }
+    }
+
+    fn validate(&self) -> Result<(), TrainPpoError> {
+        let bad = |m: &str| Err(TrainPpoError::Config(m.into()));
+        if self.opponents.len() != 2 {
+            return bad("the opposing team has 2 members");
+        }
+        if self.games_per_round == 0 || self.window == 0 || self.eval_games == 0 {
+            return bad("games per round, window and evaluation games must be at least 1");
+        }
+        self.ppo.validate().map_err(TrainPpoError::Config)
+    }
+}
+
+/// Outcomes of a set of games from the agent's side.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Outcomes {
+    /// Games.
+    pub games: usize,
+    /// Env steps played.
+    pub env_steps: u64,
+    /// Fraction won.
+    pub win: f64,
+    /// Fraction tied.
+    pub tie: f64,
+    /// Fraction lost.
+    pub loss: f64,
+    /// Mean undiscounted `custom_rew2` return per learning seat.
+    pub mean_return: f64,
+}
+
+impl Outcomes {
+    fn add(&mut self, g: &GameOutcome) {
+        self.games += 1;
+        self.env_steps += g.steps;
+        self.win += f64::from(u8::from(g.score == 1.0));
+        self.tie += f64::from(u8::from(g.score == 0.5));
+        self.loss += f64::from(u8::from(g.score == 0.0));
+        self.mean_return += g.ret;
+    }
+
+    fn finish(mut self) -> Self {
+        let n = self.games.max(1) as f64;
+        self.win /= n;
+        self.tie /= n;
+        self.loss /= n;
+        self.mean_return /= n;
+        self
+    }
+}
+
+/// One point of the learning curve: the outcomes of a window of training games.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Env steps of training at the end of the window.
+    pub env_steps: u64,
+    /// Training games at the end of the window.
+    pub games: usize,
+    /// The window's outcomes.
+    pub outcomes: Outcomes,
+}
+
+/// Everything a run reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainPpoReport {
+    /// The settings.
+    pub config: TrainPpoConfig,
+    /// The untrained agent.
+    pub untrained: Outcomes,
+    /// The trained agent.
+    pub trained: Outcomes,
+    /// The learning curve.
+    pub curve: Vec<CurvePoint>,
+    /// PPO updates run.
+    pub updates: u64,
+    /// Wall-clock seconds.
+    pub wall_seconds: f64,
+}
+
+struct GameOutcome {
+    score: f64,
+    steps: u64,
+    ret: f64,
+    records: Vec<berteam_ppo::EpisodeRecord>,
+}
+
+/// Stream keys of the run's generators.
+const AGENT_STREAM: u64 = 0;
+const TRAIN_STREAM: u64 = 1;
+const EVAL_STREAM: u64 = 2;
+
+fn play(
+    config: &TrainPpoConfig,
+    agent: &PpoAgent,
+    seed: Seed,
+    game: u64,
+) -> Result<GameOutcome, TrainPpoError> {
+    let own = vec![
+        Seat::Ppo(agent.actor(false)?),
+        match config.teammate {
+            Teammate::Itself => Seat::Ppo(agent.actor(false)?),
+            Teammate::Fixed(a) => Seat::fixed(a),
+        },
+    ];
+    let theirs: Vec<Seat> = config.opponents.iter().map(|&a| Seat::fixed(a)).collect();
+    let blue = game % 2 == 0;
+    let seats = if blue {
+        own.into_iter().chain(theirs).collect()
+    } else {
+        theirs.into_iter().chain(own).collect()
+    };
+    let mut rng = GameRng::seed_from_u64(seed.derive(game).0);
+    let (result, records) = play_with_records(&CtfConfig::default(), seats, &mut rng)?;
+    let records: Vec<_> = records.into_iter().flatten().collect();
+    let ret = records.iter().map(|r| r.reward_sum()).sum::<f64>() / records.len().max(1) as f64;
+    Ok(GameOutcome {
+        score: if blue {
+            result.blue_outcome
+        } else {
+            1.0 - result.blue_outcome
+        },
+        steps: result.steps as u64,
+        ret,
+        records,
+    })
+}
+
+fn evaluate(config: &TrainPpoConfig, agent: &PpoAgent) -> Result<Outcomes, TrainPpoError> {
+    let seed = Seed(config.seed).derive(EVAL_STREAM);
+    let games: Vec<GameOutcome> = (0..config.eval_games as u64)
+        .into_par_iter()
+        .map(|g| play(config, agent, seed, g))
+        .collect::<Result<_, _>>()?;
+    let mut o = Outcomes::default();
+    games.iter().for_each(|g| o.add(g));
+    Ok(o.finish())
+}
+
+/// Trains; `on_round(env_steps)` is called after every round. Returns the trained agent and
+/// the report.
+pub fn train_ppo(
+    config: &TrainPpoConfig,
+    on_round: &dyn Fn(u64),
+) -> Result<(PpoAgent, TrainPpoReport), TrainPpoError> {
+    config.validate()?;
+    let started = std::time::Instant::now();
+    let root = Seed(config.seed);
+    let mut agent = PpoAgent::new(config.ppo.clone(), root.derive(AGENT_STREAM).0)?;
+    let untrained = evaluate(config, &agent)?;
+    let train_seed = root.derive(TRAIN_STREAM);
+    let (mut steps, mut games) = (0u64, 0u64);
+    let (mut curve, mut window) = (Vec::new(), Outcomes::default());
+    while steps < config.env_steps {
+        let round: Vec<GameOutcome> = (games..games + config.games_per_round as u64)
+            .into_par_iter()
+            .map(|g| play(config, &agent, train_seed, g))
+            .collect::<Result<_, _>>()?;
+        for g in &round {
+            for rec in &g.records {
+                agent.absorb(rec)?;
+            }
+            steps += g.steps;
+            games += 1;
+            window.add(g);
+            if window.games == config.window {
+                curve.push(CurvePoint {
+                    env_steps: steps,
+                    games: games as usize,
+                    outcomes: std::mem::take(&mut window).finish(),
+                });
+            }
+        }
+        on_round(steps);
+    }
+    let trained = evaluate(config, &agent)?;
+    let report = TrainPpoReport {
+        config: config.clone(),
+        untrained,
+        trained,
+        curve,
+        updates: agent.updates(),
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok((agent, report))
+}

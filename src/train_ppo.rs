@@ -1,0 +1,176 @@
+//! `berteam train-ppo`: one PPO agent trained against a fixed team, with a learning curve.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use berteam_arena::io::write_atomic;
+use berteam_experiments::{plots, train_ppo, Teammate, TrainPpoConfig, TrainPpoReport};
+use mctf::FixedAgent;
+
+use crate::teams::{describe, parse_agents, parse_team};
+use crate::tournament::{progress, set_threads};
+
+/// The run's options; PPO's are stable-baselines3's defaults.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrainPpoArgs {
+    /// The opposing fixed team, e.g. `0,3` (easy attacker and easy defender).
+    #[arg(long, default_value = "0,3")]
+    opponents: String,
+    /// The teammate: `self` (the agent plays both members) or a fixed agent's index.
+    #[arg(long, default_value = "self")]
+    teammate: String,
+    /// Env steps of training.
+    #[arg(long, default_value_t = 500_000)]
+    steps: u64,
+    /// Seed of the run.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (report.json, learning_curve.png, agent.json).
+    #[arg(long, default_value = "out/train-ppo")]
+    out: PathBuf,
+    /// Worker threads for games (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Games played in parallel on the same weights.
+    #[arg(long, default_value_t = 16)]
+    games_per_round: usize,
+    /// Training games per point of the learning curve.
+    #[arg(long, default_value_t = 100)]
+    window: usize,
+    /// Games of the evaluations before and after training.
+    #[arg(long, default_value_t = 300)]
+    eval_games: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 3e-4)]
+    lr: f32,
+    /// Transitions per PPO update.
+    #[arg(long, default_value_t = 2048)]
+    n_steps: usize,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 64)]
+    minibatch: usize,
+    /// Passes over the buffer per update.
+    #[arg(long, default_value_t = 10)]
+    epochs: usize,
+    /// Discount.
+    #[arg(long, default_value_t = 0.99)]
+    gamma: f32,
+    /// GAE λ.
+    #[arg(long, default_value_t = 0.95)]
+    gae_lambda: f32,
+    /// Clip range.
+    #[arg(long, default_value_t = 0.2)]
+    clip_range: f32,
+    /// Entropy coefficient.
+    #[arg(long, default_value_t = 0.0)]
+    ent_coef: f32,
+    /// Value-loss coefficient.
+    #[arg(long, default_value_t = 0.5)]
+    vf_coef: f32,
+    /// Global gradient-norm bound.
+    #[arg(long, default_value_t = 0.5)]
+    max_grad_norm: f32,
+    /// Hidden widths of both networks, e.g. `64,64` (the research also uses `96,96`).
+    #[arg(long, default_value = "64,64")]
+    hidden: String,
+}
+
+impl TrainPpoArgs {
+    fn config(&self) -> Result<TrainPpoConfig> {
+        let opponents = parse_team(&self.opponents, "--opponents", 2)?;
+        let teammate = match self.teammate.as_str() {
+            "self" => Teammate::Itself,
+            other => {
+                let agents = parse_agents(other, "--teammate")?;
+                if agents.len() != 1 {
+                    bail!("--teammate: `self` or one agent index, got {other}");
+                }
+                Teammate::Fixed(agents[0])
+            }
+        };
+        let hidden: Vec<usize> = self
+            .hidden
+            .split(',')
+            .map(|s| s.trim().parse::<usize>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| {
+                anyhow::anyhow!(
+                    "--hidden: a list of widths such as 64,64, got {}",
+                    self.hidden
+                )
+            })?;
+        let mut config = TrainPpoConfig::new(opponents, teammate);
+        config.env_steps = self.steps;
+        config.seed = self.seed;
+        config.games_per_round = self.games_per_round;
+        config.window = self.window;
+        config.eval_games = self.eval_games;
+        let p = &mut config.ppo;
+        p.adam.learning_rate = self.lr;
+        p.n_steps = self.n_steps;
+        p.minibatch = self.minibatch;
+        p.n_epochs = self.epochs;
+        p.gamma = self.gamma;
+        p.gae_lambda = self.gae_lambda;
+        p.clip_range = self.clip_range;
+        p.ent_coef = self.ent_coef;
+        p.vf_coef = self.vf_coef;
+        p.max_grad_norm = self.max_grad_norm;
+        p.net.policy_hidden = hidden.clone();
+        p.net.value_hidden = hidden;
+        Ok(config)
+    }
+}
+
+fn print_report(r: &TrainPpoReport, opponents: &[FixedAgent]) {
+    println!("PPO against {}:", describe(opponents));
+    println!("| env steps | games | win | tie | loss | win or tie | mean return |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|");
+    let row = |steps: String, games: String, o: &berteam_experiments::Outcomes| {
+        println!(
+            "| {steps} | {games} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            o.win,
+            o.tie,
+            o.loss,
+            o.win + o.tie,
+            o.mean_return
+        );
+    };
+    for p in &r.curve {
+        row(p.env_steps.to_string(), p.games.to_string(), &p.outcomes);
+    }
+    println!();
+    row(
+        "untrained (eval)".into(),
+        r.untrained.games.to_string(),
+        &r.untrained,
+    );
+    row(
+        "trained (eval)".into(),
+        r.trained.games.to_string(),
+        &r.trained,
+    );
+}
+
+/// Trains and writes every output.
+pub fn run(args: &TrainPpoArgs) -> Result<()> {
+    set_threads(args.threads)?;
+    let config = args.config()?;
+    let bar = progress(config.env_steps, "env steps");
+    let (agent, report) = train_ppo(&config, &|steps| bar.set_position(steps))?;
+    bar.finish_and_clear();
+    write_atomic(
+        &args.out.join("report.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    write_atomic(&args.out.join("agent.json"), &agent.to_bytes())?;
+    plots::learning_curve(&args.out.join("learning_curve.png"), &report)?;
+    print_report(&report, &config.opponents);
+    println!(
+        "{} updates, wall {:.1} s; outputs in {}",
+        report.updates,
+        report.wall_seconds,
+        args.out.display()
+    );
+    Ok(())
+}
