@@ -18,6 +18,8 @@ pub struct PpoFigures {
     ppo_update_ms: f64,
     ppo_update_ms_burn: f64,
     decision_us: f64,
+    decision_act_us: f64,
+    decision_value_us: f64,
     game_4ppo_ms: f64,
     game_4ppo_steps: f64,
     threads: usize,
@@ -99,7 +101,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     }
     let ppo_update_ms_burn = median(times);
 
-    // A decision as in a game: action (sampled) and value of one observation.
+    // A decision as in a game: the sampled action of one observation, plus its share of the
+    // value pass the actor runs over the whole episode at its end.
     let net = agent.net();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut scratch = berteam_ppo::Scratch::default();
@@ -110,11 +113,21 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     for _ in 0..rounds {
         for i in 0..n {
             let obs = &buf.obs[i * 45..(i + 1) * 45];
-            let out = net.act_one(obs, false, &mut rng, &mut scratch);
-            sink += out.log_prob + net.value_one(obs, &mut scratch);
+            sink += net.act_one(obs, false, &mut rng, &mut scratch).log_prob;
         }
     }
-    let decision_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
+    let act_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
+    let mut cache = berteam_ppo::mlp::ForwardCache::default();
+    let t = Instant::now();
+    for _ in 0..rounds {
+        // One episode's worth of observations at a time.
+        for chunk in buf.obs.chunks(420 * 45) {
+            net.value.forward(chunk, chunk.len() / 45, &mut cache);
+            sink += cache.output()[0];
+        }
+    }
+    let value_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
+    let decision_us = act_us + value_us;
     std::hint::black_box(sink);
 
     let (mut times, mut steps) = (Vec::new(), Vec::new());
@@ -135,6 +148,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         ppo_update_ms,
         ppo_update_ms_burn,
         decision_us,
+        decision_act_us: act_us,
+        decision_value_us: value_us,
         game_4ppo_ms: median(times),
         game_4ppo_steps: steps.iter().sum::<f64>() / steps.len() as f64,
         threads: rayon::current_num_threads(),
@@ -156,8 +171,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
             figures.ppo_update_ms_burn / figures.ppo_update_ms
         );
         println!(
-            "  one decision (sampled action + value):          {:8.2} us",
-            figures.decision_us
+            "  one decision (sampled action + value):          {:8.2} us  (action {:.2}, value {:.2} batched per episode)",
+            figures.decision_us, figures.decision_act_us, figures.decision_value_us
         );
         println!(
             "  game of 4 PPO agents, recording ({:.0} steps):   {:8.2} ms",

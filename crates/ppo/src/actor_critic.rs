@@ -102,9 +102,7 @@ impl ActorCritic {
         let logits = &scratch.out[..];
         let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let exps = &mut scratch.tmp;
-        exps.clear();
-        exps.extend(logits.iter().map(|l| (l - max).exp()));
-        let sum: f32 = exps.iter().sum();
+        let sum = crate::tanh::exp_shifted(logits, max, exps);
         let action = if deterministic {
             // First maximum, as `argmax`.
             logits

@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::actor_critic::{ActorCritic, Scratch};
+use crate::mlp::ForwardCache;
 use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
 use crate::rollout::{BufferEnd, RolloutBuffer};
 
@@ -113,14 +114,46 @@ impl PpoActor {
         }
     }
 
-    /// The transitions recorded so far (none in deterministic mode).
+    /// The transitions recorded so far (none in deterministic mode). The values are filled
+    /// in when the episode ends.
     pub fn record(&self) -> Option<&EpisodeRecord> {
         self.record.as_ref()
     }
 
-    /// Takes the recorded transitions.
-    pub fn into_record(self) -> Option<EpisodeRecord> {
+    /// Takes the recorded transitions, with every value filled in.
+    pub fn into_record(mut self) -> Option<EpisodeRecord> {
+        self.fill_values(None);
         self.record
+    }
+
+    /// Computes the values of the recorded observations not yet valued, in one batched pass
+    /// (a decision then costs only the policy network), and after a truncation adds
+    /// `γ·V(final_obs)` to the last reward (SB3's time-limit bootstrap).
+    fn fill_values(&mut self, final_obs: Option<&[f32]>) {
+        let Some(rec) = self.record.as_mut() else {
+            return;
+        };
+        let d = self.net.value.sizes[0];
+        let (from, to) = (rec.values.len(), rec.actions.len());
+        let mut input = rec.obs[from * d..to * d].to_vec();
+        if let Some(obs) = final_obs {
+            input.extend_from_slice(obs);
+        }
+        let n = input.len() / d;
+        if n == 0 {
+            return;
+        }
+        let mut cache = ForwardCache::default();
+        self.net.value.forward(&input, n, &mut cache);
+        let values = cache.output();
+        rec.values.extend_from_slice(&values[..to - from]);
+        if final_obs.is_some() {
+            let bootstrap = self.gamma * values[n - 1];
+            rec.bootstrap = bootstrap;
+            if let Some(last) = rec.rewards.last_mut() {
+                *last += bootstrap;
+            }
+        }
     }
 }
 
@@ -130,11 +163,10 @@ impl Policy for PpoActor {
             .net
             .act_one(decision.obs, self.deterministic, rng, &mut self.scratch);
         if let Some(rec) = self.record.as_mut() {
-            let value = self.net.value_one(decision.obs, &mut self.scratch);
+            // The value is computed for the whole episode at once when it ends.
             rec.obs.extend_from_slice(decision.obs);
             rec.actions.push(out.action as u32);
             rec.log_probs.push(out.log_prob);
-            rec.values.push(value);
         }
         // `PpoAgent::actor` checks the network has one output per action.
         Action::new(out.action as u8).unwrap_or(Action::STOP)
@@ -144,15 +176,13 @@ impl Policy for PpoActor {
         let Some(rec) = self.record.as_mut() else {
             return;
         };
-        let mut reward = feedback.reward as f32;
-        if feedback.truncated && !feedback.terminated {
-            let v = self.net.value_one(feedback.next_obs, &mut self.scratch);
-            reward += self.gamma * v;
-            rec.bootstrap = self.gamma * v;
-            rec.truncated = true;
+        rec.rewards.push(feedback.reward as f32);
+        if feedback.terminated || feedback.truncated {
+            rec.ended = true;
+            rec.truncated = feedback.truncated && !feedback.terminated;
+            let final_obs = rec.truncated.then_some(feedback.next_obs);
+            self.fill_values(final_obs);
         }
-        rec.rewards.push(reward);
-        rec.ended |= feedback.terminated || feedback.truncated;
     }
 }
 

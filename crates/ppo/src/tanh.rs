@@ -6,9 +6,9 @@
 //! so the compiler vectorises it. Its absolute error is below 3e-7 over all of `f32` (tested
 //! against `f64::tanh`), the same order as the rounding of the products around it.
 
-/// `exp(x)` for `x ≤ 0` (values below −87 flush to 0).
+/// `exp(x)` for `x ≤ 0` (values below −87 flush to 0), relative error below 2e-7.
 #[inline(always)]
-fn exp_nonpositive(x: f32) -> f32 {
+pub fn exp_nonpositive(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     // ln 2 split in a high part exact in f32 and a low correction.
     const LN2_HI: f32 = 0.693_145_75;
@@ -51,9 +51,37 @@ fn tanh_loop(v: &mut [f32]) {
     }
 }
 
+/// `out[i] = exp(x[i] − max)` for `max ≥ every x[i]` (a softmax's numerators); returns their sum.
+pub fn exp_shifted(x: &[f32], max: f32, out: &mut Vec<f32>) -> f32 {
+    out.clear();
+    out.resize(x.len(), 0.0);
+    crate::simd::dispatch!(exp_shifted_loop(x, max, out));
+    out.iter().sum()
+}
+
+#[inline(always)]
+fn exp_shifted_loop(x: &[f32], max: f32, out: &mut [f32]) {
+    for (o, v) in out.iter_mut().zip(x) {
+        *o = exp_nonpositive(v - max);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_is_accurate_on_the_negative_axis() {
+        let mut worst = 0.0f64;
+        let mut x = -90.0f32;
+        while x <= 0.0 {
+            let want = (x as f64).exp();
+            worst = worst.max(((exp_nonpositive(x) as f64 - want) / want.max(1e-30)).abs());
+            x += 1.0e-3;
+        }
+        assert!(worst < 2e-7, "worst relative error {worst:e}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+    }
 
     #[test]
     fn tanh_is_accurate_everywhere() {
