@@ -4,7 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::TensorData;
@@ -16,8 +17,14 @@ use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
 use crate::selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector};
 
-/// Serialises use of the backend's process-wide random generator (see `train_step`).
-static BACKEND_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// Reads every parameter once, which makes burn initialise it.
+struct InitialiseNow;
+
+impl ModuleVisitor for InitialiseNow {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let _ = param.val();
+    }
+}
 
 /// How the weighted per-item losses of a minibatch are combined.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,13 +100,13 @@ impl BerteamSelector {
     ) -> Result<Self, SelectorError> {
         config.validate().map_err(SelectorError::Config)?;
         let device = device.clone().autodiff();
-        let model = {
-            let _guard = BACKEND_RNG
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner());
-            device.seed(seed);
-            config.init(&device).train()
-        };
+        let model = crate::model::with_seeded_backend(&device, seed, || {
+            let model = config.init(&device).train();
+            // burn initialises parameters lazily, at first use, from the global generator:
+            // initialise them now, while it holds this selector's seed.
+            model.visit(&mut InitialiseNow);
+            model
+        });
         let optim = AdamConfig::new().with_epsilon(1e-8).init();
         Ok(Self {
             config,
@@ -209,38 +216,82 @@ impl BerteamSelector {
             return Err(SelectorError::BadTeam);
         }
         let mb = self.mask_batch(items, rng);
-        // Dropout draws from the backend's generator, which is global to the process: seed it
-        // from the run's generator and hold it for the whole step, so training is reproducible
-        // even with other selectors training on other threads.
-        let _guard = BACKEND_RNG
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner());
-        self.device.seed(rng.random());
-        let d = &self.device;
-        let (bsz, k) = (mb.batch, mb.k);
-        let inputs = Tensor::<2, Int>::from_data(TensorData::new(mb.inputs, [bsz, k]), d);
-        let targets = Tensor::<3, Int>::from_data(TensorData::new(mb.targets, [bsz, k, 1]), d);
-        let masked = Tensor::<2>::from_data(TensorData::new(mb.masked, [bsz, k]), d);
-        let weights = Tensor::<1>::from_data(TensorData::new(mb.weights.clone(), [bsz]), d);
-        let mut memory = self.model.empty_context(d);
-        if !self.train.single_token_shortcut {
-            memory = memory.per_sample(bsz);
-        }
-        let logp = log_softmax(self.model.logits(inputs, &memory, true), 2);
-        let nll = -logp.gather(2, targets).reshape([bsz, k]);
-        let per_item =
-            (nll * masked.clone()).sum_dim(1).reshape([bsz]) / masked.sum_dim(1).reshape([bsz]);
         let denominator = match self.train.normalization {
-            LossNormalization::SampleCount => bsz as f32,
+            LossNormalization::SampleCount => mb.batch as f32,
             LossNormalization::WeightSum => mb.weights.iter().sum::<f32>().max(f32::MIN_POSITIVE),
         };
-        let loss = (per_item * weights).sum() / denominator;
-        let value = loss.clone().into_scalar::<f32>();
-        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        let seeds: [u64; 2] = [rng.random(), rng.random()];
+        Ok(self.step_in_halves(&mb, denominator, seeds, mb.batch.div_ceil(2)))
+    }
+
+    /// One Adam step on a masked minibatch, computed in two halves (rows `..split` and
+    /// `split..`) on two threads. Each half's loss is its share of the minibatch loss, so the
+    /// summed gradients are the minibatch's; each half draws its dropout masks from its own
+    /// seed, so the step does not depend on the thread count. `split = batch` computes it in
+    /// one piece (the tests compare the two). Returns the loss.
+    fn step_in_halves(
+        &mut self,
+        mb: &MaskedBatch,
+        denominator: f32,
+        seeds: [u64; 2],
+        split: usize,
+    ) -> f32 {
+        // The second half works on a fork of the model (same parameters and ids, its own
+        // autodiff graph): burn serialises the backward passes of one graph.
+        let fork = (split < mb.batch).then(|| self.model.clone().fork(&self.device));
+        let (first, second) = rayon::join(
+            || self.half_step(&self.model, mb, 0..split, denominator, seeds[0]),
+            || {
+                fork.as_ref()
+                    .map(|model| self.half_step(model, mb, split..mb.batch, denominator, seeds[1]))
+            },
+        );
+        let mut grads = GradientsAccumulator::<Berteam>::new();
+        let (mut value, g) = first;
+        grads.accumulate(&self.model, g);
+        if let Some((v, g)) = second {
+            value += v;
+            grads.accumulate(&self.model, g);
+        }
         self.model = self
             .optim
-            .step(self.train.learning_rate, self.model.clone(), grads);
-        Ok(value)
+            .step(self.train.learning_rate, self.model.clone(), grads.grads());
+        value
+    }
+
+    /// Loss and gradients (by parameter id) of `model` on the rows `rows` of a masked
+    /// minibatch, the loss divided by
+    /// `denominator` (the whole minibatch's), dropout masks from `seed`.
+    fn half_step(
+        &self,
+        model: &Berteam,
+        mb: &MaskedBatch,
+        rows: std::ops::Range<usize>,
+        denominator: f32,
+        seed: u64,
+    ) -> (f32, GradientsParams) {
+        crate::model::seed_masks(seed);
+        let d = &self.device;
+        let (n, k) = (rows.len(), mb.k);
+        let part = |v: &[i64]| v[rows.start * k..rows.end * k].to_vec();
+        let inputs = Tensor::<2, Int>::from_data(TensorData::new(part(&mb.inputs), [n, k]), d);
+        let targets = Tensor::<3, Int>::from_data(TensorData::new(part(&mb.targets), [n, k, 1]), d);
+        let masked = Tensor::<2>::from_data(
+            TensorData::new(mb.masked[rows.start * k..rows.end * k].to_vec(), [n, k]),
+            d,
+        );
+        let weights = Tensor::<1>::from_data(TensorData::new(mb.weights[rows].to_vec(), [n]), d);
+        let mut memory = model.empty_context(d, true);
+        if !self.train.single_token_shortcut {
+            memory = memory.per_sample(n);
+        }
+        let logp = log_softmax(model.logits(inputs, &memory, true), 2);
+        let nll = -logp.gather(2, targets).reshape([n, k]);
+        let per_item =
+            (nll * masked.clone()).sum_dim(1).reshape([n]) / masked.sum_dim(1).reshape([n]);
+        let loss = (per_item * weights).sum() / denominator;
+        let value = loss.clone().into_scalar::<f32>();
+        (value, GradientsParams::from_grads(loss.backward(), model))
     }
 
     /// Per-position probabilities for a batch of partial teams (rows of agent ids or `None`
@@ -253,7 +304,7 @@ impl BerteamSelector {
             .flat_map(|r| r.iter().map(|m| m.map_or(self.mask_id(), |a| a as i64)))
             .collect();
         let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
-        let memory = model.empty_context(&d);
+        let memory = model.empty_context(&d, false);
         model
             .probabilities(teams, &memory)
             .into_data()
@@ -519,5 +570,52 @@ impl TeamSelector for BerteamSelector {
         rng: &mut SelectorRng,
     ) -> Result<Option<f32>, SelectorError> {
         BerteamSelector::update(self, batch, minibatch, rng)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn selector() -> BerteamSelector {
+        let config = BerteamConfig {
+            d_model: 32,
+            d_ff: 64,
+            encoder_layers: 2,
+            decoder_layers: 2,
+            dropout: 0.0,
+            ..BerteamConfig::new(5)
+        };
+        let buffer = BufferConfig::default();
+        BerteamSelector::new(config, TrainConfig::default(), buffer, &Device::flex(), 3).unwrap()
+    }
+
+    #[test]
+    fn a_step_in_two_halves_equals_one_in_one_piece() {
+        let (mut halves, mut whole, before) = (selector(), selector(), selector());
+        let d0 = |s: &BerteamSelector| s.exact_distribution(2, None, None).unwrap().probs;
+        assert_eq!(d0(&halves), d0(&whole), "same seed, same weights");
+        let items: Vec<(Vec<usize>, f64)> = (0..64)
+            .map(|i| (vec![i % 5, (i * 3 + 1) % 5], 1.0 + (i % 3) as f64))
+            .collect();
+        let mb = halves.mask_batch(&items, &mut SelectorRng::seed_from_u64(1));
+        let la = halves.step_in_halves(&mb, 64.0, [1, 2], 32);
+        let lb = whole.step_in_halves(&mb, 64.0, [1, 2], 64);
+        assert!((la - lb).abs() < 1e-5, "loss {la} vs {lb}");
+        let dist = |s: &BerteamSelector| s.exact_distribution(2, None, None).unwrap().probs;
+        let (a, b, c) = (dist(&halves), dist(&whole), dist(&before));
+        let max_diff = |x: &[f64], y: &[f64]| {
+            x.iter()
+                .zip(y)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            max_diff(&a, &b) < 1e-5,
+            "halves vs whole: {}",
+            max_diff(&a, &b)
+        );
+        assert!(max_diff(&a, &c) > 1e-3, "the step changed the model");
     }
 }

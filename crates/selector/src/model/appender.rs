@@ -2,7 +2,7 @@
 //! token embedding, then `Linear(2d → d)` and dropout (`PositionalAppender`, spec §1.3).
 
 use burn::module::Module;
-use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
+use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 
 /// Configuration of a [`PositionalAppender`].
@@ -20,7 +20,7 @@ pub struct PositionalAppenderConfig {
 #[derive(Module, Debug)]
 pub struct PositionalAppender {
     projection: Linear,
-    dropout: Dropout,
+    dropout: f64,
     d_model: usize,
 }
 
@@ -29,7 +29,7 @@ impl PositionalAppenderConfig {
     pub fn init(&self, device: &Device) -> PositionalAppender {
         PositionalAppender {
             projection: LinearConfig::new(2 * self.d_model, self.d_model).init(device),
-            dropout: DropoutConfig::new(self.dropout).init(),
+            dropout: self.dropout,
             d_model: self.d_model,
         }
     }
@@ -53,15 +53,15 @@ pub fn sinusoid(positions: usize, d: usize) -> Vec<f32> {
 }
 
 impl PositionalAppender {
-    /// `[batch, t, d]` → `[batch, t, d]`.
-    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+    /// `[batch, t, d]` → `[batch, t, d]`; dropout when `training`.
+    pub fn forward(&self, x: Tensor<3>, training: bool) -> Tensor<3> {
         let [batch, t, d] = x.dims();
         let device = x.device();
         let pe = Tensor::<1>::from_floats(sinusoid(t, d).as_slice(), &device)
             .reshape([1, t, d])
             .expand([batch, t, d]);
         let x = Tensor::cat(vec![x, pe], 2);
-        self.dropout.forward(self.projection.forward(x))
+        super::dropout::dropout(self.projection.forward(x), self.dropout, training)
     }
 
     /// Embedding size.

@@ -7,14 +7,19 @@
 //! once per batch instead of per sample and position. Attention dropout (applied to the
 //! weight 1) is reproduced exactly: per sample, position and head the value is kept, scaled
 //! by `1/(1−p)`, or dropped, as the full computation would do.
+//!
+//! The attention and feed-forward blocks run the forward passes of [`super::blocks`], so every
+//! dropout of a training step draws from the step's mask generator ([`super::dropout`]).
 
 use burn::module::Module;
 use burn::nn::activation::ActivationConfig;
-use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
+use burn::nn::attention::{MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
-use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig};
+use burn::nn::{LayerNorm, LayerNormConfig};
 use burn::prelude::*;
-use burn::tensor::Distribution;
+
+use super::blocks::{attention, feed_forward};
+use super::dropout::{dropout, mask};
 
 /// The encoder output the decoder attends to.
 #[derive(Debug, Clone)]
@@ -67,55 +72,50 @@ pub struct DecoderLayer {
     norm_1: LayerNorm,
     norm_2: LayerNorm,
     norm_3: LayerNorm,
-    dropout: Dropout,
-    attn_dropout: f64,
+    dropout: f64,
     n_heads: usize,
 }
 
 impl DecoderLayerConfig {
     /// Builds the layer.
     pub fn init(&self, device: &Device) -> DecoderLayer {
-        let mha = || {
-            MultiHeadAttentionConfig::new(self.d_model, self.n_heads)
-                .with_dropout(self.dropout)
-                .init(device)
-        };
+        let mha = || MultiHeadAttentionConfig::new(self.d_model, self.n_heads).init(device);
         DecoderLayer {
             self_attn: mha(),
             cross_attn: mha(),
             pwff: PositionWiseFeedForwardConfig::new(self.d_model, self.d_ff)
-                .with_dropout(self.dropout)
                 .with_activation(ActivationConfig::Relu)
                 .init(device),
             norm_1: LayerNormConfig::new(self.d_model).init(device),
             norm_2: LayerNormConfig::new(self.d_model).init(device),
             norm_3: LayerNormConfig::new(self.d_model).init(device),
-            dropout: DropoutConfig::new(self.dropout).init(),
-            attn_dropout: self.dropout,
+            dropout: self.dropout,
             n_heads: self.n_heads,
         }
     }
 }
 
 impl DecoderLayer {
-    /// `x`: `[batch, t, d]` → `[batch, t, d]`. `training` enables attention dropout in the
-    /// single-token shortcut (the other dropouts follow the module's own mode).
+    /// `x`: `[batch, t, d]` → `[batch, t, d]`; every dropout applies when `training` (on an
+    /// autodiff device).
     pub fn forward(&self, x: Tensor<3>, memory: &Memory, training: bool) -> Tensor<3> {
-        let res = self
-            .self_attn
-            .forward(MhaInput::self_attn(x.clone()))
-            .context;
-        let x = self.norm_1.forward(x + self.dropout.forward(res));
+        let p = self.dropout;
+        let res = attention(&self.self_attn, x.clone(), x.clone(), None, p, training);
+        let x = self.norm_1.forward(x + dropout(res, p, training));
         let res = match memory {
             Memory::Single(m) => self.single_token_cross_attention(&x, m, training),
-            Memory::Tokens(m, pad) => {
-                let input = MhaInput::new(x.clone(), m.clone(), m.clone()).mask_pad(pad.clone());
-                self.cross_attn.forward(input).context
-            }
+            Memory::Tokens(m, pad) => attention(
+                &self.cross_attn,
+                x.clone(),
+                m.clone(),
+                Some(pad.clone()),
+                p,
+                training,
+            ),
         };
-        let x = self.norm_2.forward(x + self.dropout.forward(res));
-        let res = self.pwff.forward(x.clone());
-        self.norm_3.forward(x + self.dropout.forward(res))
+        let x = self.norm_2.forward(x + dropout(res, p, training));
+        let res = feed_forward(&self.pwff, x.clone(), p, training);
+        self.norm_3.forward(x + dropout(res, p, training))
     }
 
     /// Cross-attention over one memory token (see the module docs).
@@ -133,7 +133,7 @@ impl DecoderLayer {
             .forward(memory.clone())
             .reshape([1, d]); // [1, d]
         let output = &self.cross_attn.output;
-        if !training || self.attn_dropout == 0.0 {
+        if !training || self.dropout == 0.0 || !x.device().is_autodiff() {
             return output
                 .forward(value.reshape([1, 1, d]))
                 .expand([batch, t, d]);
@@ -146,10 +146,7 @@ impl DecoderLayer {
             .collect();
         let block = Tensor::<1>::from_floats(block.as_slice(), &device).reshape([h, d]);
         let per_head = (block * value.expand([h, d])).matmul(output.weight.val()); // [h, d]
-        let keep = 1.0 - self.attn_dropout;
-        let mask =
-            Tensor::<2>::random([batch * t, h], Distribution::Bernoulli(keep), &device) / keep;
-        let mut out = mask.matmul(per_head); // [batch·t, d]
+        let mut out = mask([batch * t, h], self.dropout, &device).matmul(per_head); // [batch·t, d]
         if let Some(bias) = &output.bias {
             out = out + bias.val().reshape([1, d]);
         }
@@ -160,15 +157,20 @@ impl DecoderLayer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::tensor::Distribution;
 
     #[test]
     fn single_token_shortcut_equals_full_cross_attention() {
         let device = Device::flex();
-        let layer = DecoderLayerConfig::new(16, 4, 32)
-            .with_dropout(0.0)
-            .init(&device);
-        let x = Tensor::<3>::random([5, 3, 16], Distribution::Normal(0.0, 1.0), &device);
-        let m = Tensor::<3>::random([1, 1, 16], Distribution::Normal(0.0, 1.0), &device);
+        // Every use of burn's global generator goes through the lock (see `with_seeded_backend`).
+        let (layer, x, m) = super::super::with_seeded_backend(&device, 1, || {
+            let layer = DecoderLayerConfig::new(16, 4, 32)
+                .with_dropout(0.0)
+                .init(&device);
+            let x = Tensor::<3>::random([5, 3, 16], Distribution::Normal(0.0, 1.0), &device);
+            let m = Tensor::<3>::random([1, 1, 16], Distribution::Normal(0.0, 1.0), &device);
+            (layer, x, m)
+        });
         let fast = layer.forward(x.clone(), &Memory::Single(m.clone()), false);
         let pad = Tensor::<2, Bool>::from_data([[false]; 5], &device);
         let full = layer.forward(x, &Memory::Tokens(m.expand([5, 1, 16]), pad), false);
@@ -180,12 +182,15 @@ mod tests {
     fn attention_dropout_shortcut_keeps_the_expected_value() {
         // With dropout, each (sample, head) keeps the value scaled by 1/(1-p) or drops it;
         // averaged over many samples the result is the dropout-free value.
-        let device = Device::flex();
-        let layer = DecoderLayerConfig::new(8, 2, 16)
-            .with_dropout(0.5)
-            .init(&device);
+        let device = Device::flex().autodiff();
+        let (layer, m) = super::super::with_seeded_backend(&device, 2, || {
+            let layer = DecoderLayerConfig::new(8, 2, 16)
+                .with_dropout(0.5)
+                .init(&device);
+            let m = Tensor::<3>::random([1, 1, 8], Distribution::Normal(0.0, 1.0), &device);
+            (layer, m)
+        });
         let x = Tensor::<3>::zeros([4000, 1, 8], &device);
-        let m = Tensor::<3>::random([1, 1, 8], Distribution::Normal(0.0, 1.0), &device);
         let noisy = layer.single_token_cross_attention(&x, &m, true).mean_dim(0);
         let clean = layer
             .single_token_cross_attention(&x, &m, false)

@@ -7,19 +7,34 @@
 //! softmax over the agents give one distribution per position.
 
 mod appender;
+mod blocks;
 mod decoder;
+mod dropout;
+mod encoder;
 
 pub use appender::{sinusoid, PositionalAppender, PositionalAppenderConfig};
 pub use decoder::{DecoderLayer, DecoderLayerConfig, Memory};
+pub use dropout::seed_masks;
+pub use encoder::{EncoderLayer, EncoderLayerConfig};
 
 use burn::module::Module;
-use burn::nn::activation::ActivationConfig;
-use burn::nn::transformer::{
-    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
-};
 use burn::nn::{Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
+
+/// Serialises use of burn's process-wide random generator, which initialises weights.
+static BACKEND_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs `f` holding burn's global generator, seeded with `seed`: every module built (and
+/// initialised) inside gets the same weights whatever other threads do with burn meanwhile,
+/// provided they also go through here.
+pub fn with_seeded_backend<T>(device: &Device, seed: u64, f: impl FnOnce() -> T) -> T {
+    let _guard = BACKEND_RNG
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    device.seed(seed);
+    f()
+}
 
 /// Architecture of a [`Berteam`] network. Defaults are the experiments' values (spec §1.6);
 /// the library defaults of the original are in brackets.
@@ -91,13 +106,13 @@ impl BerteamConfig {
         let d = self.d_model;
         Berteam {
             embedding: EmbeddingConfig::new(self.num_agents + 2, d).init(device),
-            encoder: (self.encoder_layers > 0).then(|| {
-                TransformerEncoderConfig::new(d, self.d_ff, self.n_heads, self.encoder_layers)
-                    .with_dropout(self.dropout)
-                    .with_norm_first(false)
-                    .with_activation(ActivationConfig::Relu)
-                    .init(device)
-            }),
+            encoder: (0..self.encoder_layers)
+                .map(|_| {
+                    EncoderLayerConfig::new(d, self.n_heads, self.d_ff)
+                        .with_dropout(self.dropout)
+                        .init(device)
+                })
+                .collect(),
             encoder_norm: LayerNormConfig::new(d).init(device),
             positions: PositionalAppenderConfig::new(d)
                 .with_dropout(self.dropout)
@@ -120,7 +135,7 @@ impl BerteamConfig {
 #[derive(Module, Debug)]
 pub struct Berteam {
     embedding: Embedding,
-    encoder: Option<TransformerEncoder>,
+    encoder: Vec<EncoderLayer>,
     encoder_norm: LayerNorm,
     positions: PositionalAppender,
     decoder: Vec<DecoderLayer>,
@@ -136,32 +151,32 @@ impl Berteam {
     }
 
     /// The context without observations: the encoded `[CLS2]` token, `[1, 1, d]`, the same for
-    /// every sample (computed once per batch).
-    pub fn empty_context(&self, device: &Device) -> Memory {
+    /// every sample (computed once per batch; in training, with one dropout draw per batch).
+    pub fn empty_context(&self, device: &Device, training: bool) -> Memory {
         let cls2 = Tensor::<2, Int>::from_ints([[self.num_agents as i64]], device);
-        Memory::Single(self.encode(self.embedding.forward(cls2), None))
+        Memory::Single(self.encode(self.embedding.forward(cls2), None, training))
     }
 
     /// Encodes context tokens `[batch, s, d]` (padding mask `[batch, s]`, true = padding).
-    pub fn encode(&self, tokens: Tensor<3>, pad: Option<Tensor<2, Bool>>) -> Tensor<3> {
-        let x = match &self.encoder {
-            Some(enc) => {
-                let mut input = TransformerEncoderInput::new(tokens);
-                if let Some(p) = pad {
-                    input = input.mask_pad(p);
-                }
-                enc.forward(input)
-            }
-            None => tokens,
-        };
+    pub fn encode(
+        &self,
+        tokens: Tensor<3>,
+        pad: Option<Tensor<2, Bool>>,
+        training: bool,
+    ) -> Tensor<3> {
+        let mut x = tokens;
+        for layer in &self.encoder {
+            x = layer.forward(x, pad.clone(), training);
+        }
         self.encoder_norm.forward(x)
     }
 
     /// Logits over agents for every team position: teams `[batch, k]` (agent ids or `[MASK]`)
-    /// → `[batch, k, N]`. `training` switches the attention-dropout of the single-token
-    /// shortcut (module dropouts follow `Module::train` / `valid`).
+    /// → `[batch, k, N]`. `training` switches every dropout on (on an autodiff device).
     pub fn logits(&self, teams: Tensor<2, Int>, memory: &Memory, training: bool) -> Tensor<3> {
-        let mut x = self.positions.forward(self.embedding.forward(teams));
+        let mut x = self
+            .positions
+            .forward(self.embedding.forward(teams), training);
         for layer in &self.decoder {
             x = layer.forward(x, memory, training);
         }
