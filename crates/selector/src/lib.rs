@@ -11,6 +11,77 @@
 //!
 //! Exact distributions over ordered and unordered teams are [`TeamDistribution`]s; the
 //! experiments' exploration noise is a [`NoiseModel`].
+//!
+//! ## The model ([`model`], spec §1)
+//!
+//! Vocabulary: the `N` agents, `[CLS2]` (id `N`) and `[MASK]` (id `N + 1`). The encoder reads
+//! the context — without observations only `[CLS2]` — and the decoder reads the team, one token
+//! per position: token embedding, a sinusoid appended and `Linear(2d → d)` (the
+//! "PositionalAppender"), then post-norm decoder layers (self-attention, cross-attention to the
+//! encoded context, ReLU feed-forward, each `x = LayerNorm(x + dropout(f(x)))`, no causal mask),
+//! a final LayerNorm and `Linear(d → N)`; a softmax over the agents gives each position's
+//! distribution.
+//!
+//! | [`BerteamConfig`] field | default = the paper's experiments | original library default |
+//! |---|---|---|
+//! | `d_model` | 128 | 512 |
+//! | `n_heads` | 4 | 8 |
+//! | `encoder_layers` / `decoder_layers` | 3 / 3 | 16 / 16 |
+//! | `d_ff` | 512 (4·d) | 4·d |
+//! | `dropout` | 0.1 | 0.1 |
+//!
+//! Without observations the encoder output is one vector for the whole batch, so each decoder
+//! layer's cross-attention (weight 1 on the single key) is `W_o(W_v m + b_v) + b_o`: computed
+//! once per batch, attention dropout reproduced per sample and head
+//! (`TrainConfig::single_token_shortcut`, default on; 12 % of an update).
+//!
+//! ## The training step ([`BerteamSelector::update`], spec §2.1)
+//!
+//! An update draws `batch` items from the buffer (with replacement, each with its weight: IPW ×
+//! age decay) and takes `⌈batch / minibatch⌉` Adam steps (paper: 1024 in minibatches of 256,
+//! 4 steps). Per item: a mask rate drawn uniformly from {0, 1/k, …, 1}, each position masked
+//! with that probability, one random position always masked; a masked position shows `[MASK]`
+//! (80 %), a random agent (10 %) or the true agent (10 %) (`TrainConfig::replacement`). Loss:
+//! the mean cross-entropy over the item's masked positions, times its weight, summed and
+//! divided by the minibatch size as the original does (`LossNormalization::SampleCount`; the
+//! weights then scale the step size) or by the weights' sum (`WeightSum`). Adam, lr 1e-3
+//! (`TrainConfig::learning_rate`), ε 1e-8 (PyTorch's defaults).
+//!
+//! Each minibatch runs in two halves on two threads, the second on a fork of the network
+//! (burn serialises backward passes that share one autodiff graph); the summed half-gradients
+//! are the minibatch's gradient (tested against a step in one piece). Dropout masks come from
+//! a generator seeded per half from the selector's generator, so training is reproducible and
+//! independent of the thread count.
+//!
+//! ## The replay buffer ([`buffer`], spec §4)
+//!
+//! | [`BufferConfig`] field | default | paper / experiments |
+//! |---|---|---|
+//! | `capacity` | 5000 | 5000 |
+//! | `min_outcome`, `max_outcome` (kept: `(min, max]`) | 0.5, 1 (wins only) | wins only |
+//! | `half_life` (age decay, in later pushes) | none | capacity / 8 = 625 in the fixed-policy run |
+//!
+//! Inverse-probability weights are the caller's (the experiments use `min(1/(p·N^k), 13)` with
+//! the *exact* probability of the sampled team, not the original's single-path probability).
+//!
+//! ## Generation (spec §3)
+//!
+//! [`TeamSelector::sample`] fills the masked positions one at a time in uniformly random order,
+//! each from the network's distribution at that position (eval mode: no dropout), optionally
+//! around a captain already placed at a random position, optionally through the experiments'
+//! per-agent noise `(1 − t_i)·p_i + t_i/N` renormalised, and restricted to valid members.
+//! [`TeamSelector::distribution`] (and [`BerteamSelector::exact_distribution`]) enumerates the same process exactly, batching every
+//! partial team of one tree level into one forward pass.
+//!
+//! ## Deviations from the original, by choice
+//!
+//! * Inference runs in eval mode (no dropout); the original never switched to it and averaged
+//!   30 dropout-noisy evaluations for its tables.
+//! * In training, the encoder's dropout over the `[CLS2]` context is drawn once per half
+//!   minibatch, not once per sample as the original's one-sample-at-a-time loop does (drawing
+//!   it per sample would cost a third more arithmetic); the decoder's dropout is per sample.
+//! * The observation-conditioned input (an LSTM over each player's observations, spec §1.4) is
+//!   not implemented yet; the research uses it only in a retry path that fails at its HEAD.
 
 #![warn(missing_docs)]
 
