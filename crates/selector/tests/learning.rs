@@ -154,3 +154,54 @@ fn captains_are_always_in_their_teams() {
     }
     assert!(sel.sample(1, 2, Some(9), None, &mut rng).is_err());
 }
+
+/// Team rock-paper-scissors: a team of two agents from {0: rock, 1: paper, 2: scissors} plays
+/// the shared strategy when both members agree; a mixed team is confused and loses to every
+/// agreeing team. Agreeing teams play rock-paper-scissors. Outcome for `a` (1, ½, 0).
+fn team_rps(a: &[usize], b: &[usize]) -> f64 {
+    let pure = |t: &[usize]| (t[0] == t[1]).then_some(t[0]);
+    match (pure(a), pure(b)) {
+        (Some(x), Some(y)) if x == y => 0.5,
+        // x beats y when x = y + 1 (mod 3): paper beats rock, scissors paper, rock scissors.
+        (Some(x), Some(y)) => f64::from(u8::from((y + 1) % 3 == x)),
+        (Some(_), None) => 1.0,
+        (None, Some(_)) => 0.0,
+        (None, None) => 0.5,
+    }
+}
+
+#[test]
+fn team_rock_paper_scissors_learns_the_three_agreeing_teams_equally() {
+    // Self-play: both teams drawn from the noisy BERTeam, winners weighted by the inverse of
+    // their exact probability. No team dominates the cycle, every mixed team is dominated, so
+    // the learned distribution should split its mass evenly over {0,0}, {1,1}, {2,2}.
+    let mut rng = SelectorRng::seed_from_u64(11);
+    let mut sel = small(3, 12);
+    let noise = NoiseModel {
+        towards_uniform: vec![0.5; 3],
+    };
+    for _round in 0..30 {
+        let d = sel.exact_distribution(2, Some(&noise), None).unwrap();
+        let teams = sel.sample(200, 2, None, Some(&noise), &mut rng).unwrap();
+        for pair in teams.chunks(2) {
+            let s = team_rps(&pair[0].members, &pair[1].members);
+            for (team, outcome) in [(&pair[0], s), (&pair[1], 1.0 - s)] {
+                let weight = (1.0 / (d.prob(&team.members) * 9.0)).min(13.0);
+                sel.record(team.members.clone(), outcome, weight);
+            }
+        }
+        sel.update(512, 128, &mut rng).unwrap();
+    }
+    let d = sel.exact_distribution(2, None, None).unwrap();
+    let pure: Vec<f64> = (0..3).map(|a| mass(&d, &[a, a])).collect();
+    println!("mass on the agreeing teams: {pure:?}");
+    assert!(
+        pure.iter().sum::<f64>() > 0.85,
+        "mixed teams keep {:?}",
+        d.unordered()
+    );
+    // Even split: each agreeing team within 0.2 of a third.
+    for p in &pure {
+        assert!((p - 1.0 / 3.0).abs() < 0.2, "{pure:?}");
+    }
+}
