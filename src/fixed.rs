@@ -120,6 +120,7 @@ impl FixedArgs {
                 decoder_layers: self.decoder_layers,
                 d_ff: self.d_ff.unwrap_or(4 * self.d_model),
                 dropout: self.dropout,
+                observations: None,
             },
             truth_samples: self.truth_samples,
         }

@@ -12,7 +12,10 @@ use burn::tensor::TensorData;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::buffer::{BufferConfig, ReplayBuffer};
+use std::sync::Arc;
+
+use crate::buffer::{BufferConfig, ReplayBuffer, TrainItem};
+use crate::context::TeamContext;
 use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
 use crate::selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector};
@@ -84,6 +87,7 @@ struct MaskedBatch {
     targets: Vec<i64>,
     masked: Vec<f32>,
     weights: Vec<f32>,
+    contexts: Vec<Option<Arc<TeamContext>>>,
     batch: usize,
     k: usize,
 }
@@ -161,8 +165,8 @@ impl BerteamSelector {
     /// Masks teams for the BERT loss: a mask rate drawn from `{0, 1/k, …, 1}` per team, one
     /// uniformly random position always masked, masked positions shown as `[MASK]`, a random
     /// agent or the truth (80/10/10 by default).
-    fn mask_batch(&self, items: &[(Vec<usize>, f64)], rng: &mut SelectorRng) -> MaskedBatch {
-        let k = items[0].0.len();
+    fn mask_batch(&self, items: &[TrainItem], rng: &mut SelectorRng) -> MaskedBatch {
+        let k = items[0].team.len();
         let n = self.config.num_agents;
         let [p_mask, p_random, _] = self.train.replacement;
         let mut b = MaskedBatch {
@@ -170,10 +174,11 @@ impl BerteamSelector {
             targets: vec![],
             masked: vec![],
             weights: vec![],
+            contexts: items.iter().map(|i| i.context.clone()).collect(),
             batch: items.len(),
             k,
         };
-        for (team, weight) in items {
+        for TrainItem { team, weight, .. } in items {
             let rate = rng.random_range(0..=k) as f64 / k as f64;
             let mut masked: Vec<bool> = (0..k).map(|_| rng.random::<f64>() < rate).collect();
             masked[rng.random_range(0..k)] = true;
@@ -199,19 +204,19 @@ impl BerteamSelector {
         b
     }
 
-    /// One Adam step on a minibatch of `(team, weight)` items; returns the loss.
+    /// One Adam step on a minibatch of items; returns the loss.
     pub fn train_step(
         &mut self,
-        items: &[(Vec<usize>, f64)],
+        items: &[TrainItem],
         rng: &mut SelectorRng,
     ) -> Result<f32, SelectorError> {
         if items.is_empty() {
             return Err(SelectorError::EmptyBatch);
         }
-        let k = items[0].0.len();
+        let k = items[0].team.len();
         if items
             .iter()
-            .any(|(t, _)| t.len() != k || t.iter().any(|&a| a >= self.config.num_agents))
+            .any(|i| i.team.len() != k || i.team.iter().any(|&a| a >= self.config.num_agents))
         {
             return Err(SelectorError::BadTeam);
         }
@@ -280,8 +285,15 @@ impl BerteamSelector {
             TensorData::new(mb.masked[rows.start * k..rows.end * k].to_vec(), [n, k]),
             d,
         );
-        let weights = Tensor::<1>::from_data(TensorData::new(mb.weights[rows].to_vec(), [n]), d);
-        let mut memory = model.empty_context(d, true);
+        let weights =
+            Tensor::<1>::from_data(TensorData::new(mb.weights[rows.clone()].to_vec(), [n]), d);
+        let contexts: Vec<Option<&TeamContext>> = mb.contexts[rows.clone()]
+            .iter()
+            .map(|c| c.as_deref())
+            .collect();
+        let mut memory = model
+            .contexts(&contexts, d, true)
+            .expect("contexts are checked when recorded");
         if !self.train.single_token_shortcut {
             memory = memory.per_sample(n);
         }
@@ -296,7 +308,12 @@ impl BerteamSelector {
 
     /// Per-position probabilities for a batch of partial teams (rows of agent ids or `None`
     /// for a masked position), in evaluation mode: `[row][position][agent]`, flattened.
-    fn position_probs(&self, model: &Berteam, rows: &[Vec<Option<usize>>]) -> Vec<f32> {
+    fn position_probs(
+        &self,
+        model: &Berteam,
+        context: Option<&TeamContext>,
+        rows: &[Vec<Option<usize>>],
+    ) -> Vec<f32> {
         let d = self.device.clone().inner();
         let k = rows[0].len();
         let ids: Vec<i64> = rows
@@ -304,7 +321,10 @@ impl BerteamSelector {
             .flat_map(|r| r.iter().map(|m| m.map_or(self.mask_id(), |a| a as i64)))
             .collect();
         let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
-        let memory = model.empty_context(&d, false);
+        let memory = model
+            .contexts(&[context], &d, false)
+            .expect("contexts are checked by the public methods")
+            .repeat(rows.len());
         model
             .probabilities(teams, &memory)
             .into_data()
@@ -322,14 +342,27 @@ impl BerteamSelector {
         noise: Option<&NoiseModel>,
         valid: Option<&[Vec<bool>]>,
     ) -> Result<TeamDistribution, SelectorError> {
+        self.exact_distribution_given(None, k, noise, valid)
+    }
+
+    /// [`exact_distribution`](Self::exact_distribution) conditioned on an observation context
+    /// (the model must have the observation input).
+    pub fn exact_distribution_given(
+        &self,
+        context: Option<&TeamContext>,
+        k: usize,
+        noise: Option<&NoiseModel>,
+        valid: Option<&[Vec<bool>]>,
+    ) -> Result<TeamDistribution, SelectorError> {
         let n = self.config.num_agents;
         check_size(n, k)?;
+        self.check_context(context)?;
         let model = self.inference_model();
         let mut level: BTreeMap<Vec<Option<usize>>, f64> = BTreeMap::new();
         level.insert(vec![None; k], 1.0);
         for _ in 0..k {
             let rows: Vec<Vec<Option<usize>>> = level.keys().cloned().collect();
-            let probs = self.position_probs(&model, &rows);
+            let probs = self.position_probs(&model, context, &rows);
             let mut next = BTreeMap::new();
             for (r, row) in rows.iter().enumerate() {
                 let mass = level[row];
@@ -370,6 +403,7 @@ impl BerteamSelector {
     /// row the (noisy, clean) log-probability of the path and the first position filled.
     fn fill(
         &self,
+        context: Option<&TeamContext>,
         rows: &mut [Vec<Option<usize>>],
         noise: Option<&NoiseModel>,
         valid: Option<&[Vec<bool>]>,
@@ -380,7 +414,7 @@ impl BerteamSelector {
         let model = self.inference_model();
         let mut logp = vec![(0.0, 0.0, None); rows.len()];
         while rows.iter().any(|r| r.contains(&None)) {
-            let probs = self.position_probs(&model, rows);
+            let probs = self.position_probs(&model, context, rows);
             for (r, row) in rows.iter_mut().enumerate() {
                 let open: Vec<usize> = (0..k).filter(|&j| row[j].is_none()).collect();
                 if open.is_empty() {
@@ -411,8 +445,23 @@ impl BerteamSelector {
         noise: Option<&NoiseModel>,
         rng: &mut SelectorRng,
     ) -> Result<Vec<SampledTeam>, SelectorError> {
+        self.sample_given(None, count, k, captain, noise, rng)
+    }
+
+    /// [`sample`](Self::sample) conditioned on an observation context (the model must have
+    /// the observation input).
+    pub fn sample_given(
+        &self,
+        context: Option<&TeamContext>,
+        count: usize,
+        k: usize,
+        captain: Option<usize>,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
         let n = self.config.num_agents;
         check_size(n, k)?;
+        self.check_context(context)?;
         if count == 0 {
             return Ok(Vec::new());
         }
@@ -423,7 +472,7 @@ impl BerteamSelector {
             if c >= n {
                 return Err(SelectorError::BadTeam);
             }
-            let probs = self.position_probs(&self.inference_model(), &[vec![None; k]]);
+            let probs = self.position_probs(&self.inference_model(), context, &[vec![None; k]]);
             let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
             normalise(&mut at);
             for ((row, lp), pos) in rows.iter_mut().zip(&mut captain_logp).zip(&mut captain_at) {
@@ -433,7 +482,7 @@ impl BerteamSelector {
                 *pos = Some(j);
             }
         }
-        let logp = self.fill(&mut rows, noise, None, rng);
+        let logp = self.fill(context, &mut rows, noise, None, rng);
         Ok(rows
             .into_iter()
             .zip(logp)
@@ -454,7 +503,7 @@ impl BerteamSelector {
     pub fn empty_team_marginal(&self, k: usize) -> Result<Vec<f64>, SelectorError> {
         check_size(self.config.num_agents, k)?;
         let n = self.config.num_agents;
-        let probs = self.position_probs(&self.inference_model(), &[vec![None; k]]);
+        let probs = self.position_probs(&self.inference_model(), None, &[vec![None; k]]);
         Ok((0..n)
             .map(|a| (0..k).map(|j| probs[j * n + a] as f64).sum::<f64>() / k as f64)
             .collect())
@@ -463,6 +512,38 @@ impl BerteamSelector {
     /// Stores a game result in the buffer (kept if the outcome passes its filter).
     pub fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
         self.buffer.push(team, outcome, weight)
+    }
+
+    /// [`record`](Self::record) with what the team saw in its game (the model must have the
+    /// observation input, with the same observation length).
+    pub fn record_with_context(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+        context: TeamContext,
+    ) -> Result<bool, SelectorError> {
+        self.check_context(Some(&context))?;
+        Ok(self
+            .buffer
+            .push_with_context(team, outcome, weight, Some(Arc::new(context))))
+    }
+
+    /// Checks a context fits the model.
+    fn check_context(&self, context: Option<&TeamContext>) -> Result<(), SelectorError> {
+        let Some(c) = context else { return Ok(()) };
+        match &self.config.observations {
+            None => Err(SelectorError::Config(
+                "this model has no observation input (BerteamConfig::observations)".into(),
+            )),
+            Some(o) if o.obs_dim != c.obs_dim => Err(SelectorError::Config(format!(
+                "the context's observations have {} values, the model expects {}",
+                c.obs_dim, o.obs_dim
+            ))),
+            Some(_) => TeamContext::new(c.obs_dim, c.players.clone())
+                .map(|_| ())
+                .map_err(SelectorError::Config),
+        }
     }
 
     /// One update: `ceil(batch / minibatch)` Adam steps, each on `minibatch` items drawn
@@ -596,8 +677,12 @@ mod tests {
         let (mut halves, mut whole, before) = (selector(), selector(), selector());
         let d0 = |s: &BerteamSelector| s.exact_distribution(2, None, None).unwrap().probs;
         assert_eq!(d0(&halves), d0(&whole), "same seed, same weights");
-        let items: Vec<(Vec<usize>, f64)> = (0..64)
-            .map(|i| (vec![i % 5, (i * 3 + 1) % 5], 1.0 + (i % 3) as f64))
+        let items: Vec<TrainItem> = (0..64)
+            .map(|i| TrainItem {
+                team: vec![i % 5, (i * 3 + 1) % 5],
+                weight: 1.0 + (i % 3) as f64,
+                context: None,
+            })
             .collect();
         let mb = halves.mask_batch(&items, &mut SelectorRng::seed_from_u64(1));
         let la = halves.step_in_halves(&mb, 64.0, [1, 2], 32);

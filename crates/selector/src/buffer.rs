@@ -1,7 +1,11 @@
 //! The replay buffer of winning teams (spec §4), in memory.
 
+use std::sync::Arc;
+
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+use crate::context::TeamContext;
 
 /// Settings of a [`ReplayBuffer`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +43,20 @@ pub struct BufferItem {
     pub weight: f64,
     /// The push counter when it was pushed.
     pub pushed_at: u64,
+    /// What the team saw in its game, for the observation-conditioned model.
+    #[serde(default)]
+    pub context: Option<Arc<TeamContext>>,
+}
+
+/// One training item drawn from the buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainItem {
+    /// The team.
+    pub team: Vec<usize>,
+    /// Its current weight (pushed weight × age decay).
+    pub weight: f64,
+    /// Its observation context, if it has one.
+    pub context: Option<Arc<TeamContext>>,
 }
 
 /// A fixed-capacity ring of teams with weights.
@@ -69,6 +87,17 @@ impl ReplayBuffer {
     /// Offers a team with its game outcome; kept only if the outcome passes the filter.
     /// Returns whether it was stored.
     pub fn push(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
+        self.push_with_context(team, outcome, weight, None)
+    }
+
+    /// [`push`](Self::push) with the team's observation context.
+    pub fn push_with_context(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+        context: Option<Arc<TeamContext>>,
+    ) -> bool {
         if !(outcome > self.config.min_outcome && outcome <= self.config.max_outcome)
             || self.config.capacity == 0
         {
@@ -78,6 +107,7 @@ impl ReplayBuffer {
             team,
             weight,
             pushed_at: self.pushes,
+            context,
         };
         self.pushes += 1;
         if self.items.len() < self.config.capacity {
@@ -113,14 +143,18 @@ impl ReplayBuffer {
     }
 
     /// `n` items drawn uniformly with replacement, each with its current weight.
-    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Vec<(Vec<usize>, f64)> {
+    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Vec<TrainItem> {
         if self.items.is_empty() {
             return Vec::new();
         }
         (0..n)
             .map(|_| {
                 let item = &self.items[rng.random_range(0..self.items.len())];
-                (item.team.clone(), self.weight_of(item))
+                TrainItem {
+                    team: item.team.clone(),
+                    weight: self.weight_of(item),
+                    context: item.context.clone(),
+                }
             })
             .collect()
     }

@@ -88,12 +88,14 @@
 pub mod berteam;
 pub mod buffer;
 pub mod checkpoint;
+pub mod context;
 pub mod distribution;
 pub mod model;
 pub mod selector;
 
 pub use berteam::{BerteamSelector, LossNormalization, TrainConfig};
-pub use buffer::{BufferConfig, ReplayBuffer};
+pub use buffer::{BufferConfig, ReplayBuffer, TrainItem};
+pub use context::TeamContext;
 pub use distribution::{NoiseModel, TeamDistribution};
-pub use model::{Berteam, BerteamConfig};
+pub use model::{Berteam, BerteamConfig, ObservationConfig};
 pub use selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector, UniformSelector};

@@ -32,6 +32,17 @@ pub enum Memory {
 }
 
 impl Memory {
+    /// The memory of a batch of one, repeated for `rows` samples.
+    pub fn repeat(self, rows: usize) -> Memory {
+        match self {
+            Memory::Tokens(m, pad) => {
+                let [_, s, d] = m.dims();
+                Memory::Tokens(m.expand([rows, s, d]), pad.expand([rows, s]))
+            }
+            single => single,
+        }
+    }
+
     /// The same memory as explicit per-sample tokens (no padding): the full attention path.
     pub fn per_sample(self, batch: usize) -> Memory {
         match self {

@@ -18,7 +18,12 @@ pub use dropout::seed_masks;
 pub use encoder::{EncoderLayer, EncoderLayerConfig};
 
 use burn::module::Module;
-use burn::nn::{Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
+use burn::nn::{
+    Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Lstm, LstmConfig,
+};
+use burn::tensor::TensorData;
+
+use crate::context::TeamContext;
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +60,22 @@ pub struct BerteamConfig {
     pub d_ff: usize,
     /// Dropout everywhere. Default 0.1.
     pub dropout: f64,
+    /// The observation-conditioned input (spec §1.4–1.5): off by default. The experiments
+    /// use 45-value observations and 2 LSTM layers.
+    #[serde(default)]
+    pub observations: Option<ObservationConfig>,
+}
+
+/// The observation-conditioned input: an LSTM over each player's observation sequence, whose
+/// last output is that player's context token (`LSTEmbedding`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationConfig {
+    /// Length of one observation (45 for 2v2 Marine CTF).
+    pub obs_dim: usize,
+    /// Stacked LSTM layers (hidden size d_model; dropout between layers). Experiments: 2
+    /// \[library default 4\].
+    pub lstm_layers: usize,
 }
 
 impl BerteamConfig {
@@ -68,6 +89,7 @@ impl BerteamConfig {
             decoder_layers: 3,
             d_ff: 512,
             dropout: 0.1,
+            observations: None,
         }
     }
 
@@ -98,6 +120,11 @@ impl BerteamConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(format!("dropout must be in [0, 1), got {}", self.dropout));
         }
+        if let Some(o) = &self.observations {
+            if o.obs_dim == 0 || o.lstm_layers == 0 {
+                return Err("observations: obs_dim and lstm_layers must be at least 1".into());
+            }
+        }
         Ok(())
     }
 
@@ -126,7 +153,16 @@ impl BerteamConfig {
                 .collect(),
             decoder_norm: LayerNormConfig::new(d).init(device),
             output: LinearConfig::new(d, self.num_agents).init(device),
+            lstm: self.observations.map_or_else(Vec::new, |o| {
+                (0..o.lstm_layers)
+                    .map(|l| {
+                        let input = if l == 0 { o.obs_dim } else { d };
+                        LstmConfig::new(input, d, true).init(device)
+                    })
+                    .collect()
+            }),
             num_agents: self.num_agents,
+            dropout: self.dropout,
         }
     }
 }
@@ -141,7 +177,9 @@ pub struct Berteam {
     decoder: Vec<DecoderLayer>,
     decoder_norm: LayerNorm,
     output: Linear,
+    lstm: Vec<Lstm>,
     num_agents: usize,
+    dropout: f64,
 }
 
 impl Berteam {
@@ -169,6 +207,108 @@ impl Berteam {
             x = layer.forward(x, pad.clone(), training);
         }
         self.encoder_norm.forward(x)
+    }
+
+    /// The context of each sample: `[CLS2]` plus one token per player of its observation
+    /// context (none for a sample without one), encoded. All `None` gives the shared
+    /// single-token context of [`empty_context`](Self::empty_context). Errors if a context does
+    /// not fit the model.
+    pub fn contexts(
+        &self,
+        contexts: &[Option<&TeamContext>],
+        device: &Device,
+        training: bool,
+    ) -> Result<Memory, String> {
+        if contexts.iter().all(Option::is_none) {
+            return Ok(self.empty_context(device, training));
+        }
+        let obs_dim = match self.lstm.first() {
+            Some(l) => l.input_gate.input_transform.weight.shape().dims::<2>()[0],
+            None => return Err("this model was built without the observation input".into()),
+        };
+        let players: Vec<&[f32]> = contexts
+            .iter()
+            .flatten()
+            .flat_map(|c| c.players.iter().map(Vec::as_slice))
+            .collect();
+        if contexts.iter().flatten().any(|c| c.obs_dim != obs_dim) {
+            return Err(format!(
+                "a context's obs_dim differs from the model's {obs_dim}"
+            ));
+        }
+        let player_tokens = self.embed_players(&players, obs_dim, device, training); // [P, d]
+        let d = player_tokens.dims()[1];
+        let slots = 1 + contexts
+            .iter()
+            .map(|c| c.map_or(0, |c| c.players.len()))
+            .max()
+            .unwrap_or(0);
+        // Rows of a table: 0 = [CLS2], 1 = padding (zeros), 2 + p = player p's token.
+        let cls2 = self
+            .embedding
+            .forward(Tensor::<2, Int>::from_ints(
+                [[self.num_agents as i64]],
+                device,
+            ))
+            .reshape([1, d]);
+        let table = Tensor::cat(vec![cls2, Tensor::zeros([1, d], device), player_tokens], 0);
+        let (mut index, mut pad, mut next) = (Vec::new(), Vec::new(), 2i64);
+        for c in contexts {
+            let n = c.map_or(0, |c| c.players.len());
+            for slot in 0..slots {
+                let (row, padded) = match slot {
+                    0 => (0, false),
+                    s if s <= n => (next + s as i64 - 1, false),
+                    _ => (1, true),
+                };
+                index.push(row);
+                pad.push(padded);
+            }
+            next += n as i64;
+        }
+        let b = contexts.len();
+        let index = Tensor::<1, Int>::from_data(TensorData::new(index, [b * slots]), device);
+        let tokens = table.select(0, index).reshape([b, slots, d]);
+        let pad = Tensor::<2, Bool>::from_data(TensorData::new(pad, [b, slots]), device);
+        Ok(Memory::Tokens(
+            self.encode(tokens, Some(pad.clone()), training),
+            pad,
+        ))
+    }
+
+    /// Each sequence through the stacked LSTM (dropout between layers in training); its token
+    /// is the top layer's output at its last step: `[players, d]`.
+    fn embed_players(
+        &self,
+        players: &[&[f32]],
+        obs_dim: usize,
+        device: &Device,
+        training: bool,
+    ) -> Tensor<2> {
+        let steps: Vec<usize> = players.iter().map(|p| p.len() / obs_dim).collect();
+        let t_max = steps.iter().copied().max().unwrap_or(1);
+        // Zero-padded after each sequence's end: the LSTM is causal, so the output at the last
+        // real step does not see the padding.
+        let mut flat = vec![0.0f32; players.len() * t_max * obs_dim];
+        for (i, p) in players.iter().enumerate() {
+            flat[i * t_max * obs_dim..i * t_max * obs_dim + p.len()].copy_from_slice(p);
+        }
+        let mut x = Tensor::<3>::from_data(
+            TensorData::new(flat, [players.len(), t_max, obs_dim]),
+            device,
+        );
+        for (l, lstm) in self.lstm.iter().enumerate() {
+            if l > 0 {
+                x = dropout::dropout(x, self.dropout, training);
+            }
+            x = lstm.forward(x, None).0;
+        }
+        let d = x.dims()[2];
+        let last: Vec<i64> = steps.iter().map(|&s| (s - 1) as i64).collect();
+        let last = Tensor::<1, Int>::from_data(TensorData::new(last, [players.len()]), device)
+            .reshape([players.len(), 1, 1])
+            .expand([players.len(), 1, d]);
+        x.gather(1, last).reshape([players.len(), d])
     }
 
     /// Logits over agents for every team position: teams `[batch, k]` (agent ids or `[MASK]`)
