@@ -372,8 +372,11 @@ fn py_min(a: f64, b: f64) -> f64 {
     }
 }
 
-/// `numpy.interp` for one point on an increasing grid (clamps at both ends).
+/// `numpy.interp` for one point on an increasing grid (clamps at both ends; NaN gives NaN).
 fn interp(x: f64, xs: &[f64], ys: &[f64]) -> f64 {
+    if x.is_nan() {
+        return f64::NAN;
+    }
     let last = xs.len() - 1;
     if x < xs[0] {
         return ys[0];

@@ -64,6 +64,14 @@ fn ray_circle_exit(source: [f64; 2], through: [f64; 2], center: [f64; 2], radius
         let b = 2.0 * (-h + m * d - m * k);
         let c = -2.0 * d * k + h * h + d * d + k * k - r * r;
         let disc = (b * b - 4.0 * a * c).sqrt();
+        if disc.is_nan() {
+            // A nearly vertical ray (|Δx| ~ 1e-7 m, slope ~ 1e6) cancels the discriminant to a
+            // negative number: the reference's `np.sqrt` returns NaN there and the player's
+            // position becomes NaN (seen once in 15,000 research games). Where the reference
+            // has no answer, take the exit point of the same ray from the stable parametric
+            // form instead; every case the reference computes is unchanged.
+            return stable_exit(source, unit, center, r);
+        }
         let xa = (-b + disc) / (2.0 * a);
         let xb = (-b - disc) / (2.0 * a);
         [[xa, m * xa + d], [xb, m * xb + d]]
@@ -87,6 +95,17 @@ fn ray_circle_exit(source: [f64; 2], through: [f64; 2], center: [f64; 2], radius
     } else {
         roots[1]
     }
+}
+
+/// Where the ray `source + t·unit` (t > 0, `unit` of length 1) leaves the circle of radius `r`
+/// about `center`, for a source inside the circle: `t = −B + √(B² − C)` with `B = unit·(s − c)`
+/// and `C = |s − c|² − r² < 0`, so the root is always real.
+fn stable_exit(source: [f64; 2], unit: [f64; 2], center: [f64; 2], r: f64) -> [f64; 2] {
+    let rel = [source[0] - center[0], source[1] - center[1]];
+    let b = unit[0] * rel[0] + unit[1] * rel[1];
+    let c = rel[0] * rel[0] + rel[1] * rel[1] - r * r;
+    let t = -b + (b * b - c).max(0.0).sqrt();
+    [source[0] + t * unit[0], source[1] + t * unit[1]]
 }
 
 /// `reflect_vector`: reflects `v` about the tangent of the circle (centre `c`) at `p`.
@@ -136,6 +155,32 @@ fn rotate(v: [f64; 2], theta: f64) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_nearly_vertical_ray_gets_a_finite_exit_point() {
+        // Recorded from a research game (fixed-policy run, seed 2): Δx = 1.2e-7 m, Δy = 0.15 m.
+        // The reference's quadratic has a negative discriminant here (NaN position upstream).
+        let pos = [
+            f64::from_bits(4640187123107371027),
+            f64::from_bits(4632331960576175024),
+        ];
+        let prev = [
+            f64::from_bits(4640187123111484292),
+            f64::from_bits(4632353071199428317),
+        ];
+        let center = [175.0, 50.0];
+        let hit = slide(pos, prev, [0.121093124, -1.4951042], center, 5.0);
+        assert!(
+            hit.pos.iter().chain(&hit.vel).all(|v| v.is_finite()),
+            "{hit:?}"
+        );
+        let r = ((hit.pos[0] - center[0]).powi(2) + (hit.pos[1] - center[1]).powi(2)).sqrt();
+        assert!((r - 5.1).abs() < 1e-9, "radius {r}");
+        assert!(
+            hit.pos[1] > pos[1],
+            "exit towards the previous position (north)"
+        );
+    }
 
     #[test]
     fn exit_point_lies_on_the_buffered_circle_towards_the_previous_position() {
