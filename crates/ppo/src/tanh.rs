@@ -17,7 +17,8 @@ pub fn exp_nonpositive(x: f32) -> f32 {
     // that vectorises, unlike `f32::round`.
     const ROUND: f32 = 12_582_912.0;
     let x = x.max(-87.0);
-    let n = (x * LOG2E + ROUND) - ROUND;
+    let shifted = x * LOG2E + ROUND;
+    let n = shifted - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     // e^r on |r| ≤ ln2/2, Horner form of Σ r^k / k!, k ≤ 7.
     let p = 1.0
@@ -26,8 +27,10 @@ pub fn exp_nonpositive(x: f32) -> f32 {
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0
                         + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    // 2^n by the exponent bits; n ∈ [−126, 0] here.
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // 2^n by the exponent bits; n ∈ [−126, 0] here. n is read from the low mantissa bits of
+    // `shifted` (1.5·2²³ + n) rather than by a float-to-int cast, which would not vectorise.
+    let n_int = shifted.to_bits() as i32 - ROUND.to_bits() as i32;
+    let scale = f32::from_bits(((n_int + 127) as u32) << 23);
     p * scale
 }
 
