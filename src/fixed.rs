@@ -46,6 +46,10 @@ pub struct FixedArgs {
     /// Replay-buffer capacity.
     #[arg(long, default_value_t = 5000)]
     capacity: usize,
+    /// Outcomes kept in the buffer: those above this (0.5: wins only, as the original; e.g.
+    /// 0.25 keeps ties too).
+    #[arg(long, default_value_t = 0.5)]
+    min_outcome: f64,
     /// Age-decay half-life of buffer items, in pushes [default: capacity / 8].
     #[arg(long)]
     buffer_half_life: Option<f64>,
@@ -102,6 +106,7 @@ impl FixedArgs {
             minibatch: self.minibatch,
             train_freq: self.train_freq,
             capacity: self.capacity,
+            min_outcome: self.min_outcome,
             buffer_half_life: self.buffer_half_life.unwrap_or(self.capacity as f64 / 8.0),
             noise_half_life: self.noise_half_life,
             ipw_cap: self.ipw_cap,

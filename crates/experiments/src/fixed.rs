@@ -64,6 +64,10 @@ pub enum IpwTeam {
     Unordered,
 }
 
+fn wins_only() -> f64 {
+    0.5
+}
+
 /// Every setting of the run, with the research's values as defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -82,6 +86,10 @@ pub struct FixedConfig {
     pub train_freq: usize,
     /// Buffer capacity. Default 5000.
     pub capacity: usize,
+    /// Outcomes kept in the buffer are those above this. Default 0.5: wins only, as the
+    /// original; below 0.5 keeps ties too.
+    #[serde(default = "wins_only")]
+    pub min_outcome: f64,
     /// Age-decay half-life of buffer items, in pushes. Default capacity / 8 = 625.
     pub buffer_half_life: f64,
     /// Exploration-noise half-life in epochs. Default 400.
@@ -113,6 +121,7 @@ impl Default for FixedConfig {
             minibatch: 256,
             train_freq: 10,
             capacity: 5000,
+            min_outcome: 0.5,
             buffer_half_life: 625.0,
             noise_half_life: 400.0,
             ipw_cap: 13.0,
@@ -136,6 +145,9 @@ impl FixedConfig {
         if self.batch_size == 0 || self.minibatch == 0 || self.train_freq == 0 || self.capacity == 0
         {
             return bad("batch_size, minibatch, train_freq and capacity must be at least 1");
+        }
+        if !(0.0..1.0).contains(&self.min_outcome) {
+            return bad("min_outcome must lie in [0, 1)");
         }
         if !(self.buffer_half_life > 0.0
             && self.noise_half_life > 0.0
@@ -204,6 +216,7 @@ impl FixedRun {
         };
         let buffer = BufferConfig {
             capacity: config.capacity,
+            min_outcome: config.min_outcome,
             half_life: Some(config.buffer_half_life),
             ..BufferConfig::default()
         };
