@@ -230,7 +230,10 @@ fn fixed_rejects_bad_settings() {
             "games and games_per_epoch must be at least 1",
         ),
         (vec!["--lr=-1"], "learning rate must be positive"),
-        (vec!["--min-outcome", "1.5"], "min_outcome must lie in [0, 1)"),
+        (
+            vec!["--min-outcome", "1.5"],
+            "min_outcome must lie in [0, 1)",
+        ),
         (vec!["--resume"], "--resume: cannot read"),
     ] {
         let out = berteam(&[&["fixed", "--out", dir][..], &args[..]].concat());

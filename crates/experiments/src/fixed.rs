@@ -10,6 +10,14 @@
 //! (`min(1 / (p · N^k), 13)`; `p` is the ordered team's probability as in the original, or the
 //! unordered team's with [`IpwTeam::Unordered`]). Every 10 epochs one BERTeam update (1024 samples in minibatches
 //! of 256). The buffer's age decay has a half-life of capacity/8 pushes.
+//!
+//! One deviation: the original also pushes a second copy of every winning team with its
+//! players' observation sequences (spec §4.1) and trains the LSTM input on them, although
+//! nothing in this experiment queries BERTeam with observations. Here only the copy without
+//! observations is pushed (the observation-conditioned model exists,
+//! `BerteamConfig::observations`, but an LSTM over 2 × 420 steps for half of every 1024-sample
+//! update would multiply the run's cost many times over for a part of the model that the
+//! table never uses).
 
 use std::time::Instant;
 

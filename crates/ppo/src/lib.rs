@@ -14,6 +14,8 @@
 //! generators, not NumPy/PyTorch; the buffer boundary bootstraps from the real next
 //! observation; the hidden-layer `tanh` is a vectorised one (absolute error < 3e-7).
 
+#![warn(missing_docs)]
+
 pub mod actor_critic;
 pub mod adam;
 pub mod agent;
