@@ -18,7 +18,9 @@ use crate::buffer::ReplayBuffer;
 use crate::model::BerteamConfig;
 use crate::selector::{SelectorError, SelectorRng};
 
-const MAGIC: &[u8; 8] = b"BERTEAM\x01";
+/// Magic number and format version (2: the crate's own encoder layers and the optional LSTM
+/// input; version-1 files are refused by the magic check).
+const MAGIC: &[u8; 8] = b"BERTEAM\x02";
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -97,7 +99,10 @@ impl BerteamSelector {
         expected: Option<&BerteamConfig>,
     ) -> Result<(Self, Option<SelectorRng>), SelectorError> {
         if bytes.len() < MAGIC.len() + 8 || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(err("not a BERTeam checkpoint (bad magic number)"));
+            return Err(err(
+                "not a BERTeam checkpoint of this version (bad magic number; files from before \
+                 version 2 cannot be read)",
+            ));
         }
         let (body, sum) = bytes.split_at(bytes.len() - 8);
         if fnv1a(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
