@@ -275,7 +275,7 @@ impl BerteamSelector {
         denominator: f32,
         seed: u64,
     ) -> (f32, GradientsParams) {
-        crate::model::seed_masks(seed);
+        let masks = crate::model::Masks::new(seed);
         let d = &self.device;
         let (n, k) = (rows.len(), mb.k);
         let part = |v: &[i64]| v[rows.start * k..rows.end * k].to_vec();
@@ -292,12 +292,12 @@ impl BerteamSelector {
             .map(|c| c.as_deref())
             .collect();
         let mut memory = model
-            .contexts(&contexts, d, true)
+            .contexts(&contexts, d, Some(&masks))
             .expect("contexts are checked when recorded");
         if !self.train.single_token_shortcut {
             memory = memory.per_sample(n);
         }
-        let logp = log_softmax(model.logits(inputs, &memory, true), 2);
+        let logp = log_softmax(model.logits(inputs, &memory, Some(&masks)), 2);
         let nll = -logp.gather(2, targets).reshape([n, k]);
         let per_item =
             (nll * masked.clone()).sum_dim(1).reshape([n]) / masked.sum_dim(1).reshape([n]);
@@ -322,7 +322,7 @@ impl BerteamSelector {
             .collect();
         let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
         let memory = model
-            .contexts(&[context], &d, false)
+            .contexts(&[context], &d, None)
             .expect("contexts are checked by the public methods")
             .repeat(rows.len());
         model

@@ -3,6 +3,8 @@
 
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
+
+use super::dropout::Masks;
 use burn::prelude::*;
 
 /// Configuration of a [`PositionalAppender`].
@@ -53,15 +55,15 @@ pub fn sinusoid(positions: usize, d: usize) -> Vec<f32> {
 }
 
 impl PositionalAppender {
-    /// `[batch, t, d]` → `[batch, t, d]`; dropout when `training`.
-    pub fn forward(&self, x: Tensor<3>, training: bool) -> Tensor<3> {
+    /// `[batch, t, d]` → `[batch, t, d]`; dropout when training (`masks` given).
+    pub fn forward(&self, x: Tensor<3>, masks: Option<&Masks>) -> Tensor<3> {
         let [batch, t, d] = x.dims();
         let device = x.device();
         let pe = Tensor::<1>::from_floats(sinusoid(t, d).as_slice(), &device)
             .reshape([1, t, d])
             .expand([batch, t, d]);
         let x = Tensor::cat(vec![x, pe], 2);
-        super::dropout::dropout(self.projection.forward(x), self.dropout, training)
+        super::dropout::dropout(self.projection.forward(x), self.dropout, masks)
     }
 
     /// Embedding size.

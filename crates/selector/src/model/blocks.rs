@@ -8,18 +8,18 @@ use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::activation::{relu, softmax};
 
-use super::dropout::dropout;
+use super::dropout::{dropout, Masks};
 
 /// Multi-head attention of `query` `[batch, t, d]` over `keys` `[batch, s, d]` (keys and values
 /// are the same tensor here), `pad` `[batch, s]` marking padded keys; dropout `p` on the
-/// attention weights when `training`.
+/// attention weights when training (`masks` given).
 pub fn attention(
     mha: &MultiHeadAttention,
     query: Tensor<3>,
     keys: Tensor<3>,
     pad: Option<Tensor<2, Bool>>,
     p: f64,
-    training: bool,
+    masks: Option<&Masks>,
 ) -> Tensor<3> {
     let [batch, t, d] = query.dims();
     let [_, s, _] = keys.dims();
@@ -37,20 +37,20 @@ pub fn attention(
     if let Some(pad) = pad {
         scores = scores.mask_fill(pad.reshape([batch, 1, 1, s]), mha.min_float);
     }
-    let weights = dropout(softmax(scores, 3), p, training);
+    let weights = dropout(softmax(scores, 3), p, masks);
     let context = weights.matmul(v).swap_dims(1, 2).reshape([batch, t, d]);
     mha.output.forward(context)
 }
 
-/// `Linear(d → d_ff)`, ReLU, dropout `p` when `training`, `Linear(d_ff → d)`.
+/// `Linear(d → d_ff)`, ReLU, dropout `p` when training, `Linear(d_ff → d)`.
 pub fn feed_forward(
     pwff: &PositionWiseFeedForward,
     x: Tensor<3>,
     p: f64,
-    training: bool,
+    masks: Option<&Masks>,
 ) -> Tensor<3> {
     let inner = relu(pwff.linear_inner.forward(x));
-    pwff.linear_outer.forward(dropout(inner, p, training))
+    pwff.linear_outer.forward(dropout(inner, p, masks))
 }
 
 #[cfg(test)]
@@ -85,17 +85,17 @@ mod tests {
             ],
             &device,
         );
-        let ours = attention(&mha, x.clone(), m.clone(), Some(pad.clone()), 0.1, false);
+        let ours = attention(&mha, x.clone(), m.clone(), Some(pad.clone()), 0.1, None);
         let burns = mha
             .forward(MhaInput::new(x.clone(), m.clone(), m).mask_pad(pad))
             .context;
         ours.into_data()
             .assert_approx_eq::<f32>(&burns.into_data(), tol);
-        let ours = attention(&mha, x.clone(), x.clone(), None, 0.1, false);
+        let ours = attention(&mha, x.clone(), x.clone(), None, 0.1, None);
         let burns = mha.forward(MhaInput::self_attn(x.clone())).context;
         ours.into_data()
             .assert_approx_eq::<f32>(&burns.into_data(), tol);
-        let ours = feed_forward(&pwff, x.clone(), 0.1, false);
+        let ours = feed_forward(&pwff, x.clone(), 0.1, None);
         ours.into_data()
             .assert_approx_eq::<f32>(&pwff.forward(x).into_data(), tol);
     }

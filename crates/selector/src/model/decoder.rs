@@ -19,7 +19,7 @@ use burn::nn::{LayerNorm, LayerNormConfig};
 use burn::prelude::*;
 
 use super::blocks::{attention, feed_forward};
-use super::dropout::{dropout, mask};
+use super::dropout::{dropout, mask, Masks};
 
 /// The encoder output the decoder attends to.
 #[derive(Debug, Clone)]
@@ -107,26 +107,26 @@ impl DecoderLayerConfig {
 }
 
 impl DecoderLayer {
-    /// `x`: `[batch, t, d]` → `[batch, t, d]`; every dropout applies when `training` (on an
-    /// autodiff device).
-    pub fn forward(&self, x: Tensor<3>, memory: &Memory, training: bool) -> Tensor<3> {
+    /// `x`: `[batch, t, d]` → `[batch, t, d]`; every dropout applies when training (`masks`
+    /// given).
+    pub fn forward(&self, x: Tensor<3>, memory: &Memory, masks: Option<&Masks>) -> Tensor<3> {
         let p = self.dropout;
-        let res = attention(&self.self_attn, x.clone(), x.clone(), None, p, training);
-        let x = self.norm_1.forward(x + dropout(res, p, training));
+        let res = attention(&self.self_attn, x.clone(), x.clone(), None, p, masks);
+        let x = self.norm_1.forward(x + dropout(res, p, masks));
         let res = match memory {
-            Memory::Single(m) => self.single_token_cross_attention(&x, m, training),
+            Memory::Single(m) => self.single_token_cross_attention(&x, m, masks),
             Memory::Tokens(m, pad) => attention(
                 &self.cross_attn,
                 x.clone(),
                 m.clone(),
                 Some(pad.clone()),
                 p,
-                training,
+                masks,
             ),
         };
-        let x = self.norm_2.forward(x + dropout(res, p, training));
-        let res = feed_forward(&self.pwff, x.clone(), p, training);
-        self.norm_3.forward(x + dropout(res, p, training))
+        let x = self.norm_2.forward(x + dropout(res, p, masks));
+        let res = feed_forward(&self.pwff, x.clone(), p, masks);
+        self.norm_3.forward(x + dropout(res, p, masks))
     }
 
     /// Cross-attention over one memory token (see the module docs).
@@ -134,7 +134,7 @@ impl DecoderLayer {
         &self,
         x: &Tensor<3>,
         memory: &Tensor<3>,
-        training: bool,
+        masks: Option<&Masks>,
     ) -> Tensor<3> {
         let [batch, t, d] = x.dims();
         let device = x.device();
@@ -144,11 +144,11 @@ impl DecoderLayer {
             .forward(memory.clone())
             .reshape([1, d]); // [1, d]
         let output = &self.cross_attn.output;
-        if !training || self.dropout == 0.0 || !x.device().is_autodiff() {
+        let Some(masks) = masks.filter(|_| self.dropout > 0.0) else {
             return output
                 .forward(value.reshape([1, 1, d]))
                 .expand([batch, t, d]);
-        }
+        };
         // Per-head contributions: U[h] = W_o restricted to head h's inputs, applied to v_h.
         let h = self.n_heads;
         let d_k = d / h;
@@ -157,7 +157,7 @@ impl DecoderLayer {
             .collect();
         let block = Tensor::<1>::from_floats(block.as_slice(), &device).reshape([h, d]);
         let per_head = (block * value.expand([h, d])).matmul(output.weight.val()); // [h, d]
-        let mut out = mask([batch * t, h], self.dropout, &device).matmul(per_head); // [batch·t, d]
+        let mut out = mask([batch * t, h], self.dropout, masks, &device).matmul(per_head); // [batch·t, d]
         if let Some(bias) = &output.bias {
             out = out + bias.val().reshape([1, d]);
         }
@@ -182,9 +182,9 @@ mod tests {
             let m = Tensor::<3>::random([1, 1, 16], Distribution::Normal(0.0, 1.0), &device);
             (layer, x, m)
         });
-        let fast = layer.forward(x.clone(), &Memory::Single(m.clone()), false);
+        let fast = layer.forward(x.clone(), &Memory::Single(m.clone()), None);
         let pad = Tensor::<2, Bool>::from_data([[false]; 5], &device);
-        let full = layer.forward(x, &Memory::Tokens(m.expand([5, 1, 16]), pad), false);
+        let full = layer.forward(x, &Memory::Tokens(m.expand([5, 1, 16]), pad), None);
         fast.into_data()
             .assert_approx_eq::<f32>(&full.into_data(), burn::tensor::Tolerance::absolute(1e-5));
     }
@@ -202,10 +202,10 @@ mod tests {
             (layer, m)
         });
         let x = Tensor::<3>::zeros([4000, 1, 8], &device);
-        let noisy = layer.single_token_cross_attention(&x, &m, true).mean_dim(0);
-        let clean = layer
-            .single_token_cross_attention(&x, &m, false)
+        let noisy = layer
+            .single_token_cross_attention(&x, &m, Some(&Masks::new(3)))
             .mean_dim(0);
+        let clean = layer.single_token_cross_attention(&x, &m, None).mean_dim(0);
         noisy
             .into_data()
             .assert_approx_eq::<f32>(&clean.into_data(), burn::tensor::Tolerance::absolute(0.1));

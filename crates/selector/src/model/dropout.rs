@@ -1,11 +1,11 @@
-//! Dropout with masks drawn from the training step's own generator.
+//! Dropout with masks drawn from the training pass's own generator.
 //!
 //! burn's `Dropout` draws its mask element by element from the backend's global generator:
 //! about a quarter of a BERTeam update went there. Here a mask is one vector of
-//! `0` / `1/(1 − p)` filled from a thread-local ChaCha8 generator (32 random bits per element,
-//! kept when `bits ≥ p·2³²`) and applied with one multiplication. The generator is seeded from
-//! the selector's generator at the start of each training step ([`seed_masks`]), so training
-//! is reproducible and selectors on different threads do not share a stream.
+//! `0` / `1/(1 − p)` filled from a ChaCha8 generator (32 random bits per element, kept when
+//! `bits ≥ p·2³²`) and applied with one multiplication. The generator ([`Masks`]) is seeded from
+//! the selector's generator for each part of a training step and passed down the forward pass,
+//! so training is reproducible whatever the threads do.
 
 use std::cell::RefCell;
 
@@ -14,43 +14,52 @@ use burn::tensor::TensorData;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-thread_local! {
-    static MASKS: RefCell<ChaCha8Rng> = RefCell::new(ChaCha8Rng::seed_from_u64(0));
-}
+/// The dropout masks of one training pass: a generator the pass draws every mask from, in
+/// order. It is passed down the forward pass explicitly (not a thread-local), so the draws do
+/// not depend on which thread runs which part of the work.
+#[derive(Debug)]
+pub struct Masks(RefCell<ChaCha8Rng>);
 
-/// Seeds this thread's mask generator.
-pub fn seed_masks(seed: u64) {
-    MASKS.with(|g| *g.borrow_mut() = ChaCha8Rng::seed_from_u64(seed));
+impl Masks {
+    /// A mask source seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(RefCell::new(ChaCha8Rng::seed_from_u64(seed)))
+    }
 }
 
 /// A dropout mask of `shape`: each element `1/(1 − p)` with probability `1 − p`, else 0.
-pub fn mask<const D: usize>(shape: [usize; D], p: f64, device: &Device) -> Tensor<D> {
+pub fn mask<const D: usize>(
+    shape: [usize; D],
+    p: f64,
+    masks: &Masks,
+    device: &Device,
+) -> Tensor<D> {
     let n: usize = shape.iter().product();
     let threshold = (p * 4_294_967_296.0).round() as u64;
     let scale = (1.0 / (1.0 - p)) as f32;
-    let values: Vec<f32> = MASKS.with(|g| {
-        let mut g = g.borrow_mut();
-        (0..n)
-            .map(|_| {
-                if u64::from(g.next_u32()) >= threshold {
-                    scale
-                } else {
-                    0.0
-                }
-            })
-            .collect()
-    });
+    let mut g = masks.0.borrow_mut();
+    let values: Vec<f32> = (0..n)
+        .map(|_| {
+            if u64::from(g.next_u32()) >= threshold {
+                scale
+            } else {
+                0.0
+            }
+        })
+        .collect();
     Tensor::from_data(TensorData::new(values, shape), device)
 }
 
-/// `x` with dropout `p` when `training` on an autodiff device, else `x` unchanged.
-pub fn dropout<const D: usize>(x: Tensor<D>, p: f64, training: bool) -> Tensor<D> {
-    if !training || p == 0.0 || !x.device().is_autodiff() {
-        return x;
+/// `x` with dropout `p` when training (`masks` given), else `x` unchanged.
+pub fn dropout<const D: usize>(x: Tensor<D>, p: f64, masks: Option<&Masks>) -> Tensor<D> {
+    match masks {
+        Some(masks) if p > 0.0 => {
+            let device = x.device();
+            let m = mask(x.dims(), p, masks, &device);
+            x * m
+        }
+        _ => x,
     }
-    let device = x.device();
-    let m = mask(x.dims(), p, &device);
-    x * m
 }
 
 #[cfg(test)]
@@ -59,9 +68,8 @@ mod tests {
 
     #[test]
     fn masks_keep_the_expected_fraction_and_scale() {
-        seed_masks(1);
         let device = Device::flex();
-        let m = mask([100, 1000], 0.1, &device)
+        let m = mask([100, 1000], 0.1, &Masks::new(1), &device)
             .into_data()
             .try_to_vec::<f32>()
             .unwrap();
@@ -69,15 +77,14 @@ mod tests {
         assert!((kept - 0.9).abs() < 0.005, "kept {kept}");
         assert!(m.iter().all(|&v| v == 0.0 || (v - 1.0 / 0.9).abs() < 1e-6));
         // Same seed, same mask.
-        seed_masks(1);
-        let again = mask([100, 1000], 0.1, &device)
+        let again = mask([100, 1000], 0.1, &Masks::new(1), &device)
             .into_data()
             .try_to_vec::<f32>()
             .unwrap();
         assert_eq!(m, again);
         // Outside training, nothing changes.
         let x = Tensor::<2>::ones([3, 4], &device);
-        let y = dropout(x.clone(), 0.5, false);
+        let y = dropout(x.clone(), 0.5, None);
         assert_eq!(x.into_data(), y.into_data());
     }
 }

@@ -10,7 +10,7 @@ use burn::nn::{LayerNorm, LayerNormConfig};
 use burn::prelude::*;
 
 use super::blocks::{attention, feed_forward};
-use super::dropout::dropout;
+use super::dropout::{dropout, Masks};
 
 /// Configuration of an [`EncoderLayer`].
 #[derive(Config, Debug)]
@@ -53,11 +53,16 @@ impl EncoderLayerConfig {
 
 impl EncoderLayer {
     /// `x` `[batch, s, d]`, `pad` `[batch, s]` (true = padding) → `[batch, s, d]`.
-    pub fn forward(&self, x: Tensor<3>, pad: Option<Tensor<2, Bool>>, training: bool) -> Tensor<3> {
+    pub fn forward(
+        &self,
+        x: Tensor<3>,
+        pad: Option<Tensor<2, Bool>>,
+        masks: Option<&Masks>,
+    ) -> Tensor<3> {
         let p = self.dropout;
-        let res = attention(&self.self_attn, x.clone(), x.clone(), pad, p, training);
-        let x = self.norm_1.forward(x + dropout(res, p, training));
-        let res = feed_forward(&self.pwff, x.clone(), p, training);
-        self.norm_2.forward(x + dropout(res, p, training))
+        let res = attention(&self.self_attn, x.clone(), x.clone(), pad, p, masks);
+        let x = self.norm_1.forward(x + dropout(res, p, masks));
+        let res = feed_forward(&self.pwff, x.clone(), p, masks);
+        self.norm_2.forward(x + dropout(res, p, masks))
     }
 }

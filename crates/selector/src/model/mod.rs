@@ -14,7 +14,7 @@ mod encoder;
 
 pub use appender::{sinusoid, PositionalAppender, PositionalAppenderConfig};
 pub use decoder::{DecoderLayer, DecoderLayerConfig, Memory};
-pub use dropout::seed_masks;
+pub use dropout::Masks;
 pub use encoder::{EncoderLayer, EncoderLayerConfig};
 
 use burn::module::Module;
@@ -190,9 +190,9 @@ impl Berteam {
 
     /// The context without observations: the encoded `[CLS2]` token, `[1, 1, d]`, the same for
     /// every sample (computed once per batch; in training, with one dropout draw per batch).
-    pub fn empty_context(&self, device: &Device, training: bool) -> Memory {
+    pub fn empty_context(&self, device: &Device, masks: Option<&Masks>) -> Memory {
         let cls2 = Tensor::<2, Int>::from_ints([[self.num_agents as i64]], device);
-        Memory::Single(self.encode(self.embedding.forward(cls2), None, training))
+        Memory::Single(self.encode(self.embedding.forward(cls2), None, masks))
     }
 
     /// Encodes context tokens `[batch, s, d]` (padding mask `[batch, s]`, true = padding).
@@ -200,11 +200,11 @@ impl Berteam {
         &self,
         tokens: Tensor<3>,
         pad: Option<Tensor<2, Bool>>,
-        training: bool,
+        masks: Option<&Masks>,
     ) -> Tensor<3> {
         let mut x = tokens;
         for layer in &self.encoder {
-            x = layer.forward(x, pad.clone(), training);
+            x = layer.forward(x, pad.clone(), masks);
         }
         self.encoder_norm.forward(x)
     }
@@ -217,10 +217,10 @@ impl Berteam {
         &self,
         contexts: &[Option<&TeamContext>],
         device: &Device,
-        training: bool,
+        masks: Option<&Masks>,
     ) -> Result<Memory, String> {
         if contexts.iter().all(Option::is_none) {
-            return Ok(self.empty_context(device, training));
+            return Ok(self.empty_context(device, masks));
         }
         let obs_dim = match self.lstm.first() {
             Some(l) => l.input_gate.input_transform.weight.shape().dims::<2>()[0],
@@ -236,7 +236,7 @@ impl Berteam {
                 "a context's obs_dim differs from the model's {obs_dim}"
             ));
         }
-        let player_tokens = self.embed_players(&players, obs_dim, device, training); // [P, d]
+        let player_tokens = self.embed_players(&players, obs_dim, device, masks); // [P, d]
         let d = player_tokens.dims()[1];
         let slots = 1 + contexts
             .iter()
@@ -271,7 +271,7 @@ impl Berteam {
         let tokens = table.select(0, index).reshape([b, slots, d]);
         let pad = Tensor::<2, Bool>::from_data(TensorData::new(pad, [b, slots]), device);
         Ok(Memory::Tokens(
-            self.encode(tokens, Some(pad.clone()), training),
+            self.encode(tokens, Some(pad.clone()), masks),
             pad,
         ))
     }
@@ -283,7 +283,7 @@ impl Berteam {
         players: &[&[f32]],
         obs_dim: usize,
         device: &Device,
-        training: bool,
+        masks: Option<&Masks>,
     ) -> Tensor<2> {
         let steps: Vec<usize> = players.iter().map(|p| p.len() / obs_dim).collect();
         let t_max = steps.iter().copied().max().unwrap_or(1);
@@ -299,7 +299,7 @@ impl Berteam {
         );
         for (l, lstm) in self.lstm.iter().enumerate() {
             if l > 0 {
-                x = dropout::dropout(x, self.dropout, training);
+                x = dropout::dropout(x, self.dropout, masks);
             }
             x = lstm.forward(x, None).0;
         }
@@ -312,19 +312,22 @@ impl Berteam {
     }
 
     /// Logits over agents for every team position: teams `[batch, k]` (agent ids or `[MASK]`)
-    /// → `[batch, k, N]`. `training` switches every dropout on (on an autodiff device).
-    pub fn logits(&self, teams: Tensor<2, Int>, memory: &Memory, training: bool) -> Tensor<3> {
-        let mut x = self
-            .positions
-            .forward(self.embedding.forward(teams), training);
+    /// → `[batch, k, N]`. Dropout applies when training (`masks` given).
+    pub fn logits(
+        &self,
+        teams: Tensor<2, Int>,
+        memory: &Memory,
+        masks: Option<&Masks>,
+    ) -> Tensor<3> {
+        let mut x = self.positions.forward(self.embedding.forward(teams), masks);
         for layer in &self.decoder {
-            x = layer.forward(x, memory, training);
+            x = layer.forward(x, memory, masks);
         }
         self.output.forward(self.decoder_norm.forward(x))
     }
 
     /// Per-position distributions over agents (softmax of [`logits`](Self::logits)).
     pub fn probabilities(&self, teams: Tensor<2, Int>, memory: &Memory) -> Tensor<3> {
-        burn::tensor::activation::softmax(self.logits(teams, memory, false), 2)
+        burn::tensor::activation::softmax(self.logits(teams, memory, None), 2)
     }
 }
