@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use mctf::FixedAgent;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::register_font;
 
@@ -41,6 +42,60 @@ const PALETTE: [RGBColor; 11] = [
     RGBColor(200, 200, 200),
 ];
 
+/// The chart every plot here uses: x from 0 to `x_max`, y from 0 to 1.
+type UnitChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Labels of a [`UnitChart`].
+struct Frame<'t> {
+    title: &'t str,
+    x_label: &'t str,
+    y_label: &'t str,
+    x_max: f64,
+    legend: SeriesLabelPosition,
+}
+
+/// Draws a PNG at `path`: the frame (caption, axes, grid), whatever `series` draws into it,
+/// then the legend.
+fn unit_chart(
+    path: &Path,
+    frame: Frame<'_>,
+    series: impl FnOnce(&mut UnitChart<'_, '_>) -> Result<(), String>,
+) -> Result<(), PlotError> {
+    ensure_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(frame.title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..frame.x_max.max(1.0), 0.0..1.0)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc(frame.x_label)
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_desc(frame.y_label)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| err(&e))?;
+    series(&mut chart).map_err(|e| err(&e))?;
+    chart
+        .configure_series_labels()
+        .position(frame.legend)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
+}
+
 /// A stacked-area chart: `series[i][t]` over `x[t]`, labelled `labels[i]`.
 fn stacked(
     path: &Path,
@@ -50,55 +105,35 @@ fn stacked(
     series: &[Vec<f64>],
     labels: &[String],
 ) -> Result<(), PlotError> {
-    ensure_font();
-    let err = |e: &dyn std::fmt::Display| PlotError {
-        path: path.display().to_string(),
-        message: e.to_string(),
+    let frame = Frame {
+        title,
+        x_label,
+        y_label: "probability",
+        x_max: x.last().copied().unwrap_or(1.0),
+        legend: SeriesLabelPosition::UpperRight,
     };
-    let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let x_max = x.last().copied().unwrap_or(1.0).max(1.0);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_desc("probability")
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| err(&e))?;
-    let mut base = vec![0.0; x.len()];
-    for (i, (s, label)) in series.iter().zip(labels).enumerate() {
-        let top: Vec<f64> = base.iter().zip(s).map(|(b, v)| b + v).collect();
-        let colour = PALETTE[i % PALETTE.len()];
-        let upper: Vec<(f64, f64)> = x.iter().copied().zip(top.iter().copied()).collect();
-        let lower: Vec<(f64, f64)> = x.iter().copied().zip(base.iter().copied()).rev().collect();
-        let polygon: Vec<(f64, f64)> = upper.into_iter().chain(lower).collect();
-        chart
-            .draw_series(std::iter::once(Polygon::new(
-                polygon,
-                colour.mix(0.85).filled(),
-            )))
-            .map_err(|e| err(&e))?
-            .label(label.clone())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled()));
-        base = top;
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
+    unit_chart(path, frame, |chart| {
+        let mut base = vec![0.0; x.len()];
+        for (i, (s, label)) in series.iter().zip(labels).enumerate() {
+            let top: Vec<f64> = base.iter().zip(s).map(|(b, v)| b + v).collect();
+            let colour = PALETTE[i % PALETTE.len()];
+            let upper = x.iter().copied().zip(top.iter().copied());
+            let lower = x.iter().copied().zip(base.iter().copied()).rev();
+            let polygon: Vec<(f64, f64)> = upper.chain(lower).collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    polygon,
+                    colour.mix(0.85).filled(),
+                )))
+                .map_err(|e| e.to_string())?
+                .label(label.clone())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled())
+                });
+            base = top;
+        }
+        Ok(())
+    })
 }
 
 /// The unordered total distribution over training: the `top` teams at the end, plus "other".
@@ -165,39 +200,19 @@ pub fn empty_team_marginal(path: &Path, history: &History) -> Result<(), PlotErr
 /// The learning curve of a `train-ppo` run: win, tie, loss and win-or-tie rates per window of
 /// training games, over env steps, with the untrained and trained evaluations in the caption.
 pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotError> {
-    ensure_font();
-    let err = |e: &dyn std::fmt::Display| PlotError {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let x_max = report
-        .curve
-        .last()
-        .map_or(1.0, |p| p.env_steps as f64)
-        .max(1.0);
     let (u, t) = (&report.untrained, &report.trained);
     let title = format!(
         "PPO vs fixed team — win-or-tie {:.0}% untrained, {:.0}% trained",
         100.0 * (u.win + u.tie),
         100.0 * (t.win + t.tie)
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("env steps of training")
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_desc("fraction of games")
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| err(&e))?;
+    let frame = Frame {
+        title: &title,
+        x_label: "env steps of training",
+        y_label: "fraction of games",
+        x_max: report.curve.last().map_or(1.0, |p| p.env_steps as f64),
+        legend: SeriesLabelPosition::UpperLeft,
+    };
     type Pick = fn(&crate::train_ppo::Outcomes) -> f64;
     let lines: [(&str, Pick, RGBColor); 4] = [
         ("win", |o| o.win, PALETTE[2]),
@@ -205,27 +220,21 @@ pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotEr
         ("loss", |o| o.loss, PALETTE[3]),
         ("win or tie", |o| o.win + o.tie, PALETTE[0]),
     ];
-    for (label, pick, colour) in lines {
-        let points: Vec<(f64, f64)> = report
-            .curve
-            .iter()
-            .map(|p| (p.env_steps as f64, pick(&p.outcomes)))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(points, colour.stroke_width(3)))
-            .map_err(|e| err(&e))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
-            });
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
+    unit_chart(path, frame, |chart| {
+        for (label, pick, colour) in lines {
+            let points: Vec<(f64, f64)> = report
+                .curve
+                .iter()
+                .map(|p| (p.env_steps as f64, pick(&p.outcomes)))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(3)))
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
+                });
+        }
+        Ok(())
+    })
 }
