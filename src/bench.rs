@@ -43,6 +43,19 @@ pub enum Target {
     },
 }
 
+/// Runs `f` once to warm up, then `reps` times; the median time in milliseconds.
+pub fn median_ms(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    f()?;
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps.max(1) {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
 #[derive(Debug, Serialize)]
 struct SimFigures {
     env_steps_per_s_1core: f64,

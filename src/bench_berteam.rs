@@ -1,12 +1,12 @@
 //! `berteam bench berteam`: the team selector's update, sampling and exact distribution.
 
-use std::time::Instant;
-
 use anyhow::Result;
 use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, SelectorRng, TrainConfig};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
+
+use crate::bench::median_ms;
 
 /// The figures, in milliseconds (medians over the repetitions).
 #[derive(Debug, Serialize)]
@@ -38,18 +38,6 @@ fn selector(n: usize, shortcut: bool) -> Result<(BerteamSelector, SelectorRng)> 
         sel.record(team, 1.0, rng.random_range(0.5..2.0));
     }
     Ok((sel, rng))
-}
-
-fn median_ms(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
-    f()?; // warm-up
-    let mut times = Vec::with_capacity(reps);
-    for _ in 0..reps {
-        let t = Instant::now();
-        f()?;
-        times.push(t.elapsed().as_secs_f64() * 1000.0);
-    }
-    times.sort_by(f64::total_cmp);
-    Ok(times[reps / 2])
 }
 
 /// Measures and prints.

@@ -12,6 +12,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use crate::bench::median_ms;
+
 /// The figures (medians over the repetitions).
 #[derive(Debug, Serialize)]
 pub struct PpoFigures {
@@ -23,11 +25,6 @@ pub struct PpoFigures {
     game_4ppo_ms: f64,
     game_4ppo_steps: f64,
     threads: usize,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// The buffers end with a finished game.
@@ -53,15 +50,9 @@ fn full_buffer(config: &PpoConfig) -> Result<(PpoAgent, RolloutBuffer)> {
         game += 1;
         for r in records.into_iter().flatten() {
             for t in 0..r.len() {
-                if buf.is_full() {
-                    break;
+                if !buf.is_full() {
+                    buf.push(r.step(t));
                 }
-                buf.obs.extend_from_slice(&r.obs[t * 45..(t + 1) * 45]);
-                buf.actions.push(r.actions[t]);
-                buf.rewards.push(r.rewards[t]);
-                buf.values.push(r.values[t]);
-                buf.log_probs.push(r.log_probs[t]);
-                buf.episode_starts.push(t == 0);
             }
         }
     }
@@ -74,36 +65,30 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let config = PpoConfig::mctf();
     let (agent, buf) = full_buffer(&config)?;
 
-    let mut times = Vec::new();
-    for r in 0..=reps {
-        let mut net = agent.net().clone();
-        let mut optim = ppo::Optimizer::new(&net);
-        let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
-        let t = Instant::now();
+    let (mut net, mut rng) = (agent.net().clone(), ChaCha8Rng::seed_from_u64(0));
+    let mut optim = ppo::Optimizer::new(&net);
+    let ppo_update_ms = median_ms(reps, || {
         ppo::update(&config, &mut net, &mut optim, &buf, END, &mut rng);
-        if r > 0 {
-            times.push(t.elapsed().as_secs_f64() * 1e3);
-        }
-    }
-    let ppo_update_ms = median(times);
+        Ok(())
+    })?;
 
     let device = Device::flex().autodiff();
-    let mut times = Vec::new();
-    for r in 0..=reps.min(3) {
-        let model = BurnActorCritic::from_net(agent.net(), &device);
-        let mut optim = reference::optimizer(&config);
-        let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
-        let t = Instant::now();
-        let _ = reference::update(&config, model, &mut optim, &buf, END, &mut rng, &device);
-        if r > 0 {
-            times.push(t.elapsed().as_secs_f64() * 1e3);
-        }
-    }
-    let ppo_update_ms_burn = median(times);
+    let mut model = Some(BurnActorCritic::from_net(agent.net(), &device));
+    let mut optim = reference::optimizer(&config);
+    let ppo_update_ms_burn = median_ms(reps.min(3), || {
+        let m = model
+            .take()
+            .expect("the model is put back after each update");
+        model = Some(reference::update(
+            &config, m, &mut optim, &buf, END, &mut rng, &device,
+        ));
+        Ok(())
+    })?;
 
     // A decision as in a game: the sampled action of one observation, plus its share of the
     // value pass the actor runs over the whole episode at its end.
     let net = agent.net();
+    let d = config.net.obs_len;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut scratch = berteam_ppo::Scratch::default();
     let n = buf.len();
@@ -112,7 +97,7 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let mut sink = 0.0f32;
     for _ in 0..rounds {
         for i in 0..n {
-            let obs = &buf.obs[i * 45..(i + 1) * 45];
+            let obs = &buf.obs[i * d..(i + 1) * d];
             sink += net.act_one(obs, false, &mut rng, &mut scratch).log_prob;
         }
     }
@@ -121,8 +106,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let t = Instant::now();
     for _ in 0..rounds {
         // One episode's worth of observations at a time.
-        for chunk in buf.obs.chunks(420 * 45) {
-            net.value.forward(chunk, chunk.len() / 45, &mut cache);
+        for chunk in buf.obs.chunks(420 * d) {
+            net.value.forward(chunk, chunk.len() / d, &mut cache);
             sink += cache.output()[0];
         }
     }
@@ -130,27 +115,24 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let decision_us = act_us + value_us;
     std::hint::black_box(sink);
 
-    let (mut times, mut steps) = (Vec::new(), Vec::new());
-    for g in 0..(20 * reps) as u64 {
+    let (mut game, mut steps) = (0u64, Vec::new());
+    let game_4ppo_ms = median_ms(20 * reps, || {
         let seats = (0..4)
             .map(|_| agent.actor(false).map(Seat::Ppo))
             .collect::<Result<_, _>>()?;
-        let t = Instant::now();
-        let (result, _) = play_with_records(
-            &CtfConfig::default(),
-            seats,
-            &mut GameRng::seed_from_u64(1000 + g),
-        )?;
-        times.push(t.elapsed().as_secs_f64() * 1e3);
+        let mut rng = GameRng::seed_from_u64(1000 + game);
+        let (result, _) = play_with_records(&CtfConfig::default(), seats, &mut rng)?;
+        game += 1;
         steps.push(result.steps as f64);
-    }
+        Ok(())
+    })?;
     let figures = PpoFigures {
         ppo_update_ms,
         ppo_update_ms_burn,
         decision_us,
         decision_act_us: act_us,
         decision_value_us: value_us,
-        game_4ppo_ms: median(times),
+        game_4ppo_ms,
         game_4ppo_steps: steps.iter().sum::<f64>() / steps.len() as f64,
         threads: rayon::current_num_threads(),
     };

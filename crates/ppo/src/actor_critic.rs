@@ -32,6 +32,23 @@ impl NetConfig {
         }
     }
 
+    /// Layer widths of the policy network, input first.
+    pub fn policy_sizes(&self) -> Vec<usize> {
+        self.sizes(&self.policy_hidden, self.n_actions)
+    }
+
+    /// Layer widths of the value network, input first.
+    pub fn value_sizes(&self) -> Vec<usize> {
+        self.sizes(&self.value_hidden, 1)
+    }
+
+    fn sizes(&self, hidden: &[usize], out: usize) -> Vec<usize> {
+        std::iter::once(self.obs_len)
+            .chain(hidden.iter().copied())
+            .chain(std::iter::once(out))
+            .collect()
+    }
+
     /// Checks every size is positive.
     pub fn validate(&self) -> Result<(), String> {
         let all = [self.obs_len, self.n_actions]
@@ -66,14 +83,8 @@ pub struct ActOutput {
 impl ActorCritic {
     /// SB3's orthogonal initialisation: hidden gain √2, action head 0.01, value head 1.
     pub fn new(config: &NetConfig, rng: &mut impl Rng) -> Self {
-        let sizes = |hidden: &[usize], out: usize| -> Vec<usize> {
-            std::iter::once(config.obs_len)
-                .chain(hidden.iter().copied())
-                .chain(std::iter::once(out))
-                .collect()
-        };
-        let mut policy = Mlp::zeros(&sizes(&config.policy_hidden, config.n_actions));
-        let mut value = Mlp::zeros(&sizes(&config.value_hidden, 1));
+        let mut policy = Mlp::zeros(&config.policy_sizes());
+        let mut value = Mlp::zeros(&config.value_sizes());
         // SB3 initialises the extractor (both networks' hidden layers) first, then the action
         // head, then the value head; the order only decides which random numbers go where.
         sb3_init(&mut policy, 0.01, rng);

@@ -23,9 +23,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::actor_critic::{ActorCritic, Scratch};
-use crate::mlp::ForwardCache;
+use crate::mlp::{ForwardCache, Mlp};
 use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
-use crate::rollout::{BufferEnd, RolloutBuffer};
+use crate::rollout::{BufferEnd, RolloutBuffer, Step};
 
 /// Why an agent could not be built or loaded.
 #[derive(Debug, Error)]
@@ -83,6 +83,19 @@ impl EpisodeRecord {
     /// Whether nothing was recorded.
     pub fn is_empty(&self) -> bool {
         self.actions.is_empty()
+    }
+
+    /// Transition `t` (the first of the episode at `t = 0`).
+    pub fn step(&self, t: usize) -> Step<'_> {
+        let d = self.obs.len() / self.len().max(1);
+        Step {
+            obs: &self.obs[t * d..(t + 1) * d],
+            action: self.actions[t],
+            reward: self.rewards[t],
+            value: self.values[t],
+            log_prob: self.log_probs[t],
+            episode_start: t == 0,
+        }
     }
 
     /// The undiscounted return (the bootstrap term of a truncation excluded).
@@ -278,15 +291,9 @@ impl PpoAgent {
         }
         let mut stats = Vec::new();
         for t in 0..n {
-            let b = &mut self.buffer;
-            b.obs.extend_from_slice(&ep.obs[t * d..(t + 1) * d]);
-            b.actions.push(ep.actions[t]);
-            b.rewards.push(ep.rewards[t]);
-            b.values.push(ep.values[t]);
-            b.log_probs.push(ep.log_probs[t]);
-            b.episode_starts.push(t == 0);
+            self.buffer.push(ep.step(t));
             self.transitions += 1;
-            if b.is_full() {
+            if self.buffer.is_full() {
                 // What follows the buffer: the next step of this game, or the episode's end.
                 let last = t + 1 == n;
                 let next_value = if last { 0.0 } else { ep.values[t + 1] };
@@ -331,15 +338,17 @@ impl PpoAgent {
             )));
         }
         agent.config.validate().map_err(PpoError::Load)?;
-        let fresh = ActorCritic::new(&agent.config.net, &mut ChaCha8Rng::seed_from_u64(0));
-        let shapes_match = agent.net.policy.sizes == fresh.policy.sizes
-            && agent.net.value.sizes == fresh.value.sizes
-            && agent.net.policy.params.len() == fresh.policy.params.len()
-            && agent.net.value.params.len() == fresh.value.params.len()
-            && agent.optim.policy.m.len() == fresh.policy.params.len()
-            && agent.optim.policy.v.len() == fresh.policy.params.len()
-            && agent.optim.value.m.len() == fresh.value.params.len()
-            && agent.optim.value.v.len() == fresh.value.params.len();
+        let (policy, value) = (
+            Mlp::zeros(&agent.config.net.policy_sizes()),
+            Mlp::zeros(&agent.config.net.value_sizes()),
+        );
+        let (np, nv) = (policy.params.len(), value.params.len());
+        let net = &agent.net;
+        let (op, ov) = (&agent.optim.policy, &agent.optim.value);
+        let shapes_match = net.policy.sizes == policy.sizes
+            && net.value.sizes == value.sizes
+            && [net.policy.params.len(), op.m.len(), op.v.len()] == [np; 3]
+            && [net.value.params.len(), ov.m.len(), ov.v.len()] == [nv; 3];
         if !shapes_match {
             return Err(PpoError::Load(
                 "the networks or moments do not match the saved config".into(),

@@ -33,4 +33,4 @@ pub use adam::{AdamConfig, AdamState};
 pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
 pub use game::{play_with_records, Seat};
 pub use ppo::{update, PpoConfig, UpdateStats};
-pub use rollout::{BufferEnd, RolloutBuffer};
+pub use rollout::{BufferEnd, RolloutBuffer, Step};

@@ -220,9 +220,7 @@ impl Mlp {
 fn dense_one(y: &mut [f32], x: &[f32], w: &[f32], hidden: bool) {
     axpy_rows(y, x, w);
     if hidden {
-        for v in y.iter_mut() {
-            *v = crate::tanh::tanh(*v);
-        }
+        crate::tanh::tanh_loop(y);
     }
 }
 

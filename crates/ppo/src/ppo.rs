@@ -362,9 +362,14 @@ mod tests {
     fn advantages_are_normalised_per_minibatch() {
         let mut buf = RolloutBuffer::new(4, 1);
         for i in 0..4 {
-            buf.obs.push(i as f32);
-            buf.actions.push(0);
-            buf.log_probs.push(0.0);
+            buf.push(crate::rollout::Step {
+                obs: &[i as f32],
+                action: 0,
+                reward: 0.0,
+                value: 0.0,
+                log_prob: 0.0,
+                episode_start: false,
+            });
         }
         let adv = [1.0f32, 2.0, 3.0, 4.0];
         let mut mb = Minibatch::default();

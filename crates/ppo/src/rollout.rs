@@ -11,6 +11,23 @@ pub struct BufferEnd {
     pub done: bool,
 }
 
+/// One transition, as a [`RolloutBuffer`] stores it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step<'a> {
+    /// The observation acted on.
+    pub obs: &'a [f32],
+    /// The action taken.
+    pub action: u32,
+    /// The reward.
+    pub reward: f32,
+    /// The value estimate of `obs`.
+    pub value: f32,
+    /// The log-probability of `action`.
+    pub log_prob: f32,
+    /// The first transition of an episode.
+    pub episode_start: bool,
+}
+
 /// Transitions of one agent, pooled across games until `capacity` (SB3 `n_steps`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutBuffer {
@@ -62,6 +79,17 @@ impl RolloutBuffer {
         self.len() >= self.capacity
     }
 
+    /// Appends a transition.
+    pub fn push(&mut self, step: Step<'_>) {
+        debug_assert_eq!(step.obs.len(), self.obs_len, "observation length");
+        self.obs.extend_from_slice(step.obs);
+        self.actions.push(step.action);
+        self.rewards.push(step.reward);
+        self.values.push(step.value);
+        self.log_probs.push(step.log_prob);
+        self.episode_starts.push(step.episode_start);
+    }
+
     /// Empties it.
     pub fn clear(&mut self) {
         self.obs.clear();
@@ -104,12 +132,14 @@ mod tests {
     fn buffer(rewards: &[f32], values: &[f32], starts: &[bool]) -> RolloutBuffer {
         let mut b = RolloutBuffer::new(rewards.len(), 1);
         for i in 0..rewards.len() {
-            b.obs.push(0.0);
-            b.actions.push(0);
-            b.rewards.push(rewards[i]);
-            b.values.push(values[i]);
-            b.log_probs.push(0.0);
-            b.episode_starts.push(starts[i]);
+            b.push(Step {
+                obs: &[0.0],
+                action: 0,
+                reward: rewards[i],
+                value: values[i],
+                log_prob: 0.0,
+                episode_start: starts[i],
+            });
         }
         b
     }

@@ -47,8 +47,9 @@ pub fn tanh_in_place(v: &mut [f32]) {
     crate::simd::dispatch!(tanh_loop(v))
 }
 
+/// [`tanh`] over a slice, for kernels already inside a [`crate::simd`] dispatch.
 #[inline(always)]
-fn tanh_loop(v: &mut [f32]) {
+pub(crate) fn tanh_loop(v: &mut [f32]) {
     for x in v {
         *x = tanh(*x);
     }

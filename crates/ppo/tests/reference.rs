@@ -3,7 +3,7 @@
 
 use berteam_ppo::ppo::{clip_grad_norm, Minibatch, PolicyPass, ValuePass};
 use berteam_ppo::reference::BurnActorCritic;
-use berteam_ppo::{ActorCritic, PpoConfig, RolloutBuffer};
+use berteam_ppo::{ActorCritic, PpoConfig, RolloutBuffer, Step};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -20,13 +20,15 @@ fn random_buffer(
     for t in 0..n {
         let obs: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0..1.0)).collect();
         let out = net.act_one(&obs, false, rng, &mut scratch);
-        b.obs.extend_from_slice(&obs);
-        b.actions.push(out.action as u32);
-        // Perturb the old log-probabilities so some ratios fall outside the clip range.
-        b.log_probs.push(out.log_prob + rng.random_range(-0.4..0.4));
-        b.values.push(net.value_one(&obs, &mut scratch));
-        b.rewards.push(rng.random_range(-1.0..1.0));
-        b.episode_starts.push(t % 50 == 0);
+        b.push(Step {
+            obs: &obs,
+            action: out.action as u32,
+            // Perturb the old log-probabilities so some ratios fall outside the clip range.
+            log_prob: out.log_prob + rng.random_range(-0.4..0.4),
+            value: net.value_one(&obs, &mut scratch),
+            reward: rng.random_range(-1.0..1.0),
+            episode_start: t % 50 == 0,
+        });
     }
     b
 }

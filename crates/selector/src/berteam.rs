@@ -540,9 +540,7 @@ impl BerteamSelector {
                 "the context's observations have {} values, the model expects {}",
                 c.obs_dim, o.obs_dim
             ))),
-            Some(_) => TeamContext::new(c.obs_dim, c.players.clone())
-                .map(|_| ())
-                .map_err(SelectorError::Config),
+            Some(_) => c.validate().map_err(SelectorError::Config),
         }
     }
 

@@ -17,10 +17,18 @@ impl TeamContext {
     /// A context, checked: at least one player, every sequence a positive whole number of
     /// observations, every value finite.
     pub fn new(obs_dim: usize, players: Vec<Vec<f32>>) -> Result<Self, String> {
-        if obs_dim == 0 || players.is_empty() {
+        let context = Self { obs_dim, players };
+        context.validate()?;
+        Ok(context)
+    }
+
+    /// The checks of [`new`](Self::new), for a context built field by field.
+    pub fn validate(&self) -> Result<(), String> {
+        let obs_dim = self.obs_dim;
+        if obs_dim == 0 || self.players.is_empty() {
             return Err("a context needs obs_dim ≥ 1 and at least one player".into());
         }
-        for (p, seq) in players.iter().enumerate() {
+        for (p, seq) in self.players.iter().enumerate() {
             if seq.is_empty() || seq.len() % obs_dim != 0 {
                 return Err(format!(
                     "player {p}: {} values is not a positive multiple of obs_dim {obs_dim}",
@@ -31,7 +39,7 @@ impl TeamContext {
                 return Err(format!("player {p}: non-finite observation"));
             }
         }
-        Ok(Self { obs_dim, players })
+        Ok(())
     }
 
     /// Steps of player `p`'s sequence.
