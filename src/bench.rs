@@ -117,7 +117,7 @@ fn heuristic_steps_per_s(duration: Duration) -> f64 {
         let team: Vec<FixedAgent> = (0..4)
             .map(|i| heuristics[(game * 7 + i * 5 + game / 6) % 6])
             .collect();
-        let mut ps: Vec<_> = team.iter().map(|a| a.policy()).collect();
+        let mut ps: Vec<_> = team.iter().map(|a| a.policy(&cfg)).collect();
         let mut refs: Vec<&mut dyn Policy> = ps.iter_mut().map(|p| p as &mut dyn Policy).collect();
         steps += play_game(&cfg, &mut refs, &mut rng, GameOptions::default())
             .expect("valid game")

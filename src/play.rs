@@ -65,7 +65,7 @@ pub fn render(blue: &str, red: &str, game: &GameArgs, out: &Path) -> Result<()> 
     let cfg = load_config(game.config.as_deref())?;
     let blue = parse_team(blue, "--blue", cfg.team_size)?;
     let red = parse_team(red, "--red", cfg.team_size)?;
-    let mut policies: Vec<_> = blue.iter().chain(&red).map(|a| a.policy()).collect();
+    let mut policies: Vec<_> = blue.iter().chain(&red).map(|a| a.policy(&cfg)).collect();
     let mut refs: Vec<&mut dyn Policy> =
         policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
     let options = GameOptions {

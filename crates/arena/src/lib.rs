@@ -2,17 +2,22 @@
 //!
 //! Playing many games reproducibly: seeds split per game ([`Seed`]), rosters of agents
 //! ([`Roster`]), round-robin tournaments between teams played in parallel ([`Tournament`]),
-//! and ratings ([`ratings`]: maximum-likelihood Bradley–Terry on the Elo scale, and the online
-//! Elo update), and atomic file writes ([`io`]). Results never depend on the number of threads.
+//! the one parallel game runner ([`runner`]), ratings ([`ratings`]: maximum-likelihood
+//! Bradley–Terry on the Elo scale, and the online Elo update; [`elo`]: the research's captain
+//! Elo), and atomic file writes ([`io`]). Results never depend on the number of threads.
 
 #![warn(missing_docs)]
 
+pub mod elo;
 pub mod io;
 pub mod ratings;
 pub mod roster;
+pub mod runner;
 pub mod seed;
 pub mod tournament;
 
+pub use elo::CaptainElo;
 pub use roster::{unordered_teams, FixedRoster, Roster};
+pub use runner::{play_round, play_seats};
 pub use seed::Seed;
 pub use tournament::{play_one, summarize, GameRecord, TeamSummary, Tournament};

@@ -1,6 +1,6 @@
 //! Who can be put in a team: a roster of agents, each able to make a fresh policy.
 
-use mctf::{FixedAgent, Policy};
+use mctf::{CtfConfig, FixedAgent, Policy};
 
 /// A set of agents, indexed `0..len`, from which teams are drawn.
 pub trait Roster: Sync {
@@ -18,8 +18,8 @@ pub trait Roster: Sync {
     /// The identifier of agent `i` in results (the research index for fixed agents).
     fn id(&self, i: usize) -> usize;
 
-    /// A fresh policy playing agent `i`.
-    fn policy(&self, i: usize) -> Box<dyn Policy>;
+    /// A fresh policy playing agent `i` in games of `config`.
+    fn policy(&self, i: usize, config: &CtfConfig) -> Box<dyn Policy>;
 }
 
 /// A roster of the fixed research agents.
@@ -39,8 +39,8 @@ impl Roster for FixedRoster {
         self.0[i].index() as usize
     }
 
-    fn policy(&self, i: usize) -> Box<dyn Policy> {
-        Box::new(self.0[i].policy())
+    fn policy(&self, i: usize, config: &CtfConfig) -> Box<dyn Policy> {
+        Box::new(self.0[i].policy(config))
     }
 }
 

@@ -1,11 +1,12 @@
 //! Round-robin tournaments between teams, played in parallel with per-game seeds.
 
-use mctf::{play_game, CtfConfig, GameError, GameOptions, Policy, Score};
+use mctf::{CtfConfig, GameError, GameOptions, Policy, Score};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::ratings::{bradley_terry, BradleyTerryOptions, Pairing, RatingError};
 use crate::roster::{unordered_teams, Roster};
+use crate::runner::play_seats;
 use crate::seed::Seed;
 
 /// One played game, as written to the JSON-lines output.
@@ -94,15 +95,14 @@ pub fn play_one(
     seed: Seed,
     key: u64,
 ) -> Result<GameRecord, GameError> {
-    let mut policies: Vec<Box<dyn Policy>> =
-        blue.iter().chain(red).map(|&i| roster.policy(i)).collect();
-    let mut refs: Vec<&mut dyn Policy> = policies
-        .iter_mut()
-        .map(|p| &mut **p as &mut dyn Policy)
+    let mut policies: Vec<Box<dyn Policy>> = blue
+        .iter()
+        .chain(red)
+        .map(|&i| roster.policy(i, config))
         .collect();
-    let result = play_game(
+    let result = play_seats(
         config,
-        &mut refs,
+        &mut policies,
         &mut seed.rng(key),
         GameOptions::default(),
     )?;

@@ -21,7 +21,7 @@
 
 use std::time::Instant;
 
-use berteam_arena::{play_one, FixedRoster, GameRecord, Seed};
+use berteam_arena::{play_one, CaptainElo, FixedRoster, GameRecord, Seed};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainConfig,
 };
@@ -31,8 +31,6 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-use crate::elo::CaptainElo;
 
 /// Generator streams derived from the run's seed.
 const SELECTOR_STREAM: u64 = 0;

@@ -9,7 +9,6 @@
 
 #![warn(missing_docs)]
 
-pub mod elo;
 pub mod fixed;
 pub mod plots;
 pub mod report;

@@ -174,10 +174,14 @@ fn play(
         Seat::Ppo(agent.actor(false)?),
         match config.teammate {
             Teammate::Itself => Seat::Ppo(agent.actor(false)?),
-            Teammate::Fixed(a) => Seat::fixed(a),
+            Teammate::Fixed(a) => Seat::fixed(a, &CtfConfig::default()),
         },
     ];
-    let theirs: Vec<Seat> = config.opponents.iter().map(|&a| Seat::fixed(a)).collect();
+    let theirs: Vec<Seat> = config
+        .opponents
+        .iter()
+        .map(|&a| Seat::fixed(a, &CtfConfig::default()))
+        .collect();
     let blue = game % 2 == 0;
     let seats = if blue {
         own.into_iter().chain(theirs).collect()

@@ -15,7 +15,7 @@
 //! use rand::SeedableRng;
 //!
 //! let cfg = CtfConfig::default();
-//! let mut players: Vec<_> = [2, 5, 2, 2].map(|i| FixedAgent::from_index(i).unwrap().policy()).into();
+//! let mut players: Vec<_> = [2, 5, 2, 2].map(|i| FixedAgent::from_index(i).unwrap().policy(&cfg)).into();
 //! let mut refs: Vec<&mut dyn Policy> = players.iter_mut().map(|p| p as &mut dyn Policy).collect();
 //! let result = play_game(&cfg, &mut refs, &mut GameRng::seed_from_u64(0), GameOptions::default()).unwrap();
 //! assert!(result.steps <= 420);

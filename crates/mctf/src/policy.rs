@@ -45,3 +45,13 @@ pub trait Policy: Send {
     /// Receives the outcome of the step just played. Fixed policies ignore it.
     fn observe(&mut self, _feedback: &Feedback<'_>) {}
 }
+
+impl<P: Policy + ?Sized> Policy for Box<P> {
+    fn act(&mut self, decision: &Decision<'_>, rng: &mut GameRng) -> Action {
+        (**self).act(decision, rng)
+    }
+
+    fn observe(&mut self, feedback: &Feedback<'_>) {
+        (**self).observe(feedback)
+    }
+}

@@ -313,7 +313,7 @@ mod tests {
     fn a_rendered_game_shows_its_events() {
         let cfg = CtfConfig::default();
         let mut ps: Vec<_> = [2u8, 5, 2, 2]
-            .map(|i| FixedAgent::from_index(i).unwrap().policy())
+            .map(|i| FixedAgent::from_index(i).unwrap().policy(&cfg))
             .into();
         let mut refs: Vec<&mut dyn Policy> = ps.iter_mut().map(|p| p as &mut dyn Policy).collect();
         let opts = GameOptions {

@@ -218,7 +218,10 @@ fn heuristics_choose_the_recorded_actions() {
     for ep in episodes() {
         let mut replay = CtfEnv::new(CtfConfig::default()).unwrap();
         let agents = ep.agents();
-        let mut policies: Vec<_> = agents.iter().map(|a| a.policy()).collect();
+        let mut policies: Vec<_> = agents
+            .iter()
+            .map(|a| a.policy(&CtfConfig::default()))
+            .collect();
         for k in 1..ep.steps.len() {
             let actions = ep.steps[k].actions.as_ref().unwrap();
             for (i, agent) in agents.iter().enumerate() {
@@ -264,7 +267,10 @@ fn heuristic_games_reproduce_recorded_results() {
         if agents.contains(&FixedAgent::Random) {
             continue;
         }
-        let mut policies: Vec<_> = agents.iter().map(|a| a.policy()).collect();
+        let mut policies: Vec<_> = agents
+            .iter()
+            .map(|a| a.policy(&CtfConfig::default()))
+            .collect();
         let mut refs: Vec<&mut dyn Policy> =
             policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
         let options = GameOptions {
@@ -318,7 +324,11 @@ fn heuristic_round_robin_reproduces_the_reference() {
             .blue
             .iter()
             .chain(&g.red)
-            .map(|&i| FixedAgent::from_index(i).unwrap().policy())
+            .map(|&i| {
+                FixedAgent::from_index(i)
+                    .unwrap()
+                    .policy(&CtfConfig::default())
+            })
             .collect();
         let mut refs: Vec<&mut dyn Policy> =
             policies.iter_mut().map(|p| p as &mut dyn Policy).collect();

@@ -17,9 +17,19 @@ pub enum Seat {
 }
 
 impl Seat {
-    /// A fixed agent's seat.
-    pub fn fixed(agent: FixedAgent) -> Self {
-        Seat::Fixed(agent.policy())
+    /// A fixed agent's seat in games of `config`.
+    pub fn fixed(agent: FixedAgent, config: &CtfConfig) -> Self {
+        Seat::Fixed(agent.policy(config))
+    }
+}
+
+impl Seat {
+    /// What the seat recorded: a recording PPO actor's transitions, `None` otherwise.
+    pub fn into_record(self) -> Option<EpisodeRecord> {
+        match self {
+            Seat::Ppo(a) => a.into_record(),
+            Seat::Fixed(_) => None,
+        }
     }
 }
 
@@ -53,12 +63,6 @@ pub fn play_with_records(
         ..GameOptions::default()
     };
     let result = play_game(config, &mut refs, rng, options)?;
-    let records = seats
-        .into_iter()
-        .map(|s| match s {
-            Seat::Ppo(a) => a.into_record(),
-            Seat::Fixed(_) => None,
-        })
-        .collect();
+    let records = seats.into_iter().map(Seat::into_record).collect();
     Ok((result, records))
 }

@@ -14,8 +14,8 @@ fn game(agent: &PpoAgent, seed: u64) -> (mctf::GameResult, Vec<Option<EpisodeRec
     let seats = vec![
         Seat::Ppo(agent.actor(false).unwrap()),
         Seat::Ppo(agent.actor(false).unwrap()),
-        Seat::fixed(FixedAgent::ALL[0]),
-        Seat::fixed(FixedAgent::ALL[3]),
+        Seat::fixed(FixedAgent::ALL[0], &CtfConfig::default()),
+        Seat::fixed(FixedAgent::ALL[3], &CtfConfig::default()),
     ];
     play_with_records(
         &CtfConfig::default(),

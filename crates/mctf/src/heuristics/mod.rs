@@ -15,7 +15,9 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, NUM_ACTIONS};
+use crate::config::CtfConfig;
 use crate::policy::{Decision, GameRng, Policy};
+pub use defender::DefenderParams;
 use view::{Polar, View};
 
 /// Difficulty of a heuristic agent.
@@ -79,10 +81,12 @@ impl FixedAgent {
         ][self as usize]
     }
 
-    /// A fresh policy playing this agent.
-    pub fn policy(self) -> FixedPolicy {
+    /// A fresh policy playing this agent in games of `cfg` (defenders take the config's
+    /// flag keepout and catch radius, as the research builds them).
+    pub fn policy(self, cfg: &CtfConfig) -> FixedPolicy {
         FixedPolicy {
             agent: self,
+            defender: DefenderParams::from_config(cfg),
             raw: Vec::new(),
             scratch: Vec::new(),
         }
@@ -125,6 +129,7 @@ impl FromStr for FixedAgent {
 #[derive(Debug, Clone)]
 pub struct FixedPolicy {
     agent: FixedAgent,
+    defender: DefenderParams,
     raw: Vec<f64>,
     scratch: Vec<Polar>,
 }
@@ -157,7 +162,7 @@ impl FixedPolicy {
         Some(if attacker {
             attacker::act(mode, &view, num_teammates, &mut self.scratch)
         } else {
-            defender::act(mode, &view, num_teammates, &mut self.scratch)
+            defender::act(mode, self.defender, &view, num_teammates, &mut self.scratch)
         })
     }
 }

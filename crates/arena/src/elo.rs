@@ -1,4 +1,5 @@
-//! The research's captain Elo (spec §5.4): scaled ratings, `P(a beats b) = σ(R_a − R_b)`.
+//! The research's captain Elo (spec §5.4): scaled ratings, `P(a beats b) = σ(R_a − R_b)`,
+//! updated from the two captains' ratings after each game; the fitness of coevolution.
 
 use serde::{Deserialize, Serialize};
 
@@ -47,9 +48,21 @@ impl CaptainElo {
         }
     }
 
+    /// Shifts every rating so that their mean is 0 (the research's `rebase_elos`, after each
+    /// breeding step).
+    pub fn rebase(&mut self) {
+        let mean = self.mean();
+        self.ratings.iter_mut().for_each(|r| *r -= mean);
+    }
+
+    /// The mean scaled rating (0 for an empty population).
+    pub fn mean(&self) -> f64 {
+        self.ratings.iter().sum::<f64>() / self.ratings.len().max(1) as f64
+    }
+
     /// Classic Elo, mean 1000.
     pub fn classic(&self) -> Vec<f64> {
-        let mean = self.ratings.iter().sum::<f64>() / self.ratings.len().max(1) as f64;
+        let mean = self.mean();
         self.ratings
             .iter()
             .map(|r| (r - mean) / CLASSIC_TO_SCALED + 1000.0)
@@ -75,5 +88,8 @@ mod tests {
             "{raw:?}"
         );
         assert!((c.iter().sum::<f64>() / 3.0 - 1000.0).abs() < 1e-9);
+        e.rebase();
+        assert!(e.mean().abs() < 1e-12);
+        assert!((e.ratings[0] - e.ratings[2] - 33.5 * CLASSIC_TO_SCALED).abs() < 1e-12);
     }
 }
