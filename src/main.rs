@@ -3,6 +3,7 @@
 mod bench;
 mod bench_berteam;
 mod bench_ppo;
+mod coevolve;
 mod fixed;
 mod play;
 mod teams;
@@ -40,6 +41,9 @@ enum Command {
     /// The fixed-policy experiment (paper Table 1): BERTeam learns which teams of the seven
     /// fixed agents are strong, compared with a tournament's true ranking.
     Fixed(fixed::FixedArgs),
+    /// PPO agents coevolving with BERTeam (paper Figure 2): train, checkpoint, resume and
+    /// analyse.
+    Coevolve(Box<coevolve::CoevolveArgs>),
     /// Train one PPO agent against a fixed team and print its learning curve.
     TrainPpo(train_ppo::TrainPpoArgs),
     /// Play one game between two teams of fixed agents and print the result.
@@ -99,6 +103,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fixed(args) => fixed::run(&args),
         Command::TrainPpo(args) => train_ppo::run(&args),
+        Command::Coevolve(args) => coevolve::run(&args),
         Command::Play {
             blue,
             red,

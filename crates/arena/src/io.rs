@@ -34,9 +34,83 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// FNV-1a of `bytes`: the checksum of [`frame`].
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// A self-checking container for checkpoints: `magic` (8 bytes), the number of sections,
+/// each section length-prefixed, then an FNV-1a checksum of everything before it.
+pub fn frame(magic: &[u8; 8], sections: &[&[u8]]) -> Vec<u8> {
+    let total: usize = sections.iter().map(|s| s.len() + 8).sum();
+    let mut out = Vec::with_capacity(total + 24);
+    out.extend_from_slice(magic);
+    out.extend_from_slice(&(sections.len() as u64).to_le_bytes());
+    for s in sections {
+        out.extend_from_slice(&(s.len() as u64).to_le_bytes());
+        out.extend_from_slice(s);
+    }
+    let sum = fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out
+}
+
+/// The sections of a [`frame`], or why the bytes are not one: another magic, a bad checksum
+/// (truncated or corrupted), inconsistent lengths.
+pub fn unframe<'a>(magic: &[u8; 8], bytes: &'a [u8]) -> Result<Vec<&'a [u8]>, String> {
+    if bytes.len() < 24 || &bytes[..8] != magic {
+        return Err(format!(
+            "not a {} file (bad magic number)",
+            String::from_utf8_lossy(&magic[..7])
+        ));
+    }
+    let (body, sum) = bytes.split_at(bytes.len() - 8);
+    if fnv1a(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
+        return Err("checksum mismatch: the file is truncated or corrupted".into());
+    }
+    let read_u64 = |at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(body.get(at..at + 8)?.try_into().ok()?))
+    };
+    let count = read_u64(8).ok_or("truncated")? as usize;
+    let mut at = 16;
+    let mut out = Vec::new();
+    for i in 0..count {
+        let len = read_u64(at).ok_or_else(|| format!("truncated at section {i}"))? as usize;
+        let end = (at + 8)
+            .checked_add(len)
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| format!("section {i} runs past the end"))?;
+        out.push(&body[at + 8..end]);
+        at = end;
+    }
+    if at != body.len() {
+        return Err("trailing bytes after the last section".into());
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn frames_round_trip_and_refuse_damage() {
+        let magic = b"TESTFRM\x01";
+        let bytes = frame(magic, &[b"ab", b"", b"cde"]);
+        let back = unframe(magic, &bytes).unwrap();
+        assert_eq!(back, vec![&b"ab"[..], &b""[..], &b"cde"[..]]);
+        assert!(unframe(b"OTHERFM\x01", &bytes).is_err());
+        for cut in [0, 10, bytes.len() - 1] {
+            assert!(unframe(magic, &bytes[..cut]).is_err());
+        }
+        for i in 0..bytes.len() {
+            let mut flipped = bytes.clone();
+            flipped[i] ^= 0x10;
+            assert!(unframe(magic, &flipped).is_err(), "flip at {i} accepted");
+        }
+    }
 
     #[test]
     fn writes_replace_whole_files() {

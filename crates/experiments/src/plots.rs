@@ -7,6 +7,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::register_font;
 
+use crate::coevolution::analysis::AGGRESSION_THRESHOLD;
+use crate::coevolution::{Analysis, History as CoevolutionHistory};
 use crate::fixed::History;
 use crate::train_ppo::TrainPpoReport;
 
@@ -42,7 +44,7 @@ const PALETTE: [RGBColor; 11] = [
     RGBColor(200, 200, 200),
 ];
 
-/// The chart every plot here uses: x from 0 to `x_max`, y from 0 to 1.
+/// The chart every plot here uses: linear x and y ranges.
 type UnitChart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
@@ -51,8 +53,23 @@ struct Frame<'t> {
     title: &'t str,
     x_label: &'t str,
     y_label: &'t str,
-    x_max: f64,
+    x: (f64, f64),
+    y: (f64, f64),
     legend: SeriesLabelPosition,
+}
+
+impl<'t> Frame<'t> {
+    /// x from 0 to `x_max` (at least 1), y from 0 to 1.
+    fn unit(title: &'t str, x_label: &'t str, y_label: &'t str, x_max: f64) -> Self {
+        Self {
+            title,
+            x_label,
+            y_label,
+            x: (0.0, x_max.max(1.0)),
+            y: (0.0, 1.0),
+            legend: SeriesLabelPosition::UpperRight,
+        }
+    }
 }
 
 /// Draws a PNG at `path`: the frame (caption, axes, grid), whatever `series` draws into it,
@@ -74,12 +91,18 @@ fn unit_chart(
         .margin(16)
         .x_label_area_size(44)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..frame.x_max.max(1.0), 0.0..1.0)
+        .build_cartesian_2d(frame.x.0..frame.x.1, frame.y.0..frame.y.1)
         .map_err(|e| err(&e))?;
     chart
         .configure_mesh()
         .x_desc(frame.x_label)
-        .x_label_formatter(&|v| format!("{v:.0}"))
+        .x_label_formatter(&|v| {
+            if v.abs() >= 10.0 || *v == 0.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.2}")
+            }
+        })
         .y_desc(frame.y_label)
         .label_style(("sans-serif", 15))
         .draw()
@@ -105,13 +128,12 @@ fn stacked(
     series: &[Vec<f64>],
     labels: &[String],
 ) -> Result<(), PlotError> {
-    let frame = Frame {
+    let frame = Frame::unit(
         title,
         x_label,
-        y_label: "probability",
-        x_max: x.last().copied().unwrap_or(1.0),
-        legend: SeriesLabelPosition::UpperRight,
-    };
+        "probability",
+        x.last().copied().unwrap_or(1.0),
+    );
     unit_chart(path, frame, |chart| {
         let mut base = vec![0.0; x.len()];
         for (i, (s, label)) in series.iter().zip(labels).enumerate() {
@@ -207,11 +229,13 @@ pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotEr
         100.0 * (t.win + t.tie)
     );
     let frame = Frame {
-        title: &title,
-        x_label: "env steps of training",
-        y_label: "fraction of games",
-        x_max: report.curve.last().map_or(1.0, |p| p.env_steps as f64),
         legend: SeriesLabelPosition::UpperLeft,
+        ..Frame::unit(
+            &title,
+            "env steps of training",
+            "fraction of games",
+            report.curve.last().map_or(1.0, |p| p.env_steps as f64),
+        )
     };
     type Pick = fn(&crate::train_ppo::Outcomes) -> f64;
     let lines: [(&str, Pick, RGBColor); 4] = [
@@ -237,4 +261,254 @@ pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotEr
         }
         Ok(())
     })
+}
+
+/// Figure 2 (a): every agent's aggression against its captain Elo, coloured by cluster.
+pub fn coevolution_aggression(path: &Path, a: &Analysis) -> Result<(), PlotError> {
+    let elo: Vec<f64> = a.agents.iter().map(|r| r.captain_elo).collect();
+    let agg: Vec<f64> = a.agents.iter().map(|r| r.aggression).collect();
+    let title = format!(
+        "Aggression against captain Elo, generation {}",
+        a.generation
+    );
+    let frame = Frame {
+        title: &title,
+        x_label: "captain Elo",
+        y_label: "aggression",
+        x: padded(&elo),
+        y: padded(&agg),
+        legend: SeriesLabelPosition::UpperRight,
+    };
+    unit_chart(path, frame, |chart| {
+        for (aggressive, label, colour) in [
+            (false, "defensive", PALETTE[0]),
+            (true, "aggressive", PALETTE[3]),
+        ] {
+            let points: Vec<(f64, f64)> = a
+                .agents
+                .iter()
+                .filter(|r| r.aggressive == aggressive)
+                .map(|r| (r.captain_elo, r.aggression))
+                .collect();
+            chart
+                .draw_series(
+                    points
+                        .into_iter()
+                        .map(|p| Circle::new(p, 5, colour.filled())),
+                )
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 7, y), 5, colour.filled()));
+        }
+        let (x0, x1) = padded(&elo);
+        chart
+            .draw_series(LineSeries::new(
+                [(x0, AGGRESSION_THRESHOLD), (x1, AGGRESSION_THRESHOLD)],
+                BLACK.mix(0.4).stroke_width(1),
+            ))
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    })
+}
+
+/// Figure 2 (b): BERTeam's mass per team type, plain and order-compensated, as bars.
+pub fn coevolution_type_mass(path: &Path, a: &Analysis) -> Result<(), PlotError> {
+    let title = format!(
+        "BERTeam's distribution by team type, generation {}",
+        a.generation
+    );
+    let n = a.type_names.len() as f64;
+    let frame = Frame {
+        x_label: &a.type_names.join("  |  "),
+        ..Frame::unit(&title, "", "probability", n)
+    };
+    unit_chart(path, frame, |chart| {
+        for (j, (label, mass, colour)) in [
+            ("plain", &a.plain.type_mass, PALETTE[0]),
+            ("compensated", &a.compensated.type_mass, PALETTE[1]),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let bars = mass.iter().enumerate().map(|(i, &m)| {
+                let x0 = i as f64 + 0.1 + 0.4 * j as f64;
+                Rectangle::new([(x0, 0.0), (x0 + 0.38, m)], colour.filled())
+            });
+            chart
+                .draw_series(bars)
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 6), (x + 14, y + 6)], colour.filled())
+                });
+        }
+        Ok(())
+    })
+}
+
+/// Figure 2 (c): every team's BERTeam occurrence against its true Elo, with the linear fit.
+pub fn coevolution_occurrence(path: &Path, a: &Analysis) -> Result<(), PlotError> {
+    let elo: Vec<f64> = a.teams.iter().map(|t| t.elo).collect();
+    let occ: Vec<f64> = a.teams.iter().map(|t| t.occurrence).collect();
+    let title = format!(
+        "Occurrence against true Elo (R² {:.2}, Spearman {:.2}), generation {}",
+        a.plain.r2, a.plain.spearman, a.generation
+    );
+    let (x0, x1) = padded(&elo);
+    let frame = Frame {
+        title: &title,
+        x_label: "true Elo (against the fixed teams)",
+        y_label: "BERTeam occurrence",
+        x: (x0, x1),
+        y: (0.0, occ.iter().copied().fold(0.0, f64::max) * 1.1 + 1e-9),
+        legend: SeriesLabelPosition::UpperLeft,
+    };
+    unit_chart(path, frame, |chart| {
+        for (ty, name) in a.type_names.iter().enumerate() {
+            let colour = PALETTE[ty % PALETTE.len()];
+            let points: Vec<(f64, f64)> = a
+                .teams
+                .iter()
+                .filter(|t| t.team_type == ty)
+                .map(|t| (t.elo, t.occurrence))
+                .collect();
+            chart
+                .draw_series(
+                    points
+                        .into_iter()
+                        .map(|p| Circle::new(p, 3, colour.filled())),
+                )
+                .map_err(|e| e.to_string())?
+                .label(name.clone())
+                .legend(move |(x, y)| Circle::new((x + 7, y), 4, colour.filled()));
+        }
+        let [slope, intercept] = a.plain.fit;
+        chart
+            .draw_series(LineSeries::new(
+                [(x0, slope * x0 + intercept), (x1, slope * x1 + intercept)],
+                BLACK.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label("linear fit")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+        Ok(())
+    })
+}
+
+/// Training curves over generations, four panels: captain-Elo spread, BERTeam's mass per team
+/// type (at each snapshot), mean episode return and tie rate (means over windows of 20).
+pub fn coevolution_training(
+    path: &Path,
+    h: &CoevolutionHistory,
+    type_names: &[String],
+) -> Result<(), PlotError> {
+    ensure_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1400, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let panels = root.split_evenly((2, 2));
+    let window = 20;
+    let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
+        h.generations
+            .chunks(window)
+            .map(|c| {
+                let x = c.last().map_or(0, |s| s.generation + 1) as f64;
+                (x, c.iter().map(f).sum::<f64>() / c.len() as f64)
+            })
+            .collect()
+    };
+    let x_max = h.generations.len().max(1) as f64;
+    let lines: [(&str, Vec<(f64, f64)>); 3] = [
+        (
+            "captain-Elo spread (std, classic points)",
+            smooth(&|s| s.elo_spread),
+        ),
+        (
+            "mean episode return of the PPO seats",
+            smooth(&|s| s.mean_return),
+        ),
+        (
+            "tie rate",
+            smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
+        ),
+    ];
+    for (panel, (title, points)) in [&panels[0], &panels[2], &panels[3]].into_iter().zip(lines) {
+        let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..x_max, {
+                let (a, b) = padded(&ys);
+                a..b
+            })
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("generation")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(LineSeries::new(points, PALETTE[0].stroke_width(2)))
+            .map_err(|e| err(&e))?;
+    }
+    let mut chart = ChartBuilder::on(&panels[1])
+        .caption("BERTeam's mass per team type", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("generation")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (ty, name) in type_names.iter().enumerate() {
+        let colour = PALETTE[ty % PALETTE.len()];
+        let points: Vec<(f64, f64)> = h
+            .snapshots
+            .iter()
+            .map(|s| {
+                (
+                    s.generation as f64,
+                    s.type_mass.get(ty).copied().unwrap_or(0.0),
+                )
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
+}
+
+/// The range of `v` with 5 % padding on both sides (a unit range around a constant).
+fn padded(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad =
+        ((hi - lo) * 0.05).max(0.5 * f64::EPSILON.max(1e-6) + if hi == lo { 0.5 } else { 0.0 });
+    (lo - pad, hi + pad)
 }

@@ -101,6 +101,13 @@ pub struct CtfConfig {
     /// Leaving the field credits the other team's `tags` counter, as the pinned commit does
     /// (spec §10 A1). Default true (the reference); false is the author's local patch.
     pub oob_counts_as_tag: bool,
+    /// The BERTeam research's local patch of the untag check (its `arg_parser` asks for it
+    /// whenever `flag_keepout` is not 5): a tagged player is untagged within
+    /// `catch_radius + flag_keepout` of its flag home instead of `catch_radius`. Without it a
+    /// keepout of at least the catch radius leaves tagged players unable to ever untag.
+    /// Default false (the pinned commit); the recorded coevolution run (keepout 15) assumed
+    /// it, and `berteam coevolve` turns it on.
+    pub untag_radius_patch: bool,
 }
 
 impl Default for CtfConfig {
@@ -131,6 +138,7 @@ impl Default for CtfConfig {
             teleport_on_tag: false,
             tag_on_wall_collision: false,
             oob_counts_as_tag: true,
+            untag_radius_patch: false,
         }
     }
 }
@@ -227,6 +235,16 @@ impl CtfConfig {
     /// Seconds of simulated time per env step (`sim_speedup_factor · tau`).
     pub fn step_seconds(&self) -> f64 {
         self.sim_speedup_factor as f64 * self.tau
+    }
+
+    /// Distance from its flag home within which a tagged player is untagged: the catch
+    /// radius, or with [`untag_radius_patch`](Self::untag_radius_patch) catch + keepout.
+    pub fn untag_radius(&self) -> f64 {
+        if self.untag_radius_patch {
+            self.catch_radius + self.flag_keepout
+        } else {
+            self.catch_radius
+        }
     }
 
     /// Number of players in the game (`2 · team_size`).

@@ -331,7 +331,7 @@ impl CtfEnv {
     fn check_untags(&mut self) {
         for p in &mut self.players {
             let home = self.field.flag_home[p.team.index()];
-            if crate::geometry::distance(p.pos, home) < self.cfg.catch_radius && p.is_tagged {
+            if crate::geometry::distance(p.pos, home) < self.cfg.untag_radius() && p.is_tagged {
                 p.is_tagged = false;
             }
         }

@@ -127,6 +127,13 @@ impl PpoActor {
         }
     }
 
+    /// The same actor, still sampling its actions but recording nothing (for evaluation
+    /// games whose experience is not learned from).
+    pub fn without_record(mut self) -> Self {
+        self.record = None;
+        self
+    }
+
     /// The transitions recorded so far (none in deterministic mode). The values are filled
     /// in when the episode ends.
     pub fn record(&self) -> Option<&EpisodeRecord> {
@@ -274,6 +281,62 @@ impl PpoAgent {
             self.config.gamma,
             deterministic,
         ))
+    }
+
+    /// Replaces the agent's own generator (minibatch order) by one seeded with `seed`: a clone
+    /// gets a stream of its own instead of repeating its source's.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    /// Whether every weight and optimiser moment is finite.
+    pub fn is_finite(&self) -> bool {
+        let (net, optim) = (&self.net, &self.optim);
+        [
+            &net.policy.params,
+            &net.value.params,
+            &optim.policy.m,
+            &optim.policy.v,
+            &optim.value.m,
+            &optim.value.v,
+        ]
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+
+    /// Appends the transitions of another rollout buffer (the research's
+    /// `update_with_old_buffer`: a replaced agent's data pushed into its clone, spec §9.17),
+    /// running an update each time the buffer fills. At a fill inside that data the update
+    /// bootstraps from the next transition's value (none across an episode start).
+    pub fn absorb_buffer(&mut self, other: &RolloutBuffer) -> Result<Vec<UpdateStats>, PpoError> {
+        if other.obs_len != self.config.net.obs_len {
+            return Err(PpoError::Config(format!(
+                "a rollout buffer of observations of {} values for a network of {}",
+                other.obs_len, self.config.net.obs_len
+            )));
+        }
+        let (d, n) = (other.obs_len, other.len());
+        let mut stats = Vec::new();
+        for t in 0..n {
+            self.buffer.push(Step {
+                obs: &other.obs[t * d..(t + 1) * d],
+                action: other.actions[t],
+                reward: other.rewards[t],
+                value: other.values[t],
+                log_prob: other.log_probs[t],
+                episode_start: other.episode_starts[t],
+            });
+            self.transitions += 1;
+            if self.buffer.is_full() {
+                let next_starts = t + 1 < n && other.episode_starts[t + 1];
+                let next_value = if t + 1 < n { other.values[t + 1] } else { 0.0 };
+                stats.push(self.learn(BufferEnd {
+                    next_value,
+                    done: next_starts,
+                }));
+            }
+        }
+        Ok(stats)
     }
 
     /// Appends one episode's transitions, running an update each time the buffer fills.

@@ -465,21 +465,58 @@ impl BerteamSelector {
         if count == 0 {
             return Ok(Vec::new());
         }
+        let captains = match captain {
+            Some(c) => vec![Some(c); count],
+            None => vec![None; count],
+        };
+        self.sample_around(context, &captains, k, noise, rng)
+    }
+
+    /// One team of size `k` around each captain of `captains` (in order), under an optional
+    /// noise: each captain's position drawn ∝ `P(captain at j | empty team)` (spec §3.2),
+    /// the rest filled as [`sample`](Self::sample) does. One forward pass per fill step for
+    /// all teams together.
+    pub fn sample_captained(
+        &self,
+        captains: &[usize],
+        k: usize,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
+        check_size(self.config.num_agents, k)?;
+        let captains: Vec<Option<usize>> = captains.iter().map(|&c| Some(c)).collect();
+        self.sample_around(None, &captains, k, noise, rng)
+    }
+
+    fn sample_around(
+        &self,
+        context: Option<&TeamContext>,
+        captains: &[Option<usize>],
+        k: usize,
+        noise: Option<&NoiseModel>,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<SampledTeam>, SelectorError> {
+        let n = self.config.num_agents;
+        let count = captains.len();
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        if captains.iter().flatten().any(|&c| c >= n) {
+            return Err(SelectorError::BadTeam);
+        }
         let mut rows = vec![vec![None; k]; count];
         let mut captain_logp = vec![0.0; count];
         let mut captain_at = vec![None; count];
-        if let Some(c) = captain {
-            if c >= n {
-                return Err(SelectorError::BadTeam);
-            }
+        if captains.iter().any(Option::is_some) {
             let probs = self.position_probs(&self.inference_model(), context, &[vec![None; k]]);
-            let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
-            normalise(&mut at);
-            for ((row, lp), pos) in rows.iter_mut().zip(&mut captain_logp).zip(&mut captain_at) {
+            for (i, c) in captains.iter().enumerate() {
+                let Some(c) = *c else { continue };
+                let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
+                normalise(&mut at);
                 let j = sample_index(&at, rng);
-                row[j] = Some(c);
-                *lp = at[j].ln();
-                *pos = Some(j);
+                rows[i][j] = Some(c);
+                captain_logp[i] = at[j].ln();
+                captain_at[i] = Some(j);
             }
         }
         let logp = self.fill(context, &mut rows, noise, None, rng);

@@ -1,0 +1,528 @@
+//! The Figure 2 analysis (spec §7.2, §7.4): every agent's aggression and cluster, BERTeam's
+//! mass per team type, and the true Elo of every unordered team of the population from games
+//! against the fixed-policy teams.
+
+use berteam_arena::{play_round, unordered_teams, FixedRoster, Seed, Tournament};
+use berteam_ppo::Seat;
+use berteam_selector::TeamDistribution;
+use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use super::run::{CoevolutionRun, Member};
+use super::CoevolutionError;
+use crate::report::compensate;
+use crate::stats::spearman;
+
+/// Aggressive if the metric exceeds this (the research's `divisions = [1.0]`).
+pub const AGGRESSION_THRESHOLD: f64 = 1.0;
+
+/// `(1 + 1.5·grabs + 2·captures + times tagged) / (1 + tags made)` of blue (spec §7.4).
+pub fn aggression_metric(score: &Score) -> f64 {
+    let up = 1.0
+        + 1.5 * score.blue_grabs as f64
+        + 2.0 * score.blue_captures as f64
+        + score.red_tags as f64;
+    up / (1.0 + score.blue_tags as f64)
+}
+
+/// The fixed-policy teams of the game's size (28 for 2v2), as fixed agents.
+pub fn fixed_teams(team_size: usize) -> Vec<Vec<FixedAgent>> {
+    unordered_teams(FixedAgent::ALL.len(), team_size)
+        .into_iter()
+        .map(|t| t.into_iter().map(|i| FixedAgent::ALL[i]).collect())
+        .collect()
+}
+
+/// The game the aggression games are played in: the run's, with wall hits not counted as the
+/// opponent's tags (the research's aggression script requires that local patch).
+fn aggression_game(game: &CtfConfig) -> CtfConfig {
+    CtfConfig {
+        oob_counts_as_tag: false,
+        ..game.clone()
+    }
+}
+
+/// Every member's aggression: `team_size` copies of it (blue) against every fixed team (red),
+/// `trials` games each, the metric averaged. PPO agents sample their actions.
+pub fn aggression(
+    members: &[Member],
+    game: &CtfConfig,
+    trials: usize,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<Vec<f64>, CoevolutionError> {
+    let game = aggression_game(game);
+    let opponents = fixed_teams(game.team_size);
+    let per_agent = opponents.len() * trials;
+    let mut games = Vec::with_capacity(members.len() * per_agent);
+    for m in members {
+        for opp in &opponents {
+            for _ in 0..trials {
+                let mut seats = Vec::with_capacity(game.num_players());
+                for _ in 0..game.team_size {
+                    seats.push(m.eval_seat(&game)?);
+                }
+                seats.extend(opp.iter().map(|&f| Seat::fixed(f, &game)));
+                games.push(seats);
+            }
+        }
+    }
+    let played = play_round(&game, GameOptions::default(), games, seed, 0, on_game)?;
+    Ok(played
+        .chunks(per_agent)
+        .map(|c| {
+            c.iter()
+                .map(|(r, _)| aggression_metric(&r.score))
+                .sum::<f64>()
+                / per_agent as f64
+        })
+        .collect())
+}
+
+/// The type of a team: its number of aggressive members.
+pub fn team_type(team: &[usize], aggression: &[f64]) -> usize {
+    team.iter()
+        .filter(|&&a| aggression[a] > AGGRESSION_THRESHOLD)
+        .count()
+}
+
+/// Names of the team types by number of aggressive members (the paper's for 2v2).
+pub fn type_names(team_size: usize) -> Vec<String> {
+    if team_size == 2 {
+        return ["Defensive", "Balanced", "Aggressive"]
+            .map(String::from)
+            .to_vec();
+    }
+    (0..=team_size)
+        .map(|a| format!("{} defensive + {a} aggressive", team_size - a))
+        .collect()
+}
+
+/// BERTeam's unordered mass per team type, plain and order-compensated.
+pub fn team_type_mass(dist: &TeamDistribution, aggression: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let unordered = dist.unordered();
+    let teams: Vec<Vec<usize>> = unordered.iter().map(|(t, _)| t.clone()).collect();
+    let occurrence: Vec<f64> = unordered.iter().map(|(_, p)| *p).collect();
+    let compensated = compensate(&teams, &occurrence);
+    let mut plain = vec![0.0; dist.team_size + 1];
+    let mut comp = vec![0.0; dist.team_size + 1];
+    for (i, t) in teams.iter().enumerate() {
+        let ty = team_type(t, aggression);
+        plain[ty] += occurrence[i];
+        comp[ty] += compensated[i];
+    }
+    (plain, comp)
+}
+
+/// Settings of the analysis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AnalysisConfig {
+    /// Games per (team, fixed team) pairing for the true Elo, and per opponent for
+    /// aggression. Default 1, as the research.
+    pub trials: usize,
+    /// Games per pairing and side of the fixed teams' own tournament, which sets the ratings
+    /// the population's teams are measured against. Default 5.
+    pub fixed_samples: usize,
+}
+
+impl Default for AnalysisConfig {
+    fn default() -> Self {
+        Self {
+            trials: 1,
+            fixed_samples: 5,
+        }
+    }
+}
+
+/// One agent of the population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentRow {
+    /// Its slot.
+    pub agent: usize,
+    /// `ppo` or the fixed agent's label.
+    pub kind: String,
+    /// Captain Elo (classic, mean 1000).
+    pub captain_elo: f64,
+    /// The aggression metric.
+    pub aggression: f64,
+    /// Whether it is in the aggressive cluster.
+    pub aggressive: bool,
+    /// Generations since it was created or cloned.
+    pub age: u64,
+}
+
+/// One unordered team of the population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TeamRow {
+    /// Members, sorted.
+    pub team: Vec<usize>,
+    /// Fitted classic Elo against the fixed teams.
+    pub elo: f64,
+    /// BERTeam's unordered occurrence.
+    pub occurrence: f64,
+    /// The same, order-compensated.
+    pub compensated: f64,
+    /// Number of aggressive members.
+    pub team_type: usize,
+    /// Wins, ties and losses against the fixed teams.
+    pub record: [usize; 3],
+}
+
+/// Summary statistics under one of the two occurrences (plain or compensated).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OccurrenceStats {
+    /// Σ P(team)·Elo(team).
+    pub expected_elo: f64,
+    /// BERTeam's most probable team.
+    pub most_probable: Vec<usize>,
+    /// Its Elo.
+    pub most_probable_elo: f64,
+    /// Its probability.
+    pub most_probable_p: f64,
+    /// BERTeam's mass on teams above classic 950.
+    pub mass_above_950: f64,
+    /// Spearman correlation of occurrence with Elo.
+    pub spearman: f64,
+    /// R² of the least-squares line of occurrence on Elo.
+    pub r2: f64,
+    /// Slope and intercept of that line.
+    pub fit: [f64; 2],
+    /// Mass per team type.
+    pub type_mass: Vec<f64>,
+}
+
+/// The whole Figure 2 analysis of a population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    /// Generations the population had trained.
+    pub generation: usize,
+    /// Settings.
+    pub config: AnalysisConfig,
+    /// Every agent.
+    pub agents: Vec<AgentRow>,
+    /// Names of the team types.
+    pub type_names: Vec<String>,
+    /// The fixed teams (agent indices) and their Elo from their own tournament.
+    pub fixed_teams: Vec<(Vec<usize>, f64)>,
+    /// Every unordered team of the population, in lexicographic order.
+    pub teams: Vec<TeamRow>,
+    /// Mean Elo over the teams.
+    pub mean_elo: f64,
+    /// The strongest team.
+    pub best_team: Vec<usize>,
+    /// Its Elo.
+    pub best_elo: f64,
+    /// Teams above classic 950.
+    pub count_above_950: usize,
+    /// Statistics under the plain occurrence.
+    pub plain: OccurrenceStats,
+    /// Under the compensated occurrence.
+    pub compensated: OccurrenceStats,
+    /// Fixed teams rated below the best team.
+    pub best_beats: Vec<Vec<usize>>,
+    /// Fixed teams rated at or above it.
+    pub best_trails: Vec<Vec<usize>>,
+    /// Games played for the analysis.
+    pub games: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// Maximum-likelihood classic Elo of one team from its scores against opponents of known
+/// rating, with one virtual tie against a 1000-rated team (keeps all-win or all-loss records
+/// finite). Newton's method on the concave log-likelihood.
+pub fn fit_against_known(games: &[(f64, f64)]) -> f64 {
+    let c = std::f64::consts::LN_10 / 400.0;
+    let prior = (1000.0, 0.5);
+    let mut r: f64 = 1000.0;
+    for _ in 0..200 {
+        let (mut grad, mut hess) = (0.0, 0.0);
+        for &(opp, s) in games.iter().chain(std::iter::once(&prior)) {
+            let p = 1.0 / (1.0 + (c * (opp - r)).exp());
+            grad += c * (s - p);
+            hess += c * c * p * (1.0 - p);
+        }
+        let step = (grad / hess).clamp(-400.0, 400.0);
+        r += step;
+        if step.abs() < 1e-9 {
+            break;
+        }
+    }
+    r
+}
+
+fn linear_fit(x: &[f64], y: &[f64]) -> ([f64; 2], f64) {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let r2 = if sxx > 0.0 && syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        0.0
+    };
+    ([slope, my - slope * mx], r2)
+}
+
+fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceStats {
+    let elo: Vec<f64> = teams.iter().map(|t| t.elo).collect();
+    let best = (0..teams.len())
+        .max_by(|&a, &b| p[a].total_cmp(&p[b]).then(b.cmp(&a)))
+        .expect("at least one team");
+    let (fit, r2) = linear_fit(&elo, p);
+    let mut type_mass = vec![0.0; n_types];
+    for (t, pi) in teams.iter().zip(p) {
+        type_mass[t.team_type] += pi;
+    }
+    OccurrenceStats {
+        expected_elo: elo.iter().zip(p).map(|(e, q)| e * q).sum(),
+        most_probable: teams[best].team.clone(),
+        most_probable_elo: elo[best],
+        most_probable_p: p[best],
+        mass_above_950: teams
+            .iter()
+            .zip(p)
+            .filter(|(t, _)| t.elo > 950.0)
+            .map(|(_, q)| q)
+            .sum(),
+        spearman: spearman(&elo, p),
+        r2,
+        fit,
+        type_mass,
+    }
+}
+
+/// The ratings of the fixed teams from their own round robin in `game`.
+fn fixed_team_elo(
+    game: &CtfConfig,
+    samples: usize,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<Vec<f64>, CoevolutionError> {
+    let roster = FixedRoster(FixedAgent::ALL.to_vec());
+    let t = Tournament::round_robin(roster.0.len(), samples, seed, game.clone());
+    let records = t.run(&roster, on_game)?;
+    let summary = berteam_arena::summarize(&t, &roster, &records)
+        .map_err(|e| CoevolutionError::Config(e.to_string()))?;
+    Ok(summary.iter().map(|s| s.elo).collect())
+}
+
+/// Games the analysis plays for a population of `n` agents with teams of `k`.
+pub fn analysis_games(n: usize, k: usize, config: &AnalysisConfig) -> usize {
+    let fixed = fixed_teams(k).len();
+    let teams = unordered_teams(n, k).len();
+    fixed * fixed * config.fixed_samples + (n + teams) * fixed * config.trials
+}
+
+const ANALYSIS_STREAM: u64 = 20;
+
+impl CoevolutionRun {
+    /// The Figure 2 analysis of the population as it is now.
+    pub fn analyze(
+        &self,
+        config: &AnalysisConfig,
+        on_game: &(dyn Fn() + Sync),
+    ) -> Result<Analysis, CoevolutionError> {
+        if config.trials == 0 || config.fixed_samples == 0 {
+            return Err(CoevolutionError::Config(
+                "trials and fixed_samples must be at least 1".into(),
+            ));
+        }
+        let start = std::time::Instant::now();
+        let game = &self.config().game;
+        let k = game.team_size;
+        let seed = Seed(self.config().seed)
+            .derive(ANALYSIS_STREAM)
+            .derive(self.generation() as u64);
+        let members = self.members();
+        let agg = aggression(members, game, config.trials, seed.derive(0), on_game)?;
+        let fixed = fixed_teams(k);
+        let fixed_elo = fixed_team_elo(game, config.fixed_samples, seed.derive(1), on_game)?;
+
+        // Every unordered team against every fixed team, on a random side.
+        let teams = unordered_teams(members.len(), k);
+        let per_team = fixed.len() * config.trials;
+        let mut side_rng = seed.derive(2).rng(0);
+        let mut games = Vec::with_capacity(teams.len() * per_team);
+        let mut blue_side = Vec::with_capacity(games.capacity());
+        for team in &teams {
+            for opp in &fixed {
+                for _ in 0..config.trials {
+                    let ours = team
+                        .iter()
+                        .map(|&m| members[m].eval_seat(game))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let theirs = opp.iter().map(|&f| Seat::fixed(f, game));
+                    let blue = side_rng.random::<bool>();
+                    games.push(if blue {
+                        ours.into_iter().chain(theirs).collect()
+                    } else {
+                        theirs.chain(ours).collect()
+                    });
+                    blue_side.push(blue);
+                }
+            }
+        }
+        let n_games = games.len();
+        let played = play_round(
+            game,
+            GameOptions::default(),
+            games,
+            seed.derive(3),
+            0,
+            on_game,
+        )?;
+        let dist = self.selector().exact_distribution(k, None, None)?;
+        let unordered = dist.unordered();
+        let occurrence: Vec<f64> = teams
+            .iter()
+            .map(|t| {
+                unordered
+                    .iter()
+                    .find(|(u, _)| u == t)
+                    .map_or(0.0, |(_, p)| *p)
+            })
+            .collect();
+        let compensated = compensate(&teams, &occurrence);
+        let rows: Vec<TeamRow> = teams
+            .iter()
+            .enumerate()
+            .map(|(i, team)| {
+                let mut record = [0usize; 3];
+                let scores: Vec<(f64, f64)> = (0..per_team)
+                    .map(|j| {
+                        let g = i * per_team + j;
+                        let s = played[g].0.blue_outcome;
+                        let s = if blue_side[g] { s } else { 1.0 - s };
+                        record[if s == 1.0 {
+                            0
+                        } else if s == 0.5 {
+                            1
+                        } else {
+                            2
+                        }] += 1;
+                        (fixed_elo[j / config.trials], s)
+                    })
+                    .collect();
+                TeamRow {
+                    team: team.clone(),
+                    elo: fit_against_known(&scores),
+                    occurrence: occurrence[i],
+                    compensated: compensated[i],
+                    team_type: team_type(team, &agg),
+                    record,
+                }
+            })
+            .collect();
+        let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
+        let best = (0..rows.len())
+            .max_by(|&a, &b| elo[a].total_cmp(&elo[b]).then(b.cmp(&a)))
+            .expect("at least one team");
+        let best_elo = elo[best];
+        let fixed_ids: Vec<Vec<usize>> = fixed
+            .iter()
+            .map(|t| t.iter().map(|f| f.index() as usize).collect())
+            .collect();
+        let (beats, trails): (Vec<_>, Vec<_>) = fixed_ids
+            .iter()
+            .zip(&fixed_elo)
+            .partition(|(_, &e)| e < best_elo);
+        let captain_elo = self.agent_elo();
+        Ok(Analysis {
+            generation: self.generation(),
+            config: config.clone(),
+            agents: members
+                .iter()
+                .enumerate()
+                .map(|(i, m)| AgentRow {
+                    agent: i,
+                    kind: m.label(),
+                    captain_elo: captain_elo[i],
+                    aggression: agg[i],
+                    aggressive: agg[i] > AGGRESSION_THRESHOLD,
+                    age: self.slots()[i].age,
+                })
+                .collect(),
+            type_names: type_names(k),
+            fixed_teams: fixed_ids
+                .iter()
+                .cloned()
+                .zip(fixed_elo.iter().copied())
+                .collect(),
+            mean_elo: elo.iter().sum::<f64>() / elo.len() as f64,
+            best_team: rows[best].team.clone(),
+            best_elo,
+            count_above_950: elo.iter().filter(|&&e| e > 950.0).count(),
+            plain: occurrence_stats(&rows, &occurrence, k + 1),
+            compensated: occurrence_stats(&rows, &compensated, k + 1),
+            best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
+            best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
+            teams: rows,
+            games: n_games
+                + members.len() * fixed.len() * config.trials
+                + fixed.len() * fixed.len() * config.fixed_samples,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_metric_follows_its_formula() {
+        let s = Score {
+            blue_captures: 1,
+            blue_tags: 1,
+            blue_grabs: 2,
+            red_captures: 0,
+            red_tags: 3,
+            red_grabs: 0,
+        };
+        assert_eq!(aggression_metric(&s), (1.0 + 3.0 + 2.0 + 3.0) / 2.0);
+        assert_eq!(aggression_metric(&Score::default()), 1.0);
+    }
+
+    #[test]
+    fn the_fit_recovers_a_known_rating() {
+        // 3 wins in 4 against a 1000 team (plus the virtual tie): the MLE of 3.5/5 is
+        // 1000 + 400·log10(3.5/1.5).
+        let games = [(1000.0, 1.0), (1000.0, 1.0), (1000.0, 1.0), (1000.0, 0.0)];
+        let r = fit_against_known(&games);
+        assert!(
+            (r - (1000.0 + 400.0 * (3.5f64 / 1.5).log10())).abs() < 1e-6,
+            "{r}"
+        );
+        // Against opponents of different ratings, the likelihood's gradient is zero there.
+        let games = [(900.0, 1.0), (1100.0, 0.5), (1200.0, 0.0), (800.0, 1.0)];
+        let r = fit_against_known(&games);
+        let c = std::f64::consts::LN_10 / 400.0;
+        let grad: f64 = games
+            .iter()
+            .chain(std::iter::once(&(1000.0, 0.5)))
+            .map(|&(o, s)| s - 1.0 / (1.0 + (c * (o - r)).exp()))
+            .sum();
+        assert!(grad.abs() < 1e-9, "{grad}");
+        assert!(fit_against_known(&[(1000.0, 1.0); 50]).is_finite());
+    }
+
+    #[test]
+    fn team_types_count_aggressive_members() {
+        let agg = [0.5, 1.5, 2.0];
+        assert_eq!(team_type(&[0, 0], &agg), 0);
+        assert_eq!(team_type(&[0, 2], &agg), 1);
+        assert_eq!(team_type(&[1, 2], &agg), 2);
+        let dist = TeamDistribution::uniform(3, 2);
+        let (plain, comp) = team_type_mass(&dist, &agg);
+        // Ordered uniform: {0,0} 1/9 defensive; {0,1},{0,2} 4/9 balanced; the rest 4/9.
+        assert!((plain[0] - 1.0 / 9.0).abs() < 1e-12, "{plain:?}");
+        assert!((plain[1] - 4.0 / 9.0).abs() < 1e-12);
+        // Compensated: every unordered team equally likely, 1/6 each.
+        assert!((comp[0] - 1.0 / 6.0).abs() < 1e-12, "{comp:?}");
+        assert!((comp[2] - 3.0 / 6.0).abs() < 1e-12);
+    }
+}

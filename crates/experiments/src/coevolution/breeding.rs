@@ -1,0 +1,200 @@
+//! Who is cloned over whom, and who is mutated (spec §5.5: `conservative_breed`, `mutate`).
+//!
+//! Pure choices on ratings and ages; the run applies them. Ratings are the scaled captain Elo
+//! (`P(a beats b) = σ(R_a − R_b)`), so `softmax(−R)` weights an agent by the inverse of its
+//! win probability.
+
+use rand::Rng;
+
+use super::config::BreedingConfig;
+
+/// One clone: `target`'s slot gets a copy of `source`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Replacement {
+    /// The slot overwritten.
+    pub target: usize,
+    /// The agent copied (may equal the target: the research allows it, and it resets the
+    /// agent's age).
+    pub source: usize,
+}
+
+/// `softmax(sign · r)` over `pool`.
+fn softmax(ratings: &[f64], pool: &[usize], sign: f64) -> Vec<f64> {
+    let max = pool
+        .iter()
+        .map(|&i| sign * ratings[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let w: Vec<f64> = pool
+        .iter()
+        .map(|&i| (sign * ratings[i] - max).exp())
+        .collect();
+    let total: f64 = w.iter().sum();
+    w.iter().map(|v| v / total).collect()
+}
+
+fn draw(p: &[f64], rng: &mut impl Rng) -> usize {
+    let u: f64 = rng.random();
+    let mut acc = 0.0;
+    for (i, &pi) in p.iter().enumerate() {
+        acc += pi;
+        if u < acc {
+            return i;
+        }
+    }
+    p.len() - 1
+}
+
+/// `count` members of `pool` drawn without replacement, each draw ∝ `softmax(sign · r)` of
+/// those left.
+fn draw_without_replacement(
+    ratings: &[f64],
+    mut pool: Vec<usize>,
+    count: usize,
+    sign: f64,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count.min(pool.len()) {
+        let i = draw(&softmax(ratings, &pool, sign), rng);
+        out.push(pool.remove(i));
+    }
+    out
+}
+
+/// `pool` without its `elite` best members by rating (ties: the lower index ranks higher).
+fn without_elite(ratings: &[f64], pool: &[usize], elite: usize) -> Vec<usize> {
+    let mut ranked = pool.to_vec();
+    ranked.sort_by(|&a, &b| ratings[b].total_cmp(&ratings[a]).then(a.cmp(&b)));
+    let elite = &ranked[..elite.min(ranked.len())];
+    pool.iter()
+        .copied()
+        .filter(|i| !elite.contains(i))
+        .collect()
+}
+
+/// The clones of one generation among the breedable agents `pool` (spec §5.5 with
+/// `force_replacements = False`): targets drawn from the pool minus its elite, sources from
+/// the whole pool; a drawn target is replaced only if its age exceeds `protect_new` (so the
+/// realised rate is below `clone_replacements` while agents are young, as in the original).
+pub fn clones(
+    ratings: &[f64],
+    ages: &[u64],
+    pool: &[usize],
+    config: &BreedingConfig,
+    rng: &mut impl Rng,
+) -> Vec<Replacement> {
+    let targets = without_elite(ratings, pool, config.elite_protection);
+    let targets = draw_without_replacement(ratings, targets, config.clone_replacements, -1.0, rng);
+    if targets.is_empty() {
+        return Vec::new();
+    }
+    let source_p = softmax(ratings, pool, 1.0);
+    let sources: Vec<usize> = targets.iter().map(|_| pool[draw(&source_p, rng)]).collect();
+    targets
+        .into_iter()
+        .zip(sources)
+        .filter(|&(target, _)| ages[target] > config.protect_new)
+        .map(|(target, source)| Replacement { target, source })
+        .collect()
+}
+
+/// The agents replaced by fresh ones this generation (`mutate`): of the pool's agents whose
+/// mutation age exceeds `protect_new` and who are not in the global elite (over
+/// `ratings`, every agent), `Binomial(eligible, p)` drawn without replacement ∝ softmax(−Elo).
+pub fn mutants(
+    ratings: &[f64],
+    mutation_ages: &[u64],
+    pool: &[usize],
+    config: &BreedingConfig,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    if config.mutation_prob <= 0.0 {
+        return Vec::new();
+    }
+    let everyone: Vec<usize> = (0..ratings.len()).collect();
+    let not_elite = without_elite(ratings, &everyone, config.elite_protection);
+    let eligible: Vec<usize> = pool
+        .iter()
+        .copied()
+        .filter(|&i| mutation_ages[i] > config.protect_new && not_elite.contains(&i))
+        .collect();
+    let count = eligible
+        .iter()
+        .filter(|_| rng.random::<f64>() < config.mutation_prob)
+        .count();
+    draw_without_replacement(ratings, eligible, count, -1.0, rng)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn config(k: usize, protect: u64, elite: usize) -> BreedingConfig {
+        BreedingConfig {
+            clone_replacements: k,
+            protect_new: protect,
+            elite_protection: elite,
+            ..BreedingConfig::default()
+        }
+    }
+
+    #[test]
+    fn weak_agents_are_replaced_by_strong_ones_and_the_elite_never() {
+        let ratings = [2.0, 1.0, 0.0, -1.0, -2.0];
+        let pool: Vec<usize> = (0..5).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (mut target_counts, mut source_counts) = ([0usize; 5], [0usize; 5]);
+        for _ in 0..4000 {
+            for r in clones(&ratings, &[10; 5], &pool, &config(1, 0, 1), &mut rng) {
+                target_counts[r.target] += 1;
+                source_counts[r.source] += 1;
+            }
+        }
+        assert_eq!(target_counts[0], 0, "the elite agent is never a target");
+        assert_eq!(target_counts.iter().sum::<usize>(), 4000);
+        // Targets ∝ e^{−r} among agents 1–4: agent 4 is e³ ≈ 20 times as likely as agent 1.
+        let ratio = target_counts[4] as f64 / target_counts[1] as f64;
+        assert!((12.0..32.0).contains(&ratio), "{target_counts:?}");
+        // Sources ∝ e^{r} over everyone: agent 0 about e ≈ 2.7 times agent 1.
+        let ratio = source_counts[0] as f64 / source_counts[1] as f64;
+        assert!((2.2..3.3).contains(&ratio), "{source_counts:?}");
+    }
+
+    #[test]
+    fn protected_targets_mean_no_replacement() {
+        let ratings = [0.0; 4];
+        let pool: Vec<usize> = (0..4).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let young = clones(&ratings, &[5; 4], &pool, &config(2, 5, 0), &mut rng);
+        assert!(young.is_empty(), "age must exceed protect_new");
+        let old = clones(&ratings, &[6; 4], &pool, &config(2, 5, 0), &mut rng);
+        assert_eq!(old.len(), 2);
+        assert_ne!(
+            old[0].target, old[1].target,
+            "targets are drawn without replacement"
+        );
+        // Some agents old enough, some not: only old targets are replaced.
+        for _ in 0..200 {
+            for r in clones(&ratings, &[9, 0, 9, 0], &pool, &config(2, 5, 0), &mut rng) {
+                assert!(r.target == 0 || r.target == 2);
+            }
+        }
+    }
+
+    #[test]
+    fn mutation_respects_its_probability_age_and_global_elite() {
+        let ratings = [3.0, 0.0, 0.0, 0.0, -1.0];
+        let pool = [1, 2, 3, 4];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut c = config(1, 0, 2);
+        assert!(mutants(&ratings, &[9; 5], &pool, &c, &mut rng).is_empty());
+        c.mutation_prob = 1.0;
+        let m = mutants(&ratings, &[9, 9, 9, 9, 0], &pool, &c, &mut rng);
+        // Global elite: agents 0 and 1 (ties broken by index); agent 4 too young.
+        let mut m = m;
+        m.sort();
+        assert_eq!(m, vec![2, 3]);
+    }
+}

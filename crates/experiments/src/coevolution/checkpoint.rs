@@ -1,0 +1,109 @@
+//! Checkpoints of a coevolution run, written at generation boundaries: the settings and
+//! bookkeeping (JSON), every PPO agent (weights, Adam moments, rollout buffer, generator) and
+//! BERTeam (network, optimiser, buffer), in one [`berteam_arena::io::frame`].
+
+use berteam_arena::io::{frame, unframe};
+use berteam_arena::CaptainElo;
+use berteam_ppo::PpoAgent;
+use berteam_selector::BerteamSelector;
+use burn::prelude::Device;
+use serde::{Deserialize, Serialize};
+
+use super::config::CoevolutionConfig;
+use super::run::{CoevolutionRun, History, Member, SlotInfo};
+use super::CoevolutionError;
+
+const MAGIC: &[u8; 8] = b"BTCOEVO\x01";
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    config: CoevolutionConfig,
+    slots: Vec<SlotInfo>,
+    elo: CaptainElo,
+    generation: usize,
+    history: History,
+}
+
+fn bad(m: impl Into<String>) -> CoevolutionError {
+    CoevolutionError::Checkpoint(m.into())
+}
+
+impl CoevolutionRun {
+    /// The whole run as bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CoevolutionError> {
+        let header = Header {
+            config: self.config.clone(),
+            slots: self.slots.clone(),
+            elo: self.elo.clone(),
+            generation: self.generation,
+            history: self.history.clone(),
+        };
+        let header = serde_json::to_vec(&header).map_err(|e| bad(e.to_string()))?;
+        let agents: Vec<Vec<u8>> = self
+            .members
+            .iter()
+            .map(|m| match m {
+                Member::Ppo(a) => a.to_bytes(),
+                Member::Fixed(_) => Vec::new(),
+            })
+            .collect();
+        let selector = self.selector.to_bytes(None)?;
+        let mut sections: Vec<&[u8]> = vec![&header];
+        sections.extend(agents.iter().map(Vec::as_slice));
+        sections.push(&selector);
+        Ok(frame(MAGIC, &sections))
+    }
+
+    /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
+    /// except for `generations`, which may grow to extend the run.
+    pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
+        let sections =
+            unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
+        let header: Header =
+            serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
+        let saved = CoevolutionConfig {
+            generations: config.generations,
+            ..header.config.clone()
+        };
+        if saved != *config {
+            return Err(bad(
+                "the checkpoint was made with other settings (only --generations may change on --resume)",
+            ));
+        }
+        if config.generations < header.generation {
+            return Err(bad(format!(
+                "the checkpoint has already run {} generations",
+                header.generation
+            )));
+        }
+        let n = config.population();
+        if sections.len() != n + 2 || header.slots.len() != n || header.elo.ratings.len() != n {
+            return Err(bad(
+                "the checkpoint's population does not match its settings",
+            ));
+        }
+        let mut members = Vec::with_capacity(n);
+        for (i, bytes) in sections[1..=n].iter().enumerate() {
+            members.push(if i < config.ppo_agents {
+                let agent = PpoAgent::from_bytes(bytes)?;
+                if *agent.config() != config.ppo {
+                    return Err(bad(format!("agent {i} has other PPO settings")));
+                }
+                Member::Ppo(Box::new(agent))
+            } else {
+                Member::Fixed(config.fixed[i - config.ppo_agents])
+            });
+        }
+        let (selector, _) =
+            BerteamSelector::from_bytes(sections[n + 1], &Device::flex(), Some(&config.model))?;
+        Ok(Self {
+            config: config.clone(),
+            members,
+            slots: header.slots,
+            elo: header.elo,
+            selector,
+            generation: header.generation,
+            history: header.history,
+        })
+    }
+}

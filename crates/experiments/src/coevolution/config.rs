@@ -1,0 +1,221 @@
+//! Every setting of a coevolution run, with the recorded run's values as defaults (spec
+//! `algorithms.md` §8: `--ppo-agents 50 --protect-new 1000 --mutation-prob 0
+//! --clone-replacements 1 --elite-protection 3 --flag-keepout 15 --train-freq 5 --batch-size 512
+//! --minibatch-size 64`, everything else at its default).
+
+use berteam_ppo::PpoConfig;
+use berteam_selector::BerteamConfig;
+use mctf::{CtfConfig, FixedAgent};
+use serde::{Deserialize, Serialize};
+
+use super::CoevolutionError;
+
+/// How agents are bred (spec §5.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BreedingConfig {
+    /// Clones per generation (`conservative_breed(k)`): k weak targets drawn without
+    /// replacement ∝ softmax(−Elo), k sources with replacement ∝ softmax(Elo). Default 1.
+    pub clone_replacements: usize,
+    /// An agent can be replaced (cloned over or mutated) only once its age exceeds this many
+    /// generations. Default 1000 (so nothing is replaced before generation 1001).
+    pub protect_new: u64,
+    /// The top agents by captain Elo that are never replaced. Default 3.
+    pub elite_protection: usize,
+    /// Probability per eligible agent and generation of being replaced by a fresh agent.
+    /// Default 0 (the experiment's; the library's was 0.001).
+    pub mutation_prob: f64,
+    /// Push the replaced agent's rollout buffer into its clone (the research's
+    /// `update_with_old_buffer=True`: off-policy data treated as on-policy, spec §9.17).
+    /// Default false.
+    pub push_old_rollout: bool,
+}
+
+impl Default for BreedingConfig {
+    fn default() -> Self {
+        Self {
+            clone_replacements: 1,
+            protect_new: 1000,
+            elite_protection: 3,
+            mutation_prob: 0.0,
+            push_old_rollout: false,
+        }
+    }
+}
+
+/// BERTeam's training schedule and buffer in this experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamTrainingConfig {
+    /// Generations between BERTeam updates. Default 5.
+    pub train_freq: usize,
+    /// Samples per update. Default 512.
+    pub batch_size: usize,
+    /// Minibatch size. Default 64.
+    pub minibatch: usize,
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    /// Buffer capacity. Default 5000.
+    pub capacity: usize,
+    /// Inverse-probability weights `min(1 / (p · N^k), cap)` with this cap (the path
+    /// probability of the sampled team, as the original). Default none: the recorded run
+    /// predates IPW (spec §4.2).
+    pub ipw_cap: Option<f64>,
+    /// Age decay of buffer items (half-life in pushes). Default none: the recorded run
+    /// predates it (spec §4.3).
+    pub buffer_half_life: Option<f64>,
+    /// Exploration noise `t_i = 2^(−age_i / half_life)`, ages in generations. Default 400.
+    pub noise_half_life: f64,
+}
+
+impl Default for TeamTrainingConfig {
+    fn default() -> Self {
+        Self {
+            train_freq: 5,
+            batch_size: 512,
+            minibatch: 64,
+            learning_rate: 1e-3,
+            capacity: 5000,
+            ipw_cap: None,
+            buffer_half_life: None,
+            noise_half_life: 400.0,
+        }
+    }
+}
+
+/// Every setting of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoevolutionConfig {
+    /// Generations to run. Default 8000 (the paper's count).
+    pub generations: usize,
+    /// Seed of the run: every random draw comes from generators derived from it.
+    pub seed: u64,
+    /// Learning (PPO) agents. Default 50.
+    pub ppo_agents: usize,
+    /// Fixed-policy members, after the PPO agents (never cloned or replaced). Default none.
+    pub fixed: Vec<FixedAgent>,
+    /// The PPO agents' settings. Default stable-baselines3's, for the game's observation.
+    pub ppo: PpoConfig,
+    /// The game. Default the research configuration with `flag_keepout` 15 and the untag
+    /// patch the recorded run assumed.
+    pub game: CtfConfig,
+    /// Breeding and mutation.
+    pub breeding: BreedingConfig,
+    /// BERTeam's schedule and buffer.
+    pub team_training: TeamTrainingConfig,
+    /// Classic Elo step of the captains. Default 32.
+    pub k_captain: f64,
+    /// Classic Elo step of every member, the captain included. Default 0.
+    pub k_member: f64,
+    /// BERTeam's network (`num_agents` = PPO agents + fixed members). Default: the paper's.
+    pub model: BerteamConfig,
+    /// Generations between the aggression snapshots of the training curves (each plays two
+    /// copies of every agent against every fixed team). 0 disables them. Default 100.
+    pub snapshot_every: usize,
+}
+
+/// The game of the recorded coevolution run: the research configuration with keepout 15 and
+/// the untag-radius patch it assumed (spec §5.9).
+pub fn recorded_run_game() -> CtfConfig {
+    CtfConfig {
+        flag_keepout: 15.0,
+        untag_radius_patch: true,
+        ..CtfConfig::default()
+    }
+}
+
+impl Default for CoevolutionConfig {
+    fn default() -> Self {
+        Self::new(50, Vec::new(), recorded_run_game())
+    }
+}
+
+impl CoevolutionConfig {
+    /// The defaults for a population of `ppo_agents` learners plus `fixed` members playing
+    /// `game`.
+    pub fn new(ppo_agents: usize, fixed: Vec<FixedAgent>, game: CtfConfig) -> Self {
+        Self {
+            generations: 8000,
+            seed: 0,
+            ppo: PpoConfig::new(game.obs_len(), mctf::NUM_ACTIONS),
+            model: BerteamConfig::new(ppo_agents + fixed.len()),
+            ppo_agents,
+            fixed,
+            game,
+            breeding: BreedingConfig::default(),
+            team_training: TeamTrainingConfig::default(),
+            k_captain: 32.0,
+            k_member: 0.0,
+            snapshot_every: 100,
+        }
+    }
+
+    /// Agents in the population.
+    pub fn population(&self) -> usize {
+        self.ppo_agents + self.fixed.len()
+    }
+
+    /// Games per generation: every agent is captain once, so half the population (an odd
+    /// one out sits the generation out as captain).
+    pub fn games_per_generation(&self) -> usize {
+        self.population() / 2
+    }
+
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), CoevolutionError> {
+        let bad = |m: String| Err(CoevolutionError::Config(m));
+        self.game
+            .validate()
+            .map_err(|e| CoevolutionError::Config(e.to_string()))?;
+        self.ppo.validate().map_err(CoevolutionError::Config)?;
+        self.model.validate().map_err(CoevolutionError::Config)?;
+        if self.population() < 2 {
+            return bad("the population needs at least 2 agents".into());
+        }
+        if self.model.num_agents != self.population() {
+            return bad(format!(
+                "BERTeam's network has {} agents, the population {}",
+                self.model.num_agents,
+                self.population()
+            ));
+        }
+        if self.ppo.net.obs_len != self.game.obs_len()
+            || self.ppo.net.n_actions != mctf::NUM_ACTIONS
+        {
+            return bad(format!(
+                "the PPO network takes {} observations and {} actions, the game gives {} and {}",
+                self.ppo.net.obs_len,
+                self.ppo.net.n_actions,
+                self.game.obs_len(),
+                mctf::NUM_ACTIONS
+            ));
+        }
+        let t = &self.team_training;
+        if t.train_freq == 0 || t.batch_size == 0 || t.minibatch == 0 || t.capacity == 0 {
+            return bad("train_freq, batch_size, minibatch and capacity must be at least 1".into());
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(t.learning_rate) || !positive(t.noise_half_life) {
+            return bad("the learning rate and the noise half-life must be positive".into());
+        }
+        if t.ipw_cap.is_some_and(|c| !positive(c))
+            || t.buffer_half_life.is_some_and(|h| !positive(h))
+        {
+            return bad("the IPW cap and the buffer half-life must be positive".into());
+        }
+        if !(0.0..=1.0).contains(&self.breeding.mutation_prob) {
+            return bad(format!(
+                "mutation_prob must lie in [0, 1], got {}",
+                self.breeding.mutation_prob
+            ));
+        }
+        if !(self.k_captain.is_finite() && self.k_member.is_finite()) {
+            return bad("the Elo steps must be finite".into());
+        }
+        if self.generations == 0 {
+            return bad("generations must be at least 1".into());
+        }
+        Ok(())
+    }
+}

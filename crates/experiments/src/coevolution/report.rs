@@ -1,0 +1,99 @@
+//! The Figure 2 report as Markdown, beside the paper's numbers.
+
+use std::fmt::Write;
+
+use mctf::FixedAgent;
+
+use super::analysis::{Analysis, OccurrenceStats};
+
+fn team(t: &[usize]) -> String {
+    let names: Vec<String> = t.iter().map(|a| a.to_string()).collect();
+    format!("{{{}}}", names.join(", "))
+}
+
+fn fixed_team(t: &[usize]) -> String {
+    let names: Vec<String> = t
+        .iter()
+        .map(|&a| format!("{a} {}", FixedAgent::ALL[a].label()))
+        .collect();
+    format!("{{{}}}", names.join(", "))
+}
+
+fn stats_row(out: &mut String, name: &str, s: &OccurrenceStats) {
+    let _ = writeln!(
+        out,
+        "| {name} | {:.0} | {} ({:.3}) | {:.0} | {:.3} | {:.3} | {:.3} |",
+        s.expected_elo,
+        team(&s.most_probable),
+        s.most_probable_p,
+        s.most_probable_elo,
+        s.mass_above_950 + 0.0,
+        s.spearman,
+        s.r2
+    );
+}
+
+/// The report: clusters, team-type mass, true-Elo statistics, the best team.
+pub fn markdown(a: &Analysis) -> String {
+    let mut o = String::new();
+    let aggressive = a.agents.iter().filter(|r| r.aggressive).count();
+    let _ = writeln!(o, "## Figure 2 analysis, generation {}\n", a.generation);
+    let _ = writeln!(
+        o,
+        "Clusters (aggression > 1 is aggressive): {aggressive} aggressive, {} defensive of {} agents.\n",
+        a.agents.len() - aggressive,
+        a.agents.len()
+    );
+    let _ = writeln!(o, "| team type | BERTeam mass | compensated |");
+    let _ = writeln!(o, "|---|---:|---:|");
+    for (i, name) in a.type_names.iter().enumerate() {
+        let _ = writeln!(
+            o,
+            "| {name} | {:.3} | {:.3} |",
+            a.plain.type_mass[i], a.compensated.type_mass[i]
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nTrue Elo of all {} unordered teams ({} game(s) against each of the {} fixed teams, \
+         fixed teams held at their own tournament Elo): mean {:.0}, max {:.0} ({}), {} teams above 950.\n",
+        a.teams.len(),
+        a.config.trials,
+        a.fixed_teams.len(),
+        a.mean_elo,
+        a.best_elo,
+        team(&a.best_team),
+        a.count_above_950
+    );
+    let _ = writeln!(
+        o,
+        "| occurrence | expected Elo | most probable team (p) | its Elo | mass above 950 | Spearman | R² |"
+    );
+    let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
+    stats_row(&mut o, "plain", &a.plain);
+    stats_row(&mut o, "compensated", &a.compensated);
+    let is_argmax = a.plain.most_probable == a.best_team;
+    let _ = writeln!(
+        o,
+        "\nThe best team {} BERTeam's most probable one. It is rated above {} of the {} fixed teams; \
+         at or below: {}.",
+        if is_argmax { "is" } else { "is not" },
+        a.best_beats.len(),
+        a.fixed_teams.len(),
+        if a.best_trails.is_empty() {
+            "none".to_string()
+        } else {
+            a.best_trails
+                .iter()
+                .map(|t| fixed_team(t))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    );
+    let _ = writeln!(
+        o,
+        "\nThe paper (8000 generations): Balanced 73 %; best team ≈ 1017, BERTeam's most probable, \
+         stronger than every fixed team without agent 2."
+    );
+    o
+}

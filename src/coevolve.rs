@@ -1,0 +1,354 @@
+//! `berteam coevolve`: PPO agents coevolving with BERTeam (paper Figure 2), with checkpoints,
+//! `--resume` and the Figure 2 analysis.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use berteam_arena::io::write_atomic;
+use berteam_experiments::coevolution::analysis::analysis_games;
+use berteam_experiments::coevolution::{report, AnalysisConfig, CoevolutionConfig, CoevolutionRun};
+use berteam_experiments::plots;
+use berteam_selector::BerteamConfig;
+
+use crate::teams::{load_config, parse_agents};
+use crate::tournament::{progress, set_threads};
+
+fn d() -> CoevolutionConfig {
+    CoevolutionConfig::default()
+}
+
+/// The run's options; every default comes from `CoevolutionConfig::default()` (the recorded
+/// coevolution run of the research).
+#[derive(Debug, Clone, clap::Args)]
+pub struct CoevolveArgs {
+    /// Generations to run (the paper's count; `--resume` may raise it).
+    #[arg(long, default_value_t = d().generations)]
+    generations: usize,
+    /// Seed of the run.
+    #[arg(long, default_value_t = d().seed)]
+    seed: u64,
+    /// Output folder (checkpoint, history, analysis, plots).
+    #[arg(long, default_value = "out/coevolve")]
+    out: PathBuf,
+    /// Continue from the checkpoint in --out (same settings; --generations may grow).
+    #[arg(long)]
+    resume: bool,
+    /// Only analyse the checkpoint in --out (no training).
+    #[arg(long)]
+    analyze_only: bool,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Generations between checkpoints.
+    #[arg(long, default_value_t = 50)]
+    checkpoint_every: usize,
+    /// Generations between the short progress lines.
+    #[arg(long, default_value_t = 100)]
+    report_every: usize,
+    /// PPO agents in the population.
+    #[arg(long, default_value_t = d().ppo_agents)]
+    ppo_agents: usize,
+    /// Fixed-policy members (agent indices 0-6, e.g. 0,2,5), never cloned or replaced.
+    #[arg(long, value_name = "LIST")]
+    fixed: Option<String>,
+    /// A JSON file of game settings (keys of `mctf::CtfConfig`); --flag-keepout and
+    /// --untag-patch apply on top of it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Flag keepout radius in metres (the recorded run's 15).
+    #[arg(long, default_value_t = d().game.flag_keepout)]
+    flag_keepout: f64,
+    /// The untag-radius patch the recorded run assumed (catch + keepout).
+    #[arg(long, default_value_t = d().game.untag_radius_patch, action = clap::ArgAction::Set)]
+    untag_patch: bool,
+    /// Agents younger than this (generations) are never replaced.
+    #[arg(long, default_value_t = d().breeding.protect_new)]
+    protect_new: u64,
+    /// Probability per eligible agent and generation of a fresh replacement.
+    #[arg(long, default_value_t = d().breeding.mutation_prob)]
+    mutation_prob: f64,
+    /// Clones per generation.
+    #[arg(long, default_value_t = d().breeding.clone_replacements)]
+    clone_replacements: usize,
+    /// Top agents by captain Elo never replaced.
+    #[arg(long, default_value_t = d().breeding.elite_protection)]
+    elite_protection: usize,
+    /// Push a replaced agent's rollout buffer into its clone (the research's bug, §9.17).
+    #[arg(long)]
+    push_old_rollout: bool,
+    /// Generations between BERTeam updates.
+    #[arg(long, default_value_t = d().team_training.train_freq)]
+    train_freq: usize,
+    /// Samples per BERTeam update.
+    #[arg(long, default_value_t = d().team_training.batch_size)]
+    batch_size: usize,
+    /// Minibatch size of a BERTeam update.
+    #[arg(long, default_value_t = d().team_training.minibatch)]
+    minibatch: usize,
+    /// BERTeam's learning rate.
+    #[arg(long, default_value_t = d().team_training.learning_rate)]
+    lr: f64,
+    /// BERTeam's buffer capacity.
+    #[arg(long, default_value_t = d().team_training.capacity)]
+    capacity: usize,
+    /// Inverse-probability weights with this cap (off unless given; v3 used 13).
+    #[arg(long)]
+    ipw_cap: Option<f64>,
+    /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
+    #[arg(long)]
+    buffer_half_life: Option<f64>,
+    /// Exploration-noise half-life in generations.
+    #[arg(long, default_value_t = d().team_training.noise_half_life)]
+    noise_half_life: f64,
+    /// Classic Elo step of the captains.
+    #[arg(long, default_value_t = d().k_captain)]
+    k_captain: f64,
+    /// Classic Elo step of every member.
+    #[arg(long, default_value_t = d().k_member)]
+    k_member: f64,
+    /// BERTeam's embedding size.
+    #[arg(long, default_value_t = d().model.d_model)]
+    d_model: usize,
+    /// BERTeam's attention heads.
+    #[arg(long, default_value_t = d().model.n_heads)]
+    heads: usize,
+    /// BERTeam's encoder layers.
+    #[arg(long, default_value_t = d().model.encoder_layers)]
+    encoder_layers: usize,
+    /// BERTeam's decoder layers.
+    #[arg(long, default_value_t = d().model.decoder_layers)]
+    decoder_layers: usize,
+    /// BERTeam's dropout.
+    #[arg(long, default_value_t = d().model.dropout)]
+    dropout: f64,
+    /// PPO learning rate.
+    #[arg(long, default_value_t = d().ppo.adam.learning_rate)]
+    ppo_lr: f32,
+    /// PPO transitions per update.
+    #[arg(long, default_value_t = d().ppo.n_steps)]
+    n_steps: usize,
+    /// PPO minibatch size.
+    #[arg(long, default_value_t = d().ppo.minibatch)]
+    ppo_minibatch: usize,
+    /// PPO epochs per update.
+    #[arg(long, default_value_t = d().ppo.n_epochs)]
+    ppo_epochs: usize,
+    /// PPO entropy coefficient.
+    #[arg(long, default_value_t = d().ppo.ent_coef)]
+    ent_coef: f32,
+    /// Hidden layer sizes of the PPO policy and value networks.
+    #[arg(long, value_name = "LIST", default_value = "64,64")]
+    hidden: String,
+    /// Generations between the aggression snapshots of the training curves (0: none).
+    #[arg(long, default_value_t = d().snapshot_every)]
+    snapshot_every: usize,
+    /// Analysis: games per (team, fixed team) pairing and per aggression opponent.
+    #[arg(long, default_value_t = AnalysisConfig::default().trials)]
+    trials: usize,
+    /// Analysis: games per pairing and side of the fixed teams' tournament.
+    #[arg(long, default_value_t = AnalysisConfig::default().fixed_samples)]
+    fixed_samples: usize,
+    /// Skip the analysis at the end of training.
+    #[arg(long)]
+    no_analysis: bool,
+}
+
+impl CoevolveArgs {
+    fn config(&self) -> Result<CoevolutionConfig> {
+        let mut game = load_config(self.config.as_deref())?;
+        game.flag_keepout = self.flag_keepout;
+        game.untag_radius_patch = self.untag_patch;
+        let fixed = match &self.fixed {
+            Some(list) if !list.trim().is_empty() => parse_agents(list, "--fixed")?,
+            _ => Vec::new(),
+        };
+        let mut c = CoevolutionConfig::new(self.ppo_agents, fixed, game);
+        c.generations = self.generations;
+        c.seed = self.seed;
+        let b = &mut c.breeding;
+        b.protect_new = self.protect_new;
+        b.mutation_prob = self.mutation_prob;
+        b.clone_replacements = self.clone_replacements;
+        b.elite_protection = self.elite_protection;
+        b.push_old_rollout = self.push_old_rollout;
+        let t = &mut c.team_training;
+        t.train_freq = self.train_freq;
+        t.batch_size = self.batch_size;
+        t.minibatch = self.minibatch;
+        t.learning_rate = self.lr;
+        t.capacity = self.capacity;
+        t.ipw_cap = self.ipw_cap;
+        t.buffer_half_life = self.buffer_half_life;
+        t.noise_half_life = self.noise_half_life;
+        c.k_captain = self.k_captain;
+        c.k_member = self.k_member;
+        c.model = BerteamConfig {
+            d_model: self.d_model,
+            n_heads: self.heads,
+            encoder_layers: self.encoder_layers,
+            decoder_layers: self.decoder_layers,
+            d_ff: 4 * self.d_model,
+            dropout: self.dropout,
+            ..BerteamConfig::new(c.population())
+        };
+        let hidden: Vec<usize> = self
+            .hidden
+            .split(',')
+            .map(|s| s.trim().parse())
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("--hidden: `{}` is not a list of sizes", self.hidden))?;
+        let p = &mut c.ppo;
+        p.adam.learning_rate = self.ppo_lr;
+        p.n_steps = self.n_steps;
+        p.minibatch = self.ppo_minibatch;
+        p.n_epochs = self.ppo_epochs;
+        p.ent_coef = self.ent_coef;
+        p.net.policy_hidden = hidden.clone();
+        p.net.value_hidden = hidden;
+        c.snapshot_every = self.snapshot_every;
+        c.validate()?;
+        Ok(c)
+    }
+
+    fn analysis(&self) -> AnalysisConfig {
+        AnalysisConfig {
+            trials: self.trials,
+            fixed_samples: self.fixed_samples,
+        }
+    }
+}
+
+fn checkpoint_path(out: &Path) -> PathBuf {
+    out.join("checkpoint.bin")
+}
+
+fn load(path: &Path, config: &CoevolutionConfig) -> Result<CoevolutionRun> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(CoevolutionRun::from_bytes(&bytes, config)
+        .with_context(|| format!("in {}", path.display()))?)
+}
+
+fn save(run: &CoevolutionRun, out: &Path) -> Result<()> {
+    write_atomic(&checkpoint_path(out), &run.to_bytes()?)?;
+    write_atomic(
+        &out.join("history.json"),
+        serde_json::to_string(run.history())?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// Runs (or resumes, or only analyses) the experiment and writes every output.
+pub fn run(args: &CoevolveArgs) -> Result<()> {
+    set_threads(args.threads)?;
+    let config = args.config()?;
+    if args.checkpoint_every == 0 || args.report_every == 0 {
+        anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
+    }
+    let ckpt = checkpoint_path(&args.out);
+    let mut run = if args.resume || args.analyze_only {
+        let mut c = config.clone();
+        if args.analyze_only {
+            // Analyse whatever the checkpoint reached, whatever --generations says.
+            c.generations = usize::MAX;
+        }
+        let run = load(&ckpt, &c)?;
+        eprintln!(
+            "loaded {} (generation {})",
+            ckpt.display(),
+            run.generation()
+        );
+        run
+    } else {
+        CoevolutionRun::new(config.clone())?
+    };
+    if !args.analyze_only {
+        train(&mut run, args)?;
+    }
+    if args.no_analysis {
+        return Ok(());
+    }
+    analyze(&run, args)
+}
+
+fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
+    let c = run.config().clone();
+    eprintln!(
+        "{} PPO agents{}, {} games per generation, generations {}..{}",
+        c.ppo_agents,
+        if c.fixed.is_empty() {
+            String::new()
+        } else {
+            format!(" + {} fixed", c.fixed.len())
+        },
+        c.games_per_generation(),
+        run.generation(),
+        c.generations
+    );
+    let bar = progress(c.generations as u64, "generations");
+    bar.set_position(run.generation() as u64);
+    let started = Instant::now();
+    let first = run.generation();
+    while !run.finished() {
+        let s = run.step_generation(&|| {})?;
+        bar.inc(1);
+        let g = run.generation();
+        if g % args.checkpoint_every == 0 || run.finished() {
+            save(run, &args.out)?;
+        }
+        if g % args.report_every == 0 {
+            let all = &run.history().generations;
+            let recent = &all[all.len().saturating_sub(args.report_every)..];
+            let ties = recent.iter().map(|s| s.ties).sum::<usize>() as f64
+                / recent.iter().map(|s| s.games).sum::<usize>().max(1) as f64;
+            let ret = recent.iter().map(|s| s.mean_return).sum::<f64>() / recent.len() as f64;
+            let per_gen = started.elapsed().as_secs_f64() / (g - first) as f64;
+            let line = format!(
+                "generation {g}: tie rate {ties:.2}, mean return {ret:.2}, captain-Elo spread {:.0}, \
+                 clones so far {}, {:.2} s/generation",
+                s.elo_spread,
+                run.history().generations.iter().map(|s| s.clones).sum::<usize>(),
+                per_gen
+            );
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    save(run, &args.out)
+}
+
+fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
+    let config = args.analysis();
+    let n = run.members().len();
+    let games = analysis_games(n, run.config().game.team_size, &config);
+    let bar = progress(games as u64, "analysis games");
+    let analysis = run.analyze(&config, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let out = &args.out;
+    let text = report::markdown(&analysis);
+    write_atomic(&out.join("figure2.md"), text.as_bytes())?;
+    write_atomic(
+        &out.join("results.json"),
+        serde_json::to_string_pretty(&analysis)?.as_bytes(),
+    )?;
+    plots::coevolution_aggression(&out.join("aggression_vs_elo.png"), &analysis)?;
+    plots::coevolution_type_mass(&out.join("team_types.png"), &analysis)?;
+    plots::coevolution_occurrence(&out.join("occurrence_vs_elo.png"), &analysis)?;
+    plots::coevolution_training(
+        &out.join("training_curves.png"),
+        run.history(),
+        &analysis.type_names,
+    )?;
+    println!("{text}");
+    println!(
+        "analysis: {} games in {:.1} s; outputs in {}",
+        analysis.games,
+        analysis.seconds,
+        out.display()
+    );
+    Ok(())
+}
