@@ -1,0 +1,199 @@
+//! Short coevolution runs end to end: the result does not depend on the thread count,
+//! resuming from a checkpoint equals an uninterrupted run, breeding and mutation happen, a
+//! diverging network stops the run with a clear error, and the analysis is consistent.
+
+use berteam_experiments::coevolution::{
+    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member,
+};
+use berteam_selector::BerteamConfig;
+use mctf::{CtfConfig, FixedAgent};
+
+/// Six PPO agents and a fixed defender, 60-step games, small networks, breeding from the
+/// first generation on.
+fn small() -> CoevolutionConfig {
+    let game = CtfConfig {
+        max_time: 60.0,
+        flag_keepout: 15.0,
+        untag_radius_patch: true,
+        ..CtfConfig::default()
+    };
+    let mut c = CoevolutionConfig::new(6, vec![FixedAgent::DefenderHard], game);
+    c.generations = 6;
+    c.seed = 3;
+    c.ppo.n_steps = 96;
+    c.ppo.minibatch = 32;
+    c.ppo.n_epochs = 2;
+    c.breeding.protect_new = 1;
+    c.breeding.elite_protection = 1;
+    c.breeding.clone_replacements = 2;
+    c.breeding.mutation_prob = 0.3;
+    c.team_training.train_freq = 2;
+    c.team_training.batch_size = 32;
+    c.team_training.minibatch = 16;
+    c.model = BerteamConfig {
+        d_model: 16,
+        n_heads: 2,
+        encoder_layers: 1,
+        decoder_layers: 1,
+        d_ff: 32,
+        ..BerteamConfig::new(7)
+    };
+    c.snapshot_every = 3;
+    c
+}
+
+/// The members as saved (a generator's serialised form is its stream position; its
+/// in-memory buffering may differ after a reload).
+fn member_bytes(run: &CoevolutionRun) -> Vec<Vec<u8>> {
+    run.members()
+        .iter()
+        .map(|m| match m {
+            Member::Ppo(a) => a.to_bytes(),
+            Member::Fixed(f) => vec![f.index()],
+        })
+        .collect()
+}
+
+/// Everything a run holds except timings.
+fn fingerprint(run: &CoevolutionRun) -> String {
+    let mut history = run.history().clone();
+    history
+        .generations
+        .iter_mut()
+        .for_each(|g| g.seconds = [0.0; 3]);
+    let dist = run.selector().exact_distribution(2, None, None).unwrap();
+    format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{}",
+        member_bytes(run),
+        run.agent_elo(),
+        run.slots(),
+        history,
+        dist.probs,
+        run.generation()
+    )
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn run_to_end(run: &mut CoevolutionRun) {
+    while !run.finished() {
+        run.step_generation(&|| {}).unwrap();
+    }
+}
+
+#[test]
+fn same_result_for_any_thread_count_and_after_resume() {
+    let config = small();
+    let one = in_pool(1, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        run_to_end(&mut run);
+        run
+    });
+    let two = in_pool(2, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        // Stop after 3 generations, save, restore and finish.
+        for _ in 0..3 {
+            run.step_generation(&|| {}).unwrap();
+        }
+        let bytes = run.to_bytes().unwrap();
+        let mut resumed = CoevolutionRun::from_bytes(&bytes, &config).unwrap();
+        assert_eq!(fingerprint(&resumed), fingerprint(&run));
+        run_to_end(&mut resumed);
+        resumed
+    });
+    assert_eq!(fingerprint(&one), fingerprint(&two));
+
+    let h = one.history();
+    assert_eq!(h.generations.len(), 6);
+    assert!(h.generations.iter().all(|g| g.games == 3));
+    let clones: usize = h.generations.iter().map(|g| g.clones).sum();
+    let mutants: usize = h.generations.iter().map(|g| g.mutants).sum();
+    let updates: usize = h.generations.iter().map(|g| g.ppo_updates).sum();
+    assert!(
+        clones > 0 && mutants > 0 && updates > 0,
+        "{clones} {mutants} {updates}"
+    );
+    assert_eq!(h.snapshots.len(), 2);
+    assert!(h.snapshots[1].type_mass.iter().sum::<f64>() > 0.999);
+    // The fixed member is never replaced and stays where it was.
+    assert_eq!(one.members()[6], Member::Fixed(FixedAgent::DefenderHard));
+    assert!(one.slots()[6].cloned_from.is_none());
+    // Captain Elo is re-centred after every breeding step.
+    let mean = one.agent_elo().iter().sum::<f64>() / 7.0;
+    assert!((mean - 1000.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_checkpoint_refuses_other_settings_and_damage() {
+    let config = small();
+    let mut run = CoevolutionRun::new(config.clone()).unwrap();
+    run.step_generation(&|| {}).unwrap();
+    let bytes = run.to_bytes().unwrap();
+    let mut other = config.clone();
+    other.breeding.protect_new = 7;
+    let e = CoevolutionRun::from_bytes(&bytes, &other).err().unwrap();
+    assert!(e.to_string().contains("other settings"), "{e}");
+    let longer = CoevolutionConfig {
+        generations: 60,
+        ..config.clone()
+    };
+    assert!(CoevolutionRun::from_bytes(&bytes, &longer).is_ok());
+    let e = CoevolutionRun::from_bytes(&bytes[..bytes.len() / 2], &config)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("checksum"), "{e}");
+}
+
+#[test]
+fn a_diverging_agent_stops_the_run_with_a_clear_error() {
+    let mut config = small();
+    config.ppo.adam.learning_rate = 1e38;
+    config.ppo.max_grad_norm = 1e30;
+    let mut run = CoevolutionRun::new(config).unwrap();
+    let err = loop {
+        match run.step_generation(&|| {}) {
+            Ok(_) if run.finished() => panic!("no divergence detected"),
+            Ok(_) => continue,
+            Err(e) => break e,
+        }
+    };
+    assert!(matches!(err, CoevolutionError::NotFinite { .. }), "{err}");
+    assert!(err.to_string().contains("no longer finite"), "{err}");
+}
+
+#[test]
+fn the_analysis_covers_every_team_and_agent() {
+    let mut config = small();
+    config.generations = 2;
+    let mut run = CoevolutionRun::new(config).unwrap();
+    run_to_end(&mut run);
+    let a = run
+        .analyze(
+            &AnalysisConfig {
+                trials: 1,
+                fixed_samples: 1,
+            },
+            &|| {},
+        )
+        .unwrap();
+    assert_eq!(a.agents.len(), 7);
+    assert_eq!(a.teams.len(), 28, "7·8/2 unordered teams");
+    assert_eq!(a.fixed_teams.len(), 28);
+    let total: f64 = a.teams.iter().map(|t| t.occurrence).sum();
+    assert!((total - 1.0).abs() < 1e-6, "{total}");
+    assert!((a.plain.type_mass.iter().sum::<f64>() - 1.0).abs() < 1e-6);
+    assert!(a.teams.iter().all(|t| t.record.iter().sum::<usize>() == 28));
+    let best = a.teams.iter().map(|t| t.elo).fold(f64::MIN, f64::max);
+    assert_eq!(best, a.best_elo);
+    assert_eq!(a.best_beats.len() + a.best_trails.len(), 28);
+    assert!(a.plain.expected_elo <= a.best_elo + 1e-9);
+    // A fixed member's aggression does not depend on the population: the hard defender
+    // against everything is defensive.
+    assert!(!a.agents[6].aggressive, "{:?}", a.agents[6]);
+}
