@@ -32,6 +32,18 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         reps: usize,
     },
+    /// A generation of the default coevolution and BERTeam's update in it.
+    Coevolve {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Generations measured (the median is reported).
+        #[arg(long, default_value_t = 20)]
+        generations: usize,
+        /// Generations run first (the rollout buffers fill, the PPO updates reach their rate).
+        #[arg(long, default_value_t = 5)]
+        warmup: usize,
+    },
     /// The PPO learner: update, decision, game of four PPO agents, and burn's update.
     Ppo {
         /// Print one JSON object.
@@ -70,6 +82,11 @@ pub fn run(target: Target) -> Result<()> {
     match target {
         Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
         Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
+        Target::Coevolve {
+            json,
+            generations,
+            warmup,
+        } => crate::bench_coevolve::run(json, generations, warmup)?,
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {

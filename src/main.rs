@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_berteam;
+mod bench_coevolve;
 mod bench_ppo;
 mod coevolve;
 mod fixed;
