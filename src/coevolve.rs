@@ -318,7 +318,13 @@ fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
         }
     }
     bar.finish_and_clear();
-    save(run, &args.out)
+    save(run, &args.out)?;
+    eprintln!(
+        "generation {}: state digest {}",
+        run.generation(),
+        run.state_digest()?
+    );
+    Ok(())
 }
 
 fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {

@@ -293,3 +293,144 @@ fn train_ppo_writes_a_curve_and_does_not_depend_on_threads() {
         );
     }
 }
+
+/// A small coevolution run of the CLI: 4 PPO agents and a fixed defender, short games, small
+/// networks, a checkpoint every generation.
+fn coevolve_args(out: &std::path::Path, config: &std::path::Path) -> Vec<String> {
+    [
+        "coevolve",
+        "--ppo-agents",
+        "4",
+        "--fixed",
+        "5",
+        "--generations",
+        "10",
+        "--checkpoint-every",
+        "1",
+        "--n-steps",
+        "128",
+        "--ppo-minibatch",
+        "64",
+        "--ppo-epochs",
+        "2",
+        "--d-model",
+        "16",
+        "--heads",
+        "2",
+        "--encoder-layers",
+        "1",
+        "--decoder-layers",
+        "1",
+        "--train-freq",
+        "2",
+        "--batch-size",
+        "16",
+        "--minibatch",
+        "8",
+        "--protect-new",
+        "2",
+        "--snapshot-every",
+        "0",
+        "--no-analysis",
+        "--threads",
+        "1",
+        "--seed",
+        "5",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([
+        "--out".to_string(),
+        out.display().to_string(),
+        "--config".to_string(),
+        config.display().to_string(),
+    ])
+    .collect()
+}
+
+fn digest(stderr: &[u8]) -> String {
+    let text = String::from_utf8_lossy(stderr);
+    text.lines()
+        .find_map(|l| l.split("state digest ").nth(1))
+        .unwrap_or_else(|| panic!("no digest in: {text}"))
+        .trim()
+        .to_string()
+}
+
+#[test]
+fn coevolve_killed_at_any_moment_resumes_to_the_same_state() {
+    let config = tmp("coevolve-game.json");
+    std::fs::write(&config, r#"{"max_time": 150}"#).unwrap();
+    let whole = tmp("coevolve-whole");
+    let start = std::time::Instant::now();
+    let out = berteam(
+        &coevolve_args(&whole, &config)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let elapsed = start.elapsed();
+    let expected = digest(&out.stderr);
+
+    let killed = tmp("coevolve-killed");
+    let mut kills = 0;
+    // SIGKILL at several moments spread over the run, then resume until it finishes.
+    for fraction in [0.15, 0.35, 0.6, 0.85] {
+        let mut args = coevolve_args(&killed, &config);
+        if killed.join("checkpoint.bin").exists() {
+            args.push("--resume".into());
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
+            .args(&args)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(elapsed.mul_f64(fraction));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 2,
+        "the run was too short to interrupt ({elapsed:?})"
+    );
+    let mut args = coevolve_args(&killed, &config);
+    args.push("--resume".into());
+    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(digest(&out.stderr), expected);
+}
+
+#[test]
+fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
+    for (args, needle) in [
+        (vec!["coevolve", "--ppo-agents", "1"], "at least 2 agents"),
+        (vec!["coevolve", "--mutation-prob", "2"], "mutation_prob"),
+        (vec!["coevolve", "--fixed", "9"], "unknown agent 9"),
+        (vec!["coevolve", "--hidden", "64,x"], "--hidden"),
+        (vec!["coevolve", "--flag-keepout", "80"], "do not fit"),
+    ] {
+        let out = berteam(&args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let dir = tmp("coevolve-foreign");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("checkpoint.bin"), b"BTFIXED\x01 not ours").unwrap();
+    let dir_s = dir.display().to_string();
+    let out = berteam(&["coevolve", "--resume", "--out", &dir_s]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad magic"));
+}

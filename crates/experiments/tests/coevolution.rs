@@ -8,16 +8,20 @@ use berteam_experiments::coevolution::{
 use berteam_selector::BerteamConfig;
 use mctf::{CtfConfig, FixedAgent};
 
-/// Six PPO agents and a fixed defender, 60-step games, small networks, breeding from the
-/// first generation on.
+/// Six PPO agents, a fixed defender and a fixed attacker (so some teams win and BERTeam
+/// trains), 300-step games, small networks, breeding from the first generation on.
 fn small() -> CoevolutionConfig {
     let game = CtfConfig {
-        max_time: 60.0,
+        max_time: 300.0,
         flag_keepout: 15.0,
         untag_radius_patch: true,
         ..CtfConfig::default()
     };
-    let mut c = CoevolutionConfig::new(6, vec![FixedAgent::DefenderHard], game);
+    let mut c = CoevolutionConfig::new(
+        6,
+        vec![FixedAgent::DefenderHard, FixedAgent::AttackerHard],
+        game,
+    );
     c.generations = 6;
     c.seed = 3;
     c.ppo.n_steps = 96;
@@ -36,7 +40,7 @@ fn small() -> CoevolutionConfig {
         encoder_layers: 1,
         decoder_layers: 1,
         d_ff: 32,
-        ..BerteamConfig::new(7)
+        ..BerteamConfig::new(8)
     };
     c.snapshot_every = 3;
     c
@@ -111,7 +115,11 @@ fn same_result_for_any_thread_count_and_after_resume() {
 
     let h = one.history();
     assert_eq!(h.generations.len(), 6);
-    assert!(h.generations.iter().all(|g| g.games == 3));
+    assert!(h.generations.iter().all(|g| g.games == 4));
+    assert!(
+        h.generations.iter().any(|g| g.berteam_loss.is_some()),
+        "BERTeam trained on wins"
+    );
     let clones: usize = h.generations.iter().map(|g| g.clones).sum();
     let mutants: usize = h.generations.iter().map(|g| g.mutants).sum();
     let updates: usize = h.generations.iter().map(|g| g.ppo_updates).sum();
@@ -121,11 +129,12 @@ fn same_result_for_any_thread_count_and_after_resume() {
     );
     assert_eq!(h.snapshots.len(), 2);
     assert!(h.snapshots[1].type_mass.iter().sum::<f64>() > 0.999);
-    // The fixed member is never replaced and stays where it was.
+    // The fixed members are never replaced and stay where they were.
     assert_eq!(one.members()[6], Member::Fixed(FixedAgent::DefenderHard));
-    assert!(one.slots()[6].cloned_from.is_none());
+    assert_eq!(one.members()[7], Member::Fixed(FixedAgent::AttackerHard));
+    assert!(one.slots()[6].cloned_from.is_none() && one.slots()[7].cloned_from.is_none());
     // Captain Elo is re-centred after every breeding step.
-    let mean = one.agent_elo().iter().sum::<f64>() / 7.0;
+    let mean = one.agent_elo().iter().sum::<f64>() / 8.0;
     assert!((mean - 1000.0).abs() < 1e-9);
 }
 
@@ -182,8 +191,8 @@ fn the_analysis_covers_every_team_and_agent() {
             &|| {},
         )
         .unwrap();
-    assert_eq!(a.agents.len(), 7);
-    assert_eq!(a.teams.len(), 28, "7·8/2 unordered teams");
+    assert_eq!(a.agents.len(), 8);
+    assert_eq!(a.teams.len(), 36, "8·9/2 unordered teams");
     assert_eq!(a.fixed_teams.len(), 28);
     let total: f64 = a.teams.iter().map(|t| t.occurrence).sum();
     assert!((total - 1.0).abs() < 1e-6, "{total}");
@@ -193,7 +202,8 @@ fn the_analysis_covers_every_team_and_agent() {
     assert_eq!(best, a.best_elo);
     assert_eq!(a.best_beats.len() + a.best_trails.len(), 28);
     assert!(a.plain.expected_elo <= a.best_elo + 1e-9);
-    // A fixed member's aggression does not depend on the population: the hard defender
-    // against everything is defensive.
+    // A fixed member's aggression does not depend on the population: the hard defender is
+    // in the defensive cluster, the hard attacker in the aggressive one.
     assert!(!a.agents[6].aggressive, "{:?}", a.agents[6]);
+    assert!(a.agents[7].aggressive, "{:?}", a.agents[7]);
 }

@@ -54,6 +54,42 @@ impl CoevolutionRun {
         Ok(frame(MAGIC, &sections))
     }
 
+    /// A digest of everything the run holds except wall-clock timings (agents, ratings,
+    /// bookkeeping, history; BERTeam's buffer and its exact team distribution, which its
+    /// weights determine; the checkpoint bytes themselves carry burn's per-process parameter
+    /// ids): two runs with equal digests are in the same state.
+    pub fn state_digest(&self) -> Result<String, CoevolutionError> {
+        let mut timeless = self.history.clone();
+        timeless
+            .generations
+            .iter_mut()
+            .for_each(|g| g.seconds = [0.0; 3]);
+        let header = Header {
+            config: self.config.clone(),
+            slots: self.slots.clone(),
+            elo: self.elo.clone(),
+            generation: self.generation,
+            history: timeless,
+        };
+        let mut bytes = serde_json::to_vec(&header).map_err(|e| bad(e.to_string()))?;
+        for m in &self.members {
+            if let Member::Ppo(a) = m {
+                bytes.extend_from_slice(&a.to_bytes());
+            }
+        }
+        let dist = self
+            .selector
+            .exact_distribution(self.config.game.team_size, None, None)?;
+        for p in dist.probs {
+            bytes.extend_from_slice(&p.to_le_bytes());
+        }
+        bytes.extend(serde_json::to_vec(self.selector.buffer()).map_err(|e| bad(e.to_string()))?);
+        let sum = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        });
+        Ok(format!("{sum:016x}"))
+    }
+
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
     /// except for `generations`, which may grow to extend the run.
     pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
