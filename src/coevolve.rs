@@ -225,8 +225,7 @@ fn checkpoint_path(out: &Path) -> PathBuf {
 
 fn load(path: &Path, config: &CoevolutionConfig) -> Result<CoevolutionRun> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(CoevolutionRun::from_bytes(&bytes, config)
-        .with_context(|| format!("in {}", path.display()))?)
+    CoevolutionRun::from_bytes(&bytes, config).with_context(|| format!("in {}", path.display()))
 }
 
 fn save(run: &CoevolutionRun, out: &Path) -> Result<()> {

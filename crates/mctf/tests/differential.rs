@@ -348,3 +348,58 @@ fn heuristic_round_robin_reproduces_the_reference() {
         assert_eq!(result.score, g.score, "{at}");
     }
 }
+
+#[derive(Deserialize)]
+struct RecordedConfigGame {
+    config: String,
+    ctf: CtfConfig,
+    #[serde(flatten)]
+    game: RecordedGame,
+}
+
+/// Heuristic round robins played by the real Pyquaticus 847b under other configurations,
+/// the defenders built with the game's keepout and catch radius as the research does:
+/// A keepout 15; B a 160 × 90 field, keepout 8, catch radius 7, 300 s, first to 2 captures;
+/// C three players a side (teams from agents 0, 2, 3, 5); D as A with the untag-radius patch.
+/// Each game must end on the same step with the same score.
+#[test]
+fn heuristic_games_under_other_configurations_reproduce_the_reference() {
+    let text = include_str!("data/pyquaticus-847b-config-games.jsonl");
+    let games: Vec<RecordedConfigGame> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let mut per_config = std::collections::BTreeMap::new();
+    for rec in &games {
+        let (cfg, g) = (&rec.ctf, &rec.game);
+        cfg.validate().unwrap();
+        let mut policies: Vec<_> = g
+            .blue
+            .iter()
+            .chain(&g.red)
+            .map(|&i| FixedAgent::from_index(i).unwrap().policy(cfg))
+            .collect();
+        let mut refs: Vec<&mut dyn Policy> =
+            policies.iter_mut().map(|p| p as &mut dyn Policy).collect();
+        let result = mctf::play_game(
+            cfg,
+            &mut refs,
+            &mut GameRng::seed_from_u64(0),
+            GameOptions::default(),
+        )
+        .unwrap();
+        let at = format!(
+            "config {}: blue {:?} vs red {:?}",
+            rec.config, g.blue, g.red
+        );
+        assert_eq!(
+            (result.steps, result.blue_outcome),
+            (g.steps, g.blue_outcome),
+            "{at}"
+        );
+        assert_eq!(result.score, g.score, "{at}");
+        *per_config.entry(rec.config.as_str()).or_insert(0) += 1;
+    }
+    let counts: Vec<_> = per_config.into_iter().collect();
+    assert_eq!(counts, vec![("A", 441), ("B", 441), ("C", 400), ("D", 441)]);
+}
