@@ -21,14 +21,13 @@
 
 use std::time::Instant;
 
-use berteam_arena::{play_one, CaptainElo, FixedRoster, GameRecord, Seed};
+use berteam_arena::{play_round, CaptainElo, Seed};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainConfig,
 };
 use burn::prelude::Device;
-use mctf::{CtfConfig, FixedAgent};
+use mctf::{CtfConfig, FixedAgent, GameOptions};
 use rand::SeedableRng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -327,27 +326,29 @@ impl FixedRun {
         self.timings.training += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let roster = FixedRoster(FixedAgent::ALL.to_vec());
         let first_game = self.games_played as u64;
         let game_seed = Seed(self.config.seed).derive(GAME_STREAM);
-        let results: Vec<GameRecord> = (0..games)
-            .into_par_iter()
+        let seats: Vec<Vec<_>> = (0..games)
             .map(|g| {
-                play_one(
-                    &roster,
-                    &self.sim,
-                    &teams[2 * g].members,
-                    &teams[2 * g + 1].members,
-                    game_seed,
-                    first_game + g as u64,
-                )
+                let members = teams[2 * g].members.iter().chain(&teams[2 * g + 1].members);
+                members
+                    .map(|&a| FixedAgent::ALL[a].policy(&self.sim))
+                    .collect()
             })
-            .collect::<Result<_, _>>()?;
+            .collect();
+        let results = play_round(
+            &self.sim,
+            GameOptions::default(),
+            seats,
+            game_seed,
+            first_game,
+            &|| {},
+        )?;
         self.timings.simulation += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
         let all_teams = (n as f64).powi(2);
-        for (g, result) in results.iter().enumerate() {
+        for (g, (result, _)) in results.iter().enumerate() {
             let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
             let s = result.blue_outcome;
             self.elo.update(

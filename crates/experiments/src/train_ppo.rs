@@ -7,11 +7,9 @@
 //! does not depend on the thread count. Before and after training, `eval_games` games on frozen
 //! weights (stochastic actions, as in training) measure the untrained and trained agent.
 
-use berteam_arena::Seed;
-use berteam_ppo::{play_with_records, PpoAgent, PpoConfig, PpoError, Seat};
-use mctf::{CtfConfig, FixedAgent, GameError, GameRng};
-use rand::SeedableRng;
-use rayon::prelude::*;
+use berteam_arena::{play_round, Seed};
+use berteam_ppo::{PpoAgent, PpoConfig, PpoError, Seat};
+use mctf::{CtfConfig, FixedAgent, GameError, GameOptions, RewardFn};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -164,52 +162,62 @@ const AGENT_STREAM: u64 = 0;
 const TRAIN_STREAM: u64 = 1;
 const EVAL_STREAM: u64 = 2;
 
-fn play(
+/// Plays games `first..first + count` in parallel on the agent's current weights (game `g` on
+/// `seed.rng(g)`, blue when `g` is even), every player rewarded by `custom_rew2`.
+fn play_games(
     config: &TrainPpoConfig,
     agent: &PpoAgent,
     seed: Seed,
-    game: u64,
-) -> Result<GameOutcome, TrainPpoError> {
-    let own = vec![
-        Seat::Ppo(agent.actor(false)?),
-        match config.teammate {
-            Teammate::Itself => Seat::Ppo(agent.actor(false)?),
-            Teammate::Fixed(a) => Seat::fixed(a, &CtfConfig::default()),
-        },
-    ];
-    let theirs: Vec<Seat> = config
-        .opponents
-        .iter()
-        .map(|&a| Seat::fixed(a, &CtfConfig::default()))
-        .collect();
-    let blue = game % 2 == 0;
-    let seats = if blue {
-        own.into_iter().chain(theirs).collect()
-    } else {
-        theirs.into_iter().chain(own).collect()
-    };
-    let mut rng = GameRng::seed_from_u64(seed.derive(game).0);
-    let (result, records) = play_with_records(&CtfConfig::default(), seats, &mut rng)?;
-    let records: Vec<_> = records.into_iter().flatten().collect();
-    let ret = records.iter().map(|r| r.reward_sum()).sum::<f64>() / records.len().max(1) as f64;
-    Ok(GameOutcome {
-        score: if blue {
-            result.blue_outcome
+    first: u64,
+    count: u64,
+) -> Result<Vec<GameOutcome>, TrainPpoError> {
+    let game_cfg = CtfConfig::default();
+    let mut games = Vec::with_capacity(count as usize);
+    for g in first..first + count {
+        let own = vec![
+            Seat::Ppo(agent.actor(false)?),
+            match config.teammate {
+                Teammate::Itself => Seat::Ppo(agent.actor(false)?),
+                Teammate::Fixed(a) => Seat::fixed(a, &game_cfg),
+            },
+        ];
+        let theirs = config.opponents.iter().map(|&a| Seat::fixed(a, &game_cfg));
+        games.push(if g % 2 == 0 {
+            own.into_iter().chain(theirs).collect()
         } else {
-            1.0 - result.blue_outcome
-        },
-        steps: result.steps as u64,
-        ret,
-        records,
-    })
+            theirs.chain(own).collect::<Vec<_>>()
+        });
+    }
+    let options = GameOptions {
+        reward: RewardFn::CustomRew2,
+        ..GameOptions::default()
+    };
+    let played = play_round(&game_cfg, options, games, seed, first, &|| {})?;
+    Ok(played
+        .into_iter()
+        .enumerate()
+        .map(|(i, (result, seats))| {
+            let records: Vec<_> = seats.into_iter().filter_map(Seat::into_record).collect();
+            let ret =
+                records.iter().map(|r| r.reward_sum()).sum::<f64>() / records.len().max(1) as f64;
+            let blue = (first + i as u64) % 2 == 0;
+            GameOutcome {
+                score: if blue {
+                    result.blue_outcome
+                } else {
+                    1.0 - result.blue_outcome
+                },
+                steps: result.steps as u64,
+                ret,
+                records,
+            }
+        })
+        .collect())
 }
 
 fn evaluate(config: &TrainPpoConfig, agent: &PpoAgent) -> Result<Outcomes, TrainPpoError> {
     let seed = Seed(config.seed).derive(EVAL_STREAM);
-    let games: Vec<GameOutcome> = (0..config.eval_games as u64)
-        .into_par_iter()
-        .map(|g| play(config, agent, seed, g))
-        .collect::<Result<_, _>>()?;
+    let games = play_games(config, agent, seed, 0, config.eval_games as u64)?;
     let mut o = Outcomes::default();
     games.iter().for_each(|g| o.add(g));
     Ok(o.finish())
@@ -230,10 +238,13 @@ pub fn train_ppo(
     let (mut steps, mut games) = (0u64, 0u64);
     let (mut curve, mut window) = (Vec::new(), Outcomes::default());
     while steps < config.env_steps {
-        let round: Vec<GameOutcome> = (games..games + config.games_per_round as u64)
-            .into_par_iter()
-            .map(|g| play(config, &agent, train_seed, g))
-            .collect::<Result<_, _>>()?;
+        let round = play_games(
+            config,
+            &agent,
+            train_seed,
+            games,
+            config.games_per_round as u64,
+        )?;
         for g in &round {
             for rec in &g.records {
                 agent.absorb(rec)?;
