@@ -75,20 +75,33 @@ pub fn run(
         records.len() as f64 / secs,
         game.seed
     );
+    let names: Vec<String> = summary
+        .iter()
+        .map(|s| {
+            let members: Vec<String> = s
+                .team
+                .iter()
+                .map(|&i| format!("{} {}", i, mctf::FixedAgent::ALL[i].label()))
+                .collect();
+            members.join(" + ")
+        })
+        .collect();
+    // The team column fits the longest name (teams of any size).
+    let width = names
+        .iter()
+        .map(|n| n.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(24);
     println!(
-        "{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7}",
+        "{:>4}  {:<width$} {:>5} {:>5} {:>5}  {:>7}",
         "rank", "team", "wins", "ties", "losses", "elo"
     );
-    for (rank, s) in summary.iter().enumerate() {
-        let names: Vec<String> = s
-            .team
-            .iter()
-            .map(|&i| format!("{} {}", i, mctf::FixedAgent::ALL[i].label()))
-            .collect();
+    for (rank, (s, name)) in summary.iter().zip(&names).enumerate() {
         println!(
-            "{:>4}  {:<24} {:>5} {:>5} {:>5}  {:>7.1}",
+            "{:>4}  {:<width$} {:>5} {:>5} {:>5}  {:>7.1}",
             rank + 1,
-            names.join(" + "),
+            name,
             s.wins,
             s.ties,
             s.losses,

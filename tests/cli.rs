@@ -434,3 +434,42 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad magic"));
 }
+
+#[test]
+fn play_tournament_and_render_take_teams_of_the_configs_size() {
+    let cfg = tmp("three.json");
+    std::fs::write(&cfg, r#"{"team_size": 3}"#).unwrap();
+    let cfg = cfg.display().to_string();
+    let out = berteam(&[
+        "play", "--blue", "2,5,3", "--red", "2,2,1", "--config", &cfg, "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["blue"], serde_json::json!([2, 5, 3]));
+    let out = berteam(&["play", "--blue", "2,5", "--red", "2,2,1", "--config", &cfg]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a team has 3 members"));
+    let out = berteam(&["tournament", "--pool", "2,5", "--config", &cfg]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    // C(2 + 3 − 1, 3) = 4 teams, 16 games.
+    assert!(text.starts_with("16 games"), "{text}");
+    assert!(
+        text.contains("2 att hard + 2 att hard + 2 att hard"),
+        "{text}"
+    );
+    let svg = tmp("three.svg");
+    let svg_s = svg.display().to_string();
+    let out = berteam(&[
+        "render", "--blue", "2,5,3", "--red", "2,2,1", "--config", &cfg, "--out", &svg_s,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
