@@ -56,6 +56,8 @@ struct Frame<'t> {
     x: (f64, f64),
     y: (f64, f64),
     legend: SeriesLabelPosition,
+    /// Numbered x ticks (off for category charts, which label their bars themselves).
+    x_ticks: bool,
 }
 
 impl<'t> Frame<'t> {
@@ -68,6 +70,7 @@ impl<'t> Frame<'t> {
             x: (0.0, x_max.max(1.0)),
             y: (0.0, 1.0),
             legend: SeriesLabelPosition::UpperRight,
+            x_ticks: true,
         }
     }
 }
@@ -84,6 +87,8 @@ fn unit_chart(
         path: path.display().to_string(),
         message: e.to_string(),
     };
+    // Enough decimals for ticks about a tenth of the range apart.
+    let decimals = (1.0 - (frame.x.1 - frame.x.0).log10().floor()).clamp(0.0, 6.0) as usize;
     let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
@@ -95,14 +100,9 @@ fn unit_chart(
         .map_err(|e| err(&e))?;
     chart
         .configure_mesh()
+        .x_labels(if frame.x_ticks { 10 } else { 0 })
         .x_desc(frame.x_label)
-        .x_label_formatter(&|v| {
-            if v.abs() >= 10.0 || *v == 0.0 {
-                format!("{v:.0}")
-            } else {
-                format!("{v:.2}")
-            }
-        })
+        .x_label_formatter(&|v| format!("{v:.decimals$}"))
         .y_desc(frame.y_label)
         .label_style(("sans-serif", 15))
         .draw()
@@ -278,6 +278,7 @@ pub fn coevolution_aggression(path: &Path, a: &Analysis) -> Result<(), PlotError
         x: padded(&elo),
         y: padded(&agg),
         legend: SeriesLabelPosition::UpperRight,
+        x_ticks: true,
     };
     unit_chart(path, frame, |chart| {
         for (aggressive, label, colour) in [
@@ -319,10 +320,25 @@ pub fn coevolution_type_mass(path: &Path, a: &Analysis) -> Result<(), PlotError>
     );
     let n = a.type_names.len() as f64;
     let frame = Frame {
-        x_label: &a.type_names.join("  |  "),
-        ..Frame::unit(&title, "", "probability", n)
+        x_ticks: false,
+        ..Frame::unit(
+            &title,
+            "team type (number of aggressive members)",
+            "probability",
+            n,
+        )
     };
     unit_chart(path, frame, |chart| {
+        let labels = a.type_names.iter().enumerate().map(|(i, name)| {
+            let top = a.plain.type_mass[i].max(a.compensated.type_mass[i]);
+            let text = format!("{name} {:.0}%", 100.0 * a.plain.type_mass[i]);
+            Text::new(
+                text,
+                (i as f64 + 0.25, (top + 0.06).min(0.97)),
+                ("sans-serif", 18),
+            )
+        });
+        chart.draw_series(labels).map_err(|e| e.to_string())?;
         for (j, (label, mass, colour)) in [
             ("plain", &a.plain.type_mass, PALETTE[0]),
             ("compensated", &a.compensated.type_mass, PALETTE[1]),
@@ -362,6 +378,7 @@ pub fn coevolution_occurrence(path: &Path, a: &Analysis) -> Result<(), PlotError
         x: (x0, x1),
         y: (0.0, occ.iter().copied().fold(0.0, f64::max) * 1.1 + 1e-9),
         legend: SeriesLabelPosition::UpperLeft,
+        x_ticks: true,
     };
     unit_chart(path, frame, |chart| {
         for (ty, name) in a.type_names.iter().enumerate() {
@@ -396,7 +413,7 @@ pub fn coevolution_occurrence(path: &Path, a: &Analysis) -> Result<(), PlotError
 }
 
 /// Training curves over generations, four panels: captain-Elo spread, BERTeam's mass per team
-/// type (at each snapshot), mean episode return and tie rate (means over windows of 20).
+/// type (at each snapshot), mean episode return and tie rate (window means).
 pub fn coevolution_training(
     path: &Path,
     h: &CoevolutionHistory,
@@ -410,7 +427,8 @@ pub fn coevolution_training(
     let root = BitMapBackend::new(path, (1400, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let panels = root.split_evenly((2, 2));
-    let window = 20;
+    // Means over windows of about 1/200 of the run (at least one generation).
+    let window = (h.generations.len() / 200).max(1);
     let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
         h.generations
             .chunks(window)
