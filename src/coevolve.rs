@@ -259,6 +259,13 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
         );
         run
     } else {
+        if ckpt.exists() {
+            anyhow::bail!(
+                "{} already holds a run: pass --resume to continue it, or another --out \
+                 (or delete the folder) to start afresh",
+                ckpt.display()
+            );
+        }
         CoevolutionRun::new(config.clone())?
     };
     if !args.analyze_only {

@@ -426,6 +426,16 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
     }
+    let whole = tmp("coevolve-overwrite");
+    std::fs::create_dir_all(&whole).unwrap();
+    std::fs::write(whole.join("checkpoint.bin"), b"an earlier run").unwrap();
+    let whole_s = whole.display().to_string();
+    let out = berteam(&["coevolve", "--out", &whole_s]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pass --resume"));
+    assert_eq!(
+        std::fs::read(whole.join("checkpoint.bin")).unwrap(),
+        b"an earlier run"
+    );
     let dir = tmp("coevolve-foreign");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("checkpoint.bin"), b"BTFIXED\x01 not ours").unwrap();
