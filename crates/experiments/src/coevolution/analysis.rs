@@ -1,6 +1,22 @@
 //! The Figure 2 analysis (spec §7.2, §7.4): every agent's aggression and cluster, BERTeam's
 //! mass per team type, and the true Elo of every unordered team of the population from games
 //! against the fixed-policy teams.
+//!
+//! Choices, where the research differs or is buggy:
+//!
+//! * The fixed teams' ratings come from their own round robin **in the run's game** (keepout
+//!   15 and the untag patch by default), `fixed_samples` games per pairing and side, fitted by
+//!   maximum-likelihood Bradley–Terry (mean 1000). The research used ratings from a keepout-5
+//!   tournament for a keepout-15 population (§9.22).
+//! * Each population team's Elo is the maximum-likelihood rating against those fixed ratings
+//!   (one virtual tie against a 1000 team keeps all-win and all-loss records finite), not the
+//!   research's online updates with step 0.1 (§9.23). Its side is drawn at random per game.
+//! * The expected Elo and the most probable team use BERTeam's **unordered** distribution (the
+//!   research indexed the ordered one with sorted teams, losing half of every mixed team's
+//!   mass, §9.23); every statistic is also given order-compensated.
+//! * Aggression games count wall hits as nothing (`oob_counts_as_tag = false`), the local patch
+//!   the research's aggression script requires; PPO agents sample their actions in every
+//!   evaluation game, as in the research's trials.
 
 use berteam_arena::{play_round, unordered_teams, FixedRoster, Seed, Tournament};
 use berteam_ppo::Seat;
