@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use super::CoevolutionError;
 
+/// The largest population accepted (each PPO agent holds its own networks and buffer).
+pub const MAX_POPULATION: usize = 10_000;
+
 /// How agents are bred (spec §5.5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -172,6 +175,21 @@ impl CoevolutionConfig {
         self.model.validate().map_err(CoevolutionError::Config)?;
         if self.population() < 2 {
             return bad("the population needs at least 2 agents".into());
+        }
+        if self.population() > MAX_POPULATION {
+            return bad(format!(
+                "a population of {} is more than this implementation supports ({MAX_POPULATION})",
+                self.population()
+            ));
+        }
+        // The snapshots and the analysis enumerate every ordered team.
+        let teams = (self.population() as f64).powi(self.game.team_size as i32);
+        if teams > 1e7 {
+            return bad(format!(
+                "{}^{} ordered teams are too many to enumerate for the analysis (limit 1e7)",
+                self.population(),
+                self.game.team_size
+            ));
         }
         if self.model.num_agents != self.population() {
             return bad(format!(
