@@ -416,7 +416,10 @@ fn coevolve_killed_at_any_moment_resumes_to_the_same_state() {
 fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
     for (args, needle) in [
         (vec!["coevolve", "--ppo-agents", "1"], "at least 2 agents"),
-        (vec!["coevolve", "--ppo-agents", "100000"], "more than this implementation"),
+        (
+            vec!["coevolve", "--ppo-agents", "100000"],
+            "more than this implementation",
+        ),
         (vec!["coevolve", "--mutation-prob", "2"], "mutation_prob"),
         (vec!["coevolve", "--fixed", "9"], "unknown agent 9"),
         (vec!["coevolve", "--hidden", "64,x"], "--hidden"),

@@ -27,15 +27,17 @@ impl CaptainElo {
         }
     }
 
-    /// Updates after one game: blue (captain `blue_captain`) scored `s` against red.
+    /// Updates after one game: blue scored `s` against red; each team's captain is its
+    /// member at position `blue_first` / `red_first`.
     pub fn update(
         &mut self,
         blue: &[usize],
-        blue_captain: usize,
+        blue_first: usize,
         red: &[usize],
-        red_captain: usize,
+        red_first: usize,
         s: f64,
     ) {
+        let (blue_captain, red_captain) = (blue[blue_first], red[red_first]);
         let expected = 1.0 / (1.0 + (self.ratings[red_captain] - self.ratings[blue_captain]).exp());
         let (db, dr) = (s - expected, expected - s);
         self.ratings[blue_captain] += self.k_captain * db;
@@ -77,7 +79,7 @@ mod tests {
     #[test]
     fn even_captains_move_by_half_k() {
         let mut e = CaptainElo::new(3, 32.0, 1.0);
-        e.update(&[0, 1], 0, &[2, 2], 2, 1.0);
+        e.update(&[0, 1], 0, &[2, 2], 0, 1.0);
         let c = e.classic();
         // Captain 0: +16 (K/2) + 0.5 (member); member 1: +0.5; agent 2: −16 − 2·0.5.
         let raw: Vec<f64> = e.ratings.iter().map(|r| r / CLASSIC_TO_SCALED).collect();

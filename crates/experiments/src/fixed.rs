@@ -351,13 +351,8 @@ impl FixedRun {
         for (g, (result, _)) in results.iter().enumerate() {
             let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
             let s = result.blue_outcome;
-            self.elo.update(
-                &blue.members,
-                blue.members[blue.first],
-                &red.members,
-                red.members[red.first],
-                s,
-            );
+            self.elo
+                .update(&blue.members, blue.first, &red.members, red.first, s);
             for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
                 let p = match self.config.ipw_team {
                     IpwTeam::Ordered => sampler.prob(&team.members),

@@ -263,6 +263,25 @@ pub fn learning_curve(path: &Path, report: &TrainPpoReport) -> Result<(), PlotEr
     })
 }
 
+/// Draws `points` as filled circles of `radius`, with a legend entry.
+fn scatter(
+    chart: &mut UnitChart<'_, '_>,
+    points: impl Iterator<Item = (f64, f64)>,
+    radius: i32,
+    colour: RGBColor,
+    label: &str,
+) -> Result<(), String> {
+    let circles: Vec<_> = points
+        .map(|p| Circle::new(p, radius, colour.filled()))
+        .collect();
+    chart
+        .draw_series(circles)
+        .map_err(|e| e.to_string())?
+        .label(label.to_string())
+        .legend(move |(x, y)| Circle::new((x + 7, y), radius, colour.filled()));
+    Ok(())
+}
+
 /// Figure 2 (a): every agent's aggression against its captain Elo, coloured by cluster.
 pub fn coevolution_aggression(path: &Path, a: &Analysis) -> Result<(), PlotError> {
     let elo: Vec<f64> = a.agents.iter().map(|r| r.captain_elo).collect();
@@ -285,21 +304,12 @@ pub fn coevolution_aggression(path: &Path, a: &Analysis) -> Result<(), PlotError
             (false, "defensive", PALETTE[0]),
             (true, "aggressive", PALETTE[3]),
         ] {
-            let points: Vec<(f64, f64)> = a
+            let points = a
                 .agents
                 .iter()
                 .filter(|r| r.aggressive == aggressive)
-                .map(|r| (r.captain_elo, r.aggression))
-                .collect();
-            chart
-                .draw_series(
-                    points
-                        .into_iter()
-                        .map(|p| Circle::new(p, 5, colour.filled())),
-                )
-                .map_err(|e| e.to_string())?
-                .label(label)
-                .legend(move |(x, y)| Circle::new((x + 7, y), 5, colour.filled()));
+                .map(|r| (r.captain_elo, r.aggression));
+            scatter(chart, points, 5, colour, label)?;
         }
         let (x0, x1) = padded(&elo);
         chart
@@ -383,21 +393,12 @@ pub fn coevolution_occurrence(path: &Path, a: &Analysis) -> Result<(), PlotError
     unit_chart(path, frame, |chart| {
         for (ty, name) in a.type_names.iter().enumerate() {
             let colour = PALETTE[ty % PALETTE.len()];
-            let points: Vec<(f64, f64)> = a
+            let points = a
                 .teams
                 .iter()
                 .filter(|t| t.team_type == ty)
-                .map(|t| (t.elo, t.occurrence))
-                .collect();
-            chart
-                .draw_series(
-                    points
-                        .into_iter()
-                        .map(|p| Circle::new(p, 3, colour.filled())),
-                )
-                .map_err(|e| e.to_string())?
-                .label(name.clone())
-                .legend(move |(x, y)| Circle::new((x + 7, y), 4, colour.filled()));
+                .map(|t| (t.elo, t.occurrence));
+            scatter(chart, points, 3, colour, name)?;
         }
         let [slope, intercept] = a.plain.fit;
         chart

@@ -3,6 +3,7 @@
 use std::fmt::Write;
 
 use berteam_arena::{summarize, FixedRoster, Roster, Seed, Tournament};
+use berteam_selector::TeamDistribution;
 use mctf::{CtfConfig, FixedAgent};
 use serde::Serialize;
 
@@ -121,16 +122,7 @@ pub fn compare(
 ) -> Result<FixedResults, FixedError> {
     let (teams, true_elo) = (&truth.teams, &truth.elo);
     let dist = run.selector().exact_distribution(2, None, None)?;
-    let unordered = dist.unordered();
-    let occurrence: Vec<f64> = teams
-        .iter()
-        .map(|t| {
-            unordered
-                .iter()
-                .find(|(u, _)| u == t)
-                .map_or(0.0, |(_, p)| *p)
-        })
-        .collect();
+    let occurrence = occurrence_of(&dist, teams);
     let compensated = compensate(teams, &occurrence);
     let (true_rank, berteam_rank, compensated_rank) =
         (ranks(true_elo), ranks(&occurrence), ranks(&compensated));
@@ -167,6 +159,16 @@ pub fn compare(
         tournament_seconds,
         agent_elo: run.agent_elo(),
     })
+}
+
+/// The unordered probability of each of `teams` (members sorted) under `dist`.
+pub fn occurrence_of(dist: &TeamDistribution, teams: &[Vec<usize>]) -> Vec<f64> {
+    let unordered: std::collections::BTreeMap<Vec<usize>, f64> =
+        dist.unordered().into_iter().collect();
+    teams
+        .iter()
+        .map(|t| unordered.get(t).copied().unwrap_or(0.0))
+        .collect()
 }
 
 /// `order_compensate_dist`: each team times `Π_members (count!)^(1/count)`, renormalised.

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::run::{CoevolutionRun, Member};
 use super::CoevolutionError;
-use crate::report::compensate;
+use crate::report::{compensate, occurrence_of};
 use crate::stats::spearman;
 
 /// Aggressive if the metric exceeds this (the research's `divisions = [1.0]`).
@@ -392,16 +392,7 @@ impl CoevolutionRun {
             on_game,
         )?;
         let dist = self.selector().exact_distribution(k, None, None)?;
-        let unordered = dist.unordered();
-        let occurrence: Vec<f64> = teams
-            .iter()
-            .map(|t| {
-                unordered
-                    .iter()
-                    .find(|(u, _)| u == t)
-                    .map_or(0.0, |(_, p)| *p)
-            })
-            .collect();
+        let occurrence = occurrence_of(&dist, &teams);
         let compensated = compensate(&teams, &occurrence);
         let rows: Vec<TeamRow> = teams
             .iter()

@@ -311,13 +311,8 @@ impl CoevolutionRun {
             let s = result.blue_outcome;
             stats.ties += (s == 0.5) as usize;
             stats.mean_steps += result.steps as f64;
-            self.elo.update(
-                &blue.members,
-                blue.members[blue.first],
-                &red.members,
-                red.members[red.first],
-                s,
-            );
+            self.elo
+                .update(&blue.members, blue.first, &red.members, red.first, s);
             for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
                 let weight = self.ipw_weight(team);
                 self.selector.record(team.members.clone(), outcome, weight);
