@@ -65,9 +65,10 @@ impl PpoConfig {
         }
     }
 
-    /// The defaults for 2v2 Marine CTF (45 observations, 17 actions).
+    /// The defaults for the research's 2v2 Marine CTF (its observation of 45 values and its
+    /// 17 actions, from the game).
     pub fn mctf() -> Self {
-        Self::new(45, 17)
+        Self::new(mctf::CtfConfig::default().obs_len(), mctf::NUM_ACTIONS)
     }
 
     /// Checks the settings.
