@@ -60,6 +60,18 @@ impl Mlp {
         }
     }
 
+    /// Panics unless `params` has exactly the length `sizes` implies (the fields are public;
+    /// the passes' SGEMM calls rely on it).
+    fn check_params(&self) {
+        let n: usize = self.sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+        assert!(self.sizes.len() >= 2, "an MLP has at least one layer");
+        assert_eq!(
+            self.params.len(),
+            n,
+            "parameters do not match the layer sizes"
+        );
+    }
+
     /// Number of layers.
     pub fn layers(&self) -> usize {
         self.sizes.len() - 1
@@ -108,6 +120,7 @@ impl Mlp {
 
     /// Batched forward pass of `x = [batch][sizes[0]]`, keeping what the backward pass needs.
     pub fn forward(&self, x: &[f32], batch: usize, cache: &mut ForwardCache) {
+        self.check_params();
         assert_eq!(x.len(), batch * self.sizes[0], "input shape");
         cache.batch = batch;
         cache.acts.resize(self.sizes.len(), Vec::new());
@@ -122,7 +135,9 @@ impl Mlp {
                 y.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
             }
             // y[batch][out] += input[batch][in] · W[in][out]
-            // SAFETY: every pointer and stride describes a matrix inside its slice.
+            // SAFETY: `input` is `[batch][n_in]` (acts[0] checked above, later ones built
+            // here), `y` is `[batch][n_out]` (built just above), and `check_params` made sure
+            // `params[s.w..]` holds the `n_in × n_out` weights.
             unsafe {
                 matrixmultiply::sgemm(
                     batch,
@@ -152,14 +167,27 @@ impl Mlp {
     /// `d_out` is used as scratch.
     pub fn backward(&self, cache: &ForwardCache, d_out: &mut Vec<f32>, grad: &mut [f32]) {
         let batch = cache.batch;
+        self.check_params();
         assert_eq!(grad.len(), self.params.len(), "gradient shape");
+        // The sgemm calls below read these shapes without checking them.
+        assert_eq!(
+            cache.acts.len(),
+            self.sizes.len(),
+            "cache of another network"
+        );
+        for (l, (act, &width)) in cache.acts.iter().zip(&self.sizes).enumerate() {
+            assert_eq!(act.len(), batch * width, "cache activation {l} shape");
+        }
+        assert_eq!(d_out.len(), batch * self.n_out(), "output-gradient shape");
         let mut d = std::mem::take(d_out);
         let mut d_prev = Vec::new();
         for l in (0..self.layers()).rev() {
             let s = self.layer(l);
             let input = &cache.acts[l];
             // ∂W[in][out] = inputᵀ · d
-            // SAFETY: as in `forward`.
+            // SAFETY: `input` is `[batch][n_in]` and `d` `[batch][n_out]` (both checked above
+            // or built below), and `grad` has the layout of `params` (checked), so
+            // `grad[s.w..]` holds `n_in × n_out` values.
             unsafe {
                 matrixmultiply::sgemm(
                     s.n_in,
@@ -189,7 +217,8 @@ impl Mlp {
             // ∂input[batch][in] = d · Wᵀ, then through tanh: · (1 − h²).
             d_prev.clear();
             d_prev.resize(batch * s.n_in, 0.0);
-            // SAFETY: as in `forward`.
+            // SAFETY: `d` is `[batch][n_out]`, `d_prev` was sized `[batch][n_in]` just above,
+            // and `params[s.w..]` holds the weights (checked).
             unsafe {
                 matrixmultiply::sgemm(
                     batch,
@@ -336,5 +365,29 @@ mod tests {
                 grad[i]
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod shape_checks {
+    use super::*;
+
+    #[test]
+    #[should_panic(expected = "cache activation 1 shape")]
+    fn backward_refuses_a_tampered_cache() {
+        let net = Mlp::zeros(&[3, 4, 2]);
+        let mut cache = ForwardCache::default();
+        net.forward(&[0.0; 6], 2, &mut cache);
+        cache.acts[1].truncate(1);
+        let mut grad = vec![0.0; net.params.len()];
+        net.backward(&cache, &mut vec![0.0; 4], &mut grad);
+    }
+
+    #[test]
+    #[should_panic(expected = "parameters do not match")]
+    fn forward_refuses_short_parameters() {
+        let mut net = Mlp::zeros(&[3, 4, 2]);
+        net.params.truncate(5);
+        net.forward(&[0.0; 3], 1, &mut ForwardCache::default());
     }
 }
