@@ -13,14 +13,19 @@ use mctf::FixedAgent;
 
 use crate::tournament::{progress, set_threads};
 
+/// The library's defaults (one source of truth; clap shows them in `--help`).
+fn d() -> FixedConfig {
+    FixedConfig::default()
+}
+
 /// The experiment's options; defaults are the paper's (the research's v3 script).
 #[derive(Debug, Clone, clap::Args)]
 pub struct FixedArgs {
     /// Training games in all (600 epochs of 25).
-    #[arg(long, default_value_t = 15_000)]
+    #[arg(long, default_value_t = d().games)]
     games: usize,
     /// Seed of the run.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = d().seed)]
     seed: u64,
     /// Output folder (table, results.json, plots, checkpoint).
     #[arg(long, default_value = "out/fixed")]
@@ -32,60 +37,60 @@ pub struct FixedArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Games per epoch.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = d().games_per_epoch)]
     games_per_epoch: usize,
     /// Samples per BERTeam update.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, default_value_t = d().batch_size)]
     batch_size: usize,
     /// Minibatch size of an update.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = d().minibatch)]
     minibatch: usize,
     /// Epochs between BERTeam updates.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = d().train_freq)]
     train_freq: usize,
     /// Replay-buffer capacity.
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = d().capacity)]
     capacity: usize,
     /// Outcomes kept in the buffer: those above this (0.5: wins only, as the original; e.g.
     /// 0.25 keeps ties too).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = d().min_outcome)]
     min_outcome: f64,
     /// Age-decay half-life of buffer items, in pushes [default: capacity / 8].
     #[arg(long)]
     buffer_half_life: Option<f64>,
     /// Exploration-noise half-life, in epochs.
-    #[arg(long, default_value_t = 400.0)]
+    #[arg(long, default_value_t = d().noise_half_life)]
     noise_half_life: f64,
     /// Upper bound of the inverse-probability weights.
-    #[arg(long, default_value_t = 13.0)]
+    #[arg(long, default_value_t = d().ipw_cap)]
     ipw_cap: f64,
     /// Which team probability the inverse-probability weights invert: `ordered` (the
     /// original's) or `unordered` (no ordering factor in the learned occurrence).
     #[arg(long, value_enum, default_value_t = IpwArg::Ordered)]
     ipw_team: IpwArg,
     /// Adam learning rate.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = d().learning_rate)]
     lr: f64,
     /// Embedding size.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = d().model.d_model)]
     d_model: usize,
     /// Attention heads.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = d().model.n_heads)]
     heads: usize,
     /// Encoder layers.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = d().model.encoder_layers)]
     encoder_layers: usize,
     /// Decoder layers.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = d().model.decoder_layers)]
     decoder_layers: usize,
     /// Feed-forward size [default: 4 · d_model].
     #[arg(long)]
     d_ff: Option<usize>,
     /// Dropout.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = d().model.dropout)]
     dropout: f64,
     /// Games per pairing and side in the true-strength tournament.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = d().truth_samples)]
     truth_samples: usize,
 }
 
@@ -114,8 +119,8 @@ impl FixedArgs {
                 IpwArg::Ordered => IpwTeam::Ordered,
                 IpwArg::Unordered => IpwTeam::Unordered,
             },
-            k_captain: 32.0,
-            k_member: 1.0,
+            k_captain: d().k_captain,
+            k_member: d().k_member,
             learning_rate: self.lr,
             model: BerteamConfig {
                 num_agents: FixedAgent::ALL.len(),

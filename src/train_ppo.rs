@@ -11,6 +11,14 @@ use crate::teams::{describe, parse_agents, parse_team};
 use crate::tournament::{progress, set_threads};
 
 /// The run's options; PPO's are stable-baselines3's defaults.
+/// The library's defaults (one source of truth; clap shows them in `--help`).
+fn t() -> TrainPpoConfig {
+    TrainPpoConfig::new(
+        vec![FixedAgent::AttackerEasy, FixedAgent::DefenderEasy],
+        Teammate::Itself,
+    )
+}
+
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainPpoArgs {
     /// The opposing fixed team, e.g. `0,3` (easy attacker and easy defender).
@@ -20,10 +28,10 @@ pub struct TrainPpoArgs {
     #[arg(long, default_value = "self")]
     teammate: String,
     /// Env steps of training.
-    #[arg(long, default_value_t = 500_000)]
+    #[arg(long, default_value_t = t().env_steps)]
     steps: u64,
     /// Seed of the run.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = t().seed)]
     seed: u64,
     /// Output folder (report.json, learning_curve.png, agent.json).
     #[arg(long, default_value = "out/train-ppo")]
@@ -32,43 +40,43 @@ pub struct TrainPpoArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Games played in parallel on the same weights.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = t().games_per_round)]
     games_per_round: usize,
     /// Training games per point of the learning curve.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = t().window)]
     window: usize,
     /// Games of the evaluations before and after training.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = t().eval_games)]
     eval_games: usize,
     /// Adam learning rate.
-    #[arg(long, default_value_t = 3e-4)]
+    #[arg(long, default_value_t = t().ppo.adam.learning_rate)]
     lr: f32,
     /// Transitions per PPO update.
-    #[arg(long, default_value_t = 2048)]
+    #[arg(long, default_value_t = t().ppo.n_steps)]
     n_steps: usize,
     /// Minibatch size.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = t().ppo.minibatch)]
     minibatch: usize,
     /// Passes over the buffer per update.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = t().ppo.n_epochs)]
     epochs: usize,
     /// Discount.
-    #[arg(long, default_value_t = 0.99)]
+    #[arg(long, default_value_t = t().ppo.gamma)]
     gamma: f32,
     /// GAE λ.
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = t().ppo.gae_lambda)]
     gae_lambda: f32,
     /// Clip range.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = t().ppo.clip_range)]
     clip_range: f32,
     /// Entropy coefficient.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = t().ppo.ent_coef)]
     ent_coef: f32,
     /// Value-loss coefficient.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = t().ppo.vf_coef)]
     vf_coef: f32,
     /// Global gradient-norm bound.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = t().ppo.max_grad_norm)]
     max_grad_norm: f32,
     /// Hidden widths of both networks, e.g. `64,64` (the research also uses `96,96`).
     #[arg(long, default_value = "64,64")]
