@@ -230,10 +230,16 @@ impl BerteamSelector {
     }
 
     /// One Adam step on a masked minibatch, computed in two halves (rows `..split` and
-    /// `split..`) on two threads. Each half's loss is its share of the minibatch loss, so the
-    /// summed gradients are the minibatch's; each half draws its dropout masks from its own
-    /// seed, so the step does not depend on the thread count. `split = batch` computes it in
-    /// one piece (the tests compare the two). Returns the loss.
+    /// `split..`), one after the other. Each half's loss is its share of the minibatch loss, so
+    /// the summed gradients are the minibatch's; each half draws its dropout masks from its
+    /// own seed. `split = batch` computes it in one piece (the tests compare the two).
+    /// Returns the loss.
+    ///
+    /// The halves once ran on two threads, the second on a `fork` of the model (its own
+    /// autodiff graph). That leaked: every fork left state behind in burn's autodiff, and a
+    /// step's time grew with the number of steps taken in the process (4.5 → 25 ms per step
+    /// over 3,000 steps of a small model; a 50-agent coevolution's BERTeam update went from
+    /// 0.24 s to 3 s in 2,000 generations). Sequentially the result is the same, bit for bit.
     fn step_in_halves(
         &mut self,
         mb: &MaskedBatch,
@@ -241,16 +247,9 @@ impl BerteamSelector {
         seeds: [u64; 2],
         split: usize,
     ) -> f32 {
-        // The second half works on a fork of the model (same parameters and ids, its own
-        // autodiff graph): burn serialises the backward passes of one graph.
-        let fork = (split < mb.batch).then(|| self.model.clone().fork(&self.device));
-        let (first, second) = rayon::join(
-            || self.half_step(&self.model, mb, 0..split, denominator, seeds[0]),
-            || {
-                fork.as_ref()
-                    .map(|model| self.half_step(model, mb, split..mb.batch, denominator, seeds[1]))
-            },
-        );
+        let first = self.half_step(&self.model, mb, 0..split, denominator, seeds[0]);
+        let second = (split < mb.batch)
+            .then(|| self.half_step(&self.model, mb, split..mb.batch, denominator, seeds[1]));
         let mut grads = GradientsAccumulator::<Berteam>::new();
         let (mut value, g) = first;
         grads.accumulate(&self.model, g);
