@@ -4,12 +4,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::network_args::NetworkArgs;
 use anyhow::{Context, Result};
 use berteam_arena::io::write_atomic;
 use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::{report, AnalysisConfig, CoevolutionConfig, CoevolutionRun};
 use berteam_experiments::plots;
-use berteam_selector::BerteamConfig;
 
 use crate::teams::{load_config, parse_agents};
 use crate::tournament::{progress, set_threads};
@@ -107,21 +107,8 @@ pub struct CoevolveArgs {
     /// Classic Elo step of every member.
     #[arg(long, default_value_t = d().k_member)]
     k_member: f64,
-    /// BERTeam's embedding size.
-    #[arg(long, default_value_t = d().model.d_model)]
-    d_model: usize,
-    /// BERTeam's attention heads.
-    #[arg(long, default_value_t = d().model.n_heads)]
-    heads: usize,
-    /// BERTeam's encoder layers.
-    #[arg(long, default_value_t = d().model.encoder_layers)]
-    encoder_layers: usize,
-    /// BERTeam's decoder layers.
-    #[arg(long, default_value_t = d().model.decoder_layers)]
-    decoder_layers: usize,
-    /// BERTeam's dropout.
-    #[arg(long, default_value_t = d().model.dropout)]
-    dropout: f64,
+    #[command(flatten)]
+    network: NetworkArgs,
     /// PPO learning rate.
     #[arg(long, default_value_t = d().ppo.adam.learning_rate)]
     ppo_lr: f32,
@@ -183,15 +170,7 @@ impl CoevolveArgs {
         t.noise_half_life = self.noise_half_life;
         c.k_captain = self.k_captain;
         c.k_member = self.k_member;
-        c.model = BerteamConfig {
-            d_model: self.d_model,
-            n_heads: self.heads,
-            encoder_layers: self.encoder_layers,
-            decoder_layers: self.decoder_layers,
-            d_ff: 4 * self.d_model,
-            dropout: self.dropout,
-            ..BerteamConfig::new(c.population())
-        };
+        c.model = self.network.config(c.population());
         let hidden: Vec<usize> = self
             .hidden
             .split(',')

@@ -3,12 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::network_args::NetworkArgs;
 use anyhow::{bail, Context, Result};
 use berteam_arena::io::write_atomic;
 use berteam_experiments::{
     compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
 };
-use berteam_selector::BerteamConfig;
 use mctf::FixedAgent;
 
 use crate::tournament::{progress, set_threads};
@@ -71,24 +71,8 @@ pub struct FixedArgs {
     /// Adam learning rate.
     #[arg(long, default_value_t = d().learning_rate)]
     lr: f64,
-    /// Embedding size.
-    #[arg(long, default_value_t = d().model.d_model)]
-    d_model: usize,
-    /// Attention heads.
-    #[arg(long, default_value_t = d().model.n_heads)]
-    heads: usize,
-    /// Encoder layers.
-    #[arg(long, default_value_t = d().model.encoder_layers)]
-    encoder_layers: usize,
-    /// Decoder layers.
-    #[arg(long, default_value_t = d().model.decoder_layers)]
-    decoder_layers: usize,
-    /// Feed-forward size [default: 4 · d_model].
-    #[arg(long)]
-    d_ff: Option<usize>,
-    /// Dropout.
-    #[arg(long, default_value_t = d().model.dropout)]
-    dropout: f64,
+    #[command(flatten)]
+    network: NetworkArgs,
     /// Games per pairing and side in the true-strength tournament.
     #[arg(long, default_value_t = d().truth_samples)]
     truth_samples: usize,
@@ -122,16 +106,7 @@ impl FixedArgs {
             k_captain: d().k_captain,
             k_member: d().k_member,
             learning_rate: self.lr,
-            model: BerteamConfig {
-                num_agents: FixedAgent::ALL.len(),
-                d_model: self.d_model,
-                n_heads: self.heads,
-                encoder_layers: self.encoder_layers,
-                decoder_layers: self.decoder_layers,
-                d_ff: self.d_ff.unwrap_or(4 * self.d_model),
-                dropout: self.dropout,
-                observations: None,
-            },
+            model: self.network.config(FixedAgent::ALL.len()),
             truth_samples: self.truth_samples,
         }
     }

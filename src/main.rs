@@ -6,6 +6,7 @@ mod bench_coevolve;
 mod bench_ppo;
 mod coevolve;
 mod fixed;
+mod network_args;
 mod play;
 mod teams;
 mod tournament;
