@@ -1,6 +1,7 @@
 //! # berteam-experiments
 //!
-//! The paper's experiments, each a library entry point the `berteam` binary drives:
+//! The paper's experiments, each a library entry point the `berteam` binary drives ("spec §N"
+//! refers to `docs/spec/algorithms.md` in the repository):
 //!
 //! * [`fixed`] — the fixed-policy experiment (Table 1): BERTeam trained from games among the
 //!   seven fixed agents, compared with the teams' true strength ([`report`]), with plots

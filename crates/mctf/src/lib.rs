@@ -21,7 +21,7 @@
 //! assert!(result.steps <= 420);
 //! ```
 //!
-//! The specification is `shared/spec/marine-ctf.md`; section numbers in comments refer to it.
+//! The specification is `docs/spec/marine-ctf.md` in the repository; section numbers in comments refer to it.
 
 #![warn(missing_docs)]
 

@@ -1,5 +1,5 @@
 //! PPO agents for Marine Capture-the-Flag, equivalent to stable-baselines3's `PPO` with its
-//! defaults as the BERTeam research uses them (spec `algorithms.md` §5.6), fast enough for a
+//! defaults as the BERTeam research uses them (spec `docs/spec/algorithms.md` §5.6), fast enough for a
 //! population of 50.
 //!
 //! * [`mlp`]: the networks' forward and backward passes, hand-written in `f32` on

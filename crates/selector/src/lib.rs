@@ -12,6 +12,8 @@
 //! Exact distributions over ordered and unordered teams are [`TeamDistribution`]s; the
 //! experiments' exploration noise is a [`NoiseModel`].
 //!
+//! "spec §N" in this crate refers to `docs/spec/algorithms.md` in the repository.
+//!
 //! ## The model ([`model`], spec §1)
 //!
 //! Vocabulary: the `N` agents, `[CLS2]` (id `N`) and `[MASK]` (id `N + 1`). The encoder reads

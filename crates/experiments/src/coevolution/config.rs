@@ -1,5 +1,5 @@
 //! Every setting of a coevolution run, with the recorded run's values as defaults (spec
-//! `algorithms.md` §8: `--ppo-agents 50 --protect-new 1000 --mutation-prob 0
+//! `docs/spec/algorithms.md` §8: `--ppo-agents 50 --protect-new 1000 --mutation-prob 0
 //! --clone-replacements 1 --elite-protection 3 --flag-keepout 15 --train-freq 5 --batch-size 512
 //! --minibatch-size 64`, everything else at its default).
 

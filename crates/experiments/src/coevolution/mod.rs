@@ -1,5 +1,5 @@
 //! Coevolution with BERTeam (the paper's Figure 2; the research's
-//! `pyquaticus_teams_coevolution.py`, spec `algorithms.md` §5): a population of PPO agents,
+//! `pyquaticus_teams_coevolution.py`, spec `docs/spec/algorithms.md` §5): a population of PPO agents,
 //! each learning from every game BERTeam puts it in, with captain Elo as fitness and clones of
 //! strong agents replacing weak ones.
 //!
