@@ -11,7 +11,7 @@ use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::{report, AnalysisConfig, CoevolutionConfig, CoevolutionRun};
 use berteam_experiments::plots;
 
-use crate::teams::{load_config, parse_agents};
+use crate::teams::{load_config, parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
 
 fn d() -> CoevolutionConfig {
@@ -171,12 +171,7 @@ impl CoevolveArgs {
         c.k_captain = self.k_captain;
         c.k_member = self.k_member;
         c.model = self.network.config(c.population());
-        let hidden: Vec<usize> = self
-            .hidden
-            .split(',')
-            .map(|s| s.trim().parse())
-            .collect::<Result<_, _>>()
-            .with_context(|| format!("--hidden: `{}` is not a list of sizes", self.hidden))?;
+        let hidden = parse_widths(&self.hidden, "--hidden")?;
         let p = &mut c.ppo;
         p.adam.learning_rate = self.ppo_lr;
         p.n_steps = self.n_steps;

@@ -30,6 +30,14 @@ pub fn parse_team(list: &str, what: &str, team_size: usize) -> Result<Vec<FixedA
     Ok(team)
 }
 
+/// Parses layer widths such as `64,64` (the `--hidden` option).
+pub fn parse_widths(list: &str, what: &str) -> Result<Vec<usize>> {
+    list.split(',')
+        .map(|s| s.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{what}: a list of widths such as 64,64, got {list}"))
+}
+
 /// The default research config, or the one in `path` (validated).
 pub fn load_config(path: Option<&Path>) -> Result<CtfConfig> {
     match path {

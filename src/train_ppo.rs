@@ -7,7 +7,7 @@ use berteam_arena::io::write_atomic;
 use berteam_experiments::{plots, train_ppo, Teammate, TrainPpoConfig, TrainPpoReport};
 use mctf::FixedAgent;
 
-use crate::teams::{describe, parse_agents, parse_team};
+use crate::teams::{describe, parse_agents, parse_team, parse_widths};
 use crate::tournament::{progress, set_threads};
 
 /// The run's options; PPO's are stable-baselines3's defaults.
@@ -96,17 +96,7 @@ impl TrainPpoArgs {
                 Teammate::Fixed(agents[0])
             }
         };
-        let hidden: Vec<usize> = self
-            .hidden
-            .split(',')
-            .map(|s| s.trim().parse::<usize>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| {
-                anyhow::anyhow!(
-                    "--hidden: a list of widths such as 64,64, got {}",
-                    self.hidden
-                )
-            })?;
+        let hidden = parse_widths(&self.hidden, "--hidden")?;
         let mut config = TrainPpoConfig::new(opponents, teammate);
         config.env_steps = self.steps;
         config.seed = self.seed;

@@ -34,8 +34,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
-/// FNV-1a of `bytes`: the checksum of [`frame`].
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// FNV-1a of `bytes`: the checksum of [`frame`] (and a cheap digest of any state).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })

@@ -20,6 +20,13 @@ pub fn ranks_descending(values: &[f64]) -> Vec<f64> {
     ranks
 }
 
+/// Population standard deviation (0 for an empty slice).
+pub fn std_dev(x: &[f64]) -> f64 {
+    let n = x.len().max(1) as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
 fn pearson(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;
     let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);

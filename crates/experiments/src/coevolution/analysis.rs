@@ -77,7 +77,7 @@ pub fn aggression(
             for _ in 0..trials {
                 let mut seats = Vec::with_capacity(game.num_players());
                 for _ in 0..game.team_size {
-                    seats.push(m.eval_seat(&game)?);
+                    seats.push(m.seat(&game, false)?);
                 }
                 seats.extend(opp.iter().map(|&f| Seat::fixed(f, &game)));
                 games.push(seats);
@@ -369,7 +369,7 @@ impl CoevolutionRun {
                 for _ in 0..config.trials {
                     let ours = team
                         .iter()
-                        .map(|&m| members[m].eval_seat(game))
+                        .map(|&m| members[m].seat(game, false))
                         .collect::<Result<Vec<_>, _>>()?;
                     let theirs = opp.iter().map(|&f| Seat::fixed(f, game));
                     let blue = side_rng.random::<bool>();
@@ -382,7 +382,6 @@ impl CoevolutionRun {
                 }
             }
         }
-        let n_games = games.len();
         let played = play_round(
             game,
             GameOptions::default(),
@@ -468,9 +467,7 @@ impl CoevolutionRun {
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,
-            games: n_games
-                + members.len() * fixed.len() * config.trials
-                + fixed.len() * fixed.len() * config.fixed_samples,
+            games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })
     }

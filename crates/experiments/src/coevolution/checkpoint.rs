@@ -2,7 +2,7 @@
 //! bookkeeping (JSON), every PPO agent (weights, Adam moments, rollout buffer, generator) and
 //! BERTeam (network, optimiser, buffer), in one [`berteam_arena::io::frame`].
 
-use berteam_arena::io::{frame, unframe};
+use berteam_arena::io::{fnv1a, frame, unframe};
 use berteam_arena::CaptainElo;
 use berteam_ppo::PpoAgent;
 use berteam_selector::BerteamSelector;
@@ -84,10 +84,7 @@ impl CoevolutionRun {
             bytes.extend_from_slice(&p.to_le_bytes());
         }
         bytes.extend(serde_json::to_vec(self.selector.buffer()).map_err(|e| bad(e.to_string()))?);
-        let sum = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-        });
-        Ok(format!("{sum:016x}"))
+        Ok(format!("{:016x}", fnv1a(&bytes)))
     }
 
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one

@@ -18,6 +18,7 @@ use super::analysis::{aggression, team_type_mass};
 use super::breeding;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
+use crate::stats::std_dev;
 
 /// Generator streams derived from the run's seed.
 pub(crate) const GENERATION_STREAM: u64 = 10;
@@ -37,18 +38,11 @@ pub enum Member {
 }
 
 impl Member {
-    /// A seat for a training game: PPO agents sample their actions and record.
-    fn seat(&self, game: &mctf::CtfConfig) -> Result<Seat, CoevolutionError> {
+    /// A seat in a game of `game`. PPO agents sample their actions (in evaluation games too,
+    /// as the research's trials do) and record their transitions if `record`.
+    pub fn seat(&self, game: &mctf::CtfConfig, record: bool) -> Result<Seat, CoevolutionError> {
         Ok(match self {
-            Member::Ppo(a) => Seat::Ppo(a.actor(false)?),
-            Member::Fixed(f) => Seat::fixed(*f, game),
-        })
-    }
-
-    /// A seat for an evaluation game: PPO agents sample their actions (as the research's
-    /// trials do) and record nothing.
-    pub fn eval_seat(&self, game: &mctf::CtfConfig) -> Result<Seat, CoevolutionError> {
-        Ok(match self {
+            Member::Ppo(a) if record => Seat::Ppo(a.actor(false)?),
             Member::Ppo(a) => Seat::Ppo(a.actor(false)?.without_record()),
             Member::Fixed(f) => Seat::fixed(*f, game),
         })
@@ -282,7 +276,7 @@ impl CoevolutionRun {
                 blue.members
                     .iter()
                     .chain(&red.members)
-                    .map(|&m| self.members[m].seat(&self.config.game))
+                    .map(|&m| self.members[m].seat(&self.config.game, true))
                     .collect::<Result<Vec<_>, _>>()
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -473,10 +467,4 @@ impl CoevolutionRun {
         });
         Ok(())
     }
-}
-
-pub(crate) fn std_dev(x: &[f64]) -> f64 {
-    let n = x.len().max(1) as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
