@@ -8,7 +8,7 @@ use berteam_selector::{
     BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng, TrainConfig,
 };
 use burn::prelude::Device;
-use mctf::{FixedAgent, GameOptions, RewardFn};
+use mctf::{FixedAgent, GameOptions, GameResult, RewardFn};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rayon::prelude::*;
@@ -251,13 +251,7 @@ impl CoevolutionRun {
             .selector
             .sample_captained(captains, k, Some(&noise), rng)?;
         let mut teams = teams.into_iter();
-        Ok((0..captains.len() / 2)
-            .map(|_| {
-                let blue = teams.next().expect("two teams per game");
-                let red = teams.next().expect("two teams per game");
-                [blue, red]
-            })
-            .collect())
+        Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
     /// Runs one generation. Returns what it did.
@@ -299,29 +293,7 @@ impl CoevolutionRun {
             games: played.len(),
             ..GenerationStats::default()
         };
-        let mut records: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); self.members.len()];
-        let (mut return_sum, mut episodes) = (0.0, 0usize);
-        for ([blue, red], (result, seats)) in teams.iter().zip(played) {
-            let s = result.blue_outcome;
-            stats.ties += (s == 0.5) as usize;
-            stats.mean_steps += result.steps as f64;
-            self.elo
-                .update(&blue.members, blue.first, &red.members, red.first, s);
-            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                let weight = self.ipw_weight(team);
-                self.selector.record(team.members.clone(), outcome, weight);
-            }
-            let members = blue.members.iter().chain(&red.members);
-            for (&m, seat) in members.zip(seats) {
-                if let Some(rec) = seat.into_record() {
-                    return_sum += rec.reward_sum();
-                    episodes += 1;
-                    records[m].push(rec);
-                }
-            }
-        }
-        stats.mean_steps /= stats.games.max(1) as f64;
-        stats.mean_return = return_sum / episodes.max(1) as f64;
+        let records = self.fold_results(&teams, played, &mut stats);
         stats.ppo_updates = self.absorb(records)?;
         self.breed(&mut stats, &mut rng)?;
         self.generation += 1;
@@ -351,6 +323,40 @@ impl CoevolutionRun {
         }
         self.history.generations.push(stats.clone());
         Ok(stats)
+    }
+
+    /// Folds the games' results in, in game order: captain Elo, BERTeam's buffer, the
+    /// generation's statistics. Returns each agent's episode records, in game and seat order.
+    fn fold_results(
+        &mut self,
+        teams: &[[SampledTeam; 2]],
+        played: Vec<(GameResult, Vec<Seat>)>,
+        stats: &mut GenerationStats,
+    ) -> Vec<Vec<EpisodeRecord>> {
+        let mut records: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); self.members.len()];
+        let (mut return_sum, mut episodes) = (0.0, 0usize);
+        for ([blue, red], (result, seats)) in teams.iter().zip(played) {
+            let s = result.blue_outcome;
+            stats.ties += (s == 0.5) as usize;
+            stats.mean_steps += result.steps as f64;
+            self.elo
+                .update(&blue.members, blue.first, &red.members, red.first, s);
+            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+                let weight = self.ipw_weight(team);
+                self.selector.record(team.members.clone(), outcome, weight);
+            }
+            let members = blue.members.iter().chain(&red.members);
+            for (&m, seat) in members.zip(seats) {
+                if let Some(rec) = seat.into_record() {
+                    return_sum += rec.reward_sum();
+                    episodes += 1;
+                    records[m].push(rec);
+                }
+            }
+        }
+        stats.mean_steps /= stats.games.max(1) as f64;
+        stats.mean_return = return_sum / episodes.max(1) as f64;
+        records
     }
 
     /// The buffer weight of a sampled team: 1, or its inverse path probability (capped).
