@@ -21,6 +21,7 @@
 
 use std::time::Instant;
 
+use berteam_arena::io::{frame, unframe};
 use berteam_arena::{play_round, CaptainElo, Seed};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainConfig,
@@ -378,8 +379,9 @@ impl FixedRun {
     }
 }
 
-/// Magic number of a run checkpoint.
-const MAGIC: &[u8; 8] = b"BTFIXED\x01";
+/// Magic number of a run checkpoint (version 2: the [`berteam_arena::io::frame`] layout of
+/// every checkpoint; version-1 files are refused by the magic check).
+const MAGIC: &[u8; 8] = b"BTFIXED\x02";
 
 #[derive(Serialize, Deserialize)]
 struct RunHeader {
@@ -405,24 +407,18 @@ impl FixedRun {
         let header =
             serde_json::to_vec(&header).map_err(|e| FixedError::Checkpoint(e.to_string()))?;
         let selector = self.selector.to_bytes(Some(&self.rng))?;
-        let mut out = MAGIC.to_vec();
-        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
-        out.extend_from_slice(&header);
-        out.extend_from_slice(&selector);
-        Ok(out)
+        Ok(frame(MAGIC, &[&header, &selector]))
     }
 
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
     /// except for `games`, which may grow to extend the run.
     pub fn from_bytes(bytes: &[u8], config: &FixedConfig) -> Result<Self, FixedError> {
         let bad = |m: String| FixedError::Checkpoint(m);
-        if bytes.len() < 16 || &bytes[..8] != MAGIC {
-            return Err(bad("not a fixed-experiment checkpoint".into()));
-        }
-        let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
-        let header_bytes = bytes
-            .get(16..16usize.saturating_add(len))
-            .ok_or_else(|| bad("truncated header".into()))?;
+        let sections =
+            unframe(MAGIC, bytes).map_err(|e| bad(format!("fixed-experiment checkpoint: {e}")))?;
+        let [header_bytes, selector_bytes] = sections[..] else {
+            return Err(bad("a fixed-experiment checkpoint has two sections".into()));
+        };
         let header: RunHeader =
             serde_json::from_slice(header_bytes).map_err(|e| bad(format!("bad header: {e}")))?;
         let saved = FixedConfig {
@@ -442,7 +438,7 @@ impl FixedRun {
             )));
         }
         let (selector, rng) =
-            BerteamSelector::from_bytes(&bytes[16 + len..], &Device::flex(), Some(&config.model))?;
+            BerteamSelector::from_bytes(selector_bytes, &Device::flex(), Some(&config.model))?;
         Ok(Self {
             config: config.clone(),
             selector,
