@@ -44,6 +44,15 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         warmup: usize,
     },
+    /// The DQN learner: gradient step, decision, game, absorbing a game ([64,64] and [96,96]).
+    Dqn {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions of each measurement (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+    },
     /// The PPO learner: update, decision, game of four PPO agents, and burn's update.
     Ppo {
         /// Print one JSON object.
@@ -82,6 +91,7 @@ pub fn run(target: Target) -> Result<()> {
     match target {
         Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
         Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
+        Target::Dqn { json, reps } => crate::bench_dqn::run(json, reps)?,
         Target::Coevolve {
             json,
             generations,

@@ -3,6 +3,7 @@
 mod bench;
 mod bench_berteam;
 mod bench_coevolve;
+mod bench_dqn;
 mod bench_ppo;
 mod coevolve;
 mod fixed;

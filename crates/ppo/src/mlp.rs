@@ -1,5 +1,5 @@
-//! A multi-layer perceptron with `tanh` hidden layers and a linear output, its forward pass
-//! (batched and single-sample) and its backward pass, in plain `f32`.
+//! A multi-layer perceptron with `tanh` (PPO) or ReLU (DQN) hidden layers and a linear output,
+//! its forward pass (batched and single-sample) and its backward pass, in plain `f32`.
 //!
 //! Parameters live in one flat vector, layer by layer: the weight `[n_in][n_out]` (row-major,
 //! the transpose of PyTorch's `[out][in]`, the layout of burn's `Linear`), then the bias
@@ -24,13 +24,26 @@ pub struct LayerShape {
     pub b: usize,
 }
 
-/// An MLP `sizes[0] → sizes[1] → … → sizes[L]`, `tanh` after every layer but the last.
+/// The nonlinearity after every hidden layer.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Activation {
+    /// `tanh` (SB3's actor-critic policies).
+    #[default]
+    Tanh,
+    /// `max(x, 0)` (SB3's Q-networks).
+    Relu,
+}
+
+/// An MLP `sizes[0] → sizes[1] → … → sizes[L]`, the activation after every layer but the last.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Mlp {
     /// Layer widths, input first.
     pub sizes: Vec<usize>,
     /// All parameters, layer by layer (weight then bias).
     pub params: Vec<f32>,
+    /// The hidden layers' nonlinearity (files written before it existed are `tanh`).
+    #[serde(default)]
+    pub activation: Activation,
 }
 
 /// The activations a batched forward pass keeps for the backward pass.
@@ -51,12 +64,18 @@ impl ForwardCache {
 }
 
 impl Mlp {
-    /// An MLP with every parameter 0.
+    /// A `tanh` MLP with every parameter 0.
     pub fn zeros(sizes: &[usize]) -> Self {
+        Self::zeros_with(sizes, Activation::Tanh)
+    }
+
+    /// An MLP with the given hidden activation and every parameter 0.
+    pub fn zeros_with(sizes: &[usize], activation: Activation) -> Self {
         let n = sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
         Self {
             sizes: sizes.to_vec(),
             params: vec![0.0; n],
+            activation,
         }
     }
 
@@ -108,8 +127,8 @@ impl Mlp {
             next.clear();
             next.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
             let w = &self.params[s.w..s.b];
-            let hidden = l + 1 < layers;
-            dispatch!(dense_one(next, cur, w, hidden));
+            let act = (l + 1 < layers).then_some(self.activation);
+            dispatch!(dense_one(next, cur, w, act));
             std::mem::swap(&mut cur, &mut next);
         }
         // `cur` holds the output; make sure it ends in `out`.
@@ -157,7 +176,10 @@ impl Mlp {
                 );
             }
             if l + 1 < self.layers() {
-                tanh_in_place(y);
+                match self.activation {
+                    Activation::Tanh => tanh_in_place(y),
+                    Activation::Relu => dispatch!(relu(y)),
+                }
             }
         }
     }
@@ -214,7 +236,8 @@ impl Mlp {
             if l == 0 {
                 break;
             }
-            // ∂input[batch][in] = d · Wᵀ, then through tanh: · (1 − h²).
+            // ∂input[batch][in] = d · Wᵀ, then through the activation: tanh · (1 − h²),
+            // ReLU · [h > 0].
             d_prev.clear();
             d_prev.resize(batch * s.n_in, 0.0);
             // SAFETY: `d` is `[batch][n_out]`, `d_prev` was sized `[batch][n_in]` just above,
@@ -237,19 +260,40 @@ impl Mlp {
                     1,
                 );
             }
-            dispatch!(tanh_grad(&mut d_prev, input));
+            match self.activation {
+                Activation::Tanh => dispatch!(tanh_grad(&mut d_prev, input)),
+                Activation::Relu => dispatch!(relu_grad(&mut d_prev, input)),
+            }
             std::mem::swap(&mut d, &mut d_prev);
         }
         *d_out = d;
     }
 }
 
-/// `y ← y + x·W`, then `tanh` if `hidden`.
+/// `y ← y + x·W`, then the activation of a hidden layer.
 #[inline(always)]
-fn dense_one(y: &mut [f32], x: &[f32], w: &[f32], hidden: bool) {
+fn dense_one(y: &mut [f32], x: &[f32], w: &[f32], activation: Option<Activation>) {
     axpy_rows(y, x, w);
-    if hidden {
-        crate::tanh::tanh_loop(y);
+    match activation {
+        Some(Activation::Tanh) => crate::tanh::tanh_loop(y),
+        Some(Activation::Relu) => relu(y),
+        None => {}
+    }
+}
+
+#[inline(always)]
+fn relu(y: &mut [f32]) {
+    for v in y {
+        *v = v.max(0.0);
+    }
+}
+
+#[inline(always)]
+fn relu_grad(d: &mut [f32], h: &[f32]) {
+    for (di, hi) in d.iter_mut().zip(h) {
+        if *hi <= 0.0 {
+            *di = 0.0;
+        }
     }
 }
 
@@ -308,16 +352,32 @@ mod tests {
     use super::*;
 
     fn net() -> Mlp {
-        let mut m = Mlp::zeros(&[3, 4, 2]);
+        net_with(Activation::Tanh)
+    }
+
+    fn net_with(activation: Activation) -> Mlp {
+        let mut m = Mlp::zeros_with(&[3, 4, 2], activation);
+        // The ReLU net is shifted so no pre-activation sits on the kink at 0 (where the
+        // derivative is taken as 0, as PyTorch does, and finite differences see half a slope).
+        let shift = if activation == Activation::Relu {
+            0.013
+        } else {
+            0.0
+        };
         for (i, p) in m.params.iter_mut().enumerate() {
-            *p = ((i * 7919) % 23) as f32 / 23.0 - 0.5;
+            *p = ((i * 7919) % 23) as f32 / 23.0 - 0.5 + shift;
         }
         m
     }
 
     #[test]
     fn batched_and_single_forward_agree() {
-        let m = net();
+        for activation in [Activation::Tanh, Activation::Relu] {
+            batched_and_single_agree(net_with(activation));
+        }
+    }
+
+    fn batched_and_single_agree(m: Mlp) {
         let x = [0.3, -0.2, 0.9, -1.0, 0.5, 0.1];
         let mut cache = ForwardCache::default();
         m.forward(&x, 2, &mut cache);
@@ -332,7 +392,12 @@ mod tests {
 
     #[test]
     fn backward_matches_finite_differences() {
-        let mut m = net();
+        for (activation, h) in [(Activation::Tanh, 1e-2), (Activation::Relu, 1e-3)] {
+            backward_matches_differences(net_with(activation), h);
+        }
+    }
+
+    fn backward_matches_differences(mut m: Mlp, h: f32) {
         let x = [0.3, -0.2, 0.9, -1.0, 0.5, 0.1];
         // loss = Σ output · c for fixed c.
         let c = [0.7f32, -1.3, 0.2, 0.9];
@@ -353,12 +418,12 @@ mod tests {
         m.backward(&cache, &mut d, &mut grad);
         for i in 0..m.params.len() {
             let p = m.params[i];
-            m.params[i] = p + 1e-2;
+            m.params[i] = p + h;
             let up = loss(&m);
-            m.params[i] = p - 1e-2;
+            m.params[i] = p - h;
             let down = loss(&m);
             m.params[i] = p;
-            let numeric = (up - down) / 2e-2;
+            let numeric = (up - down) / (2.0 * h as f64);
             assert!(
                 (numeric - grad[i] as f64).abs() < 2e-3,
                 "param {i}: {numeric} vs {}",
