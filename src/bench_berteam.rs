@@ -35,7 +35,7 @@ fn selector(n: usize, shortcut: bool) -> Result<(BerteamSelector, SelectorRng)> 
     let mut rng = SelectorRng::seed_from_u64(1);
     for _ in 0..2000 {
         let team = vec![rng.random_range(0..n), rng.random_range(0..n)];
-        sel.record(team, 1.0, rng.random_range(0.5..2.0));
+        sel.record(team, 1.0, rng.random_range(0.5..2.0))?;
     }
     Ok((sel, rng))
 }

@@ -82,7 +82,7 @@ pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
             vec![rng.random_range(0..n), rng.random_range(0..n)],
             1.0,
             1.0,
-        );
+        )?;
     }
     let t = &run.config().team_training;
     let (batch, minibatch) = (t.batch_size, t.minibatch);

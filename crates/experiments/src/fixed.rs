@@ -360,7 +360,8 @@ impl FixedRun {
                     IpwTeam::Unordered => sampler.unordered_prob(&team.members),
                 };
                 let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
-                self.selector.record(team.members.clone(), outcome, weight);
+                self.selector
+                    .record(team.members.clone(), outcome, weight)?;
             }
         }
         self.games_played += games;

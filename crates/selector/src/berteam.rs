@@ -18,7 +18,7 @@ use crate::buffer::{BufferConfig, ReplayBuffer, TrainItem};
 use crate::context::TeamContext;
 use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
-use crate::selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector};
+use crate::selector::{validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector};
 
 /// Reads every parameter once, which makes burn initialise it.
 struct InitialiseNow;
@@ -545,9 +545,16 @@ impl BerteamSelector {
             .collect())
     }
 
-    /// Stores a game result in the buffer (kept if the outcome passes its filter).
-    pub fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
-        self.buffer.push(team, outcome, weight)
+    /// Stores a game result in the buffer (kept if the outcome passes its filter); a bad
+    /// team, outcome or weight is refused (see [`TeamSelector::record`]).
+    pub fn record(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+    ) -> Result<bool, SelectorError> {
+        validate_record(&team, self.config.num_agents, outcome, weight)?;
+        Ok(self.buffer.push(team, outcome, weight))
     }
 
     /// [`record`](Self::record) with what the team saw in its game (the model must have the
@@ -559,6 +566,7 @@ impl BerteamSelector {
         weight: f64,
         context: TeamContext,
     ) -> Result<bool, SelectorError> {
+        validate_record(&team, self.config.num_agents, outcome, weight)?;
         self.check_context(Some(&context))?;
         Ok(self
             .buffer
@@ -674,7 +682,12 @@ impl TeamSelector for BerteamSelector {
         self.exact_distribution(k, noise, None)
     }
 
-    fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool {
+    fn record(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+    ) -> Result<bool, SelectorError> {
         BerteamSelector::record(self, team, outcome, weight)
     }
 
@@ -704,6 +717,18 @@ mod tests {
         };
         let buffer = BufferConfig::default();
         BerteamSelector::new(config, TrainConfig::default(), buffer, &Device::flex(), 3).unwrap()
+    }
+
+    #[test]
+    fn bad_results_are_refused_where_they_enter() {
+        let mut sel = selector();
+        let n = sel.num_agents();
+        assert_eq!(sel.record(vec![0, n], 1.0, 1.0), Err(SelectorError::BadTeam));
+        assert_eq!(sel.record(vec![], 1.0, 1.0), Err(SelectorError::BadTeam));
+        assert!(sel.record(vec![0, 1], 1.5, 1.0).is_err());
+        assert!(sel.record(vec![0, 1], 1.0, f64::INFINITY).is_err());
+        assert!(sel.buffer().is_empty(), "nothing bad was stored");
+        assert_eq!(sel.record(vec![0, 1], 1.0, 1.0), Ok(true));
     }
 
     #[test]

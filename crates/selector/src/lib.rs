@@ -7,6 +7,8 @@
 //!   inverse-probability weights, that generates teams by filling masked positions one at a
 //!   time in random order. Network in [`model`], training and sampling in [`berteam`], the
 //!   replay buffer in [`buffer`].
+//! * [`McaaSelector`] — MCAA's mainland (spec §6.1): an island per position from learnt
+//!   proportions, then an agent uniformly within it.
 //! * [`UniformSelector`] — every member uniformly at random.
 //!
 //! Exact distributions over ordered and unordered teams are [`TeamDistribution`]s; the
@@ -92,6 +94,7 @@ pub mod buffer;
 pub mod checkpoint;
 pub mod context;
 pub mod distribution;
+pub mod mcaa;
 pub mod model;
 pub mod selector;
 
@@ -99,5 +102,8 @@ pub use berteam::{BerteamSelector, LossNormalization, TrainConfig};
 pub use buffer::{BufferConfig, ReplayBuffer, TrainItem};
 pub use context::TeamContext;
 pub use distribution::{NoiseModel, TeamDistribution};
+pub use mcaa::McaaSelector;
 pub use model::{Berteam, BerteamConfig, ObservationConfig};
-pub use selector::{SampledTeam, SelectorError, SelectorRng, TeamSelector, UniformSelector};
+pub use selector::{
+    validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector, UniformSelector,
+};

@@ -74,8 +74,15 @@ pub trait TeamSelector {
     ) -> Result<TeamDistribution, SelectorError>;
 
     /// Learns from a game result of `team` (outcome 1 / ½ / 0, weight e.g. inverse
-    /// probability). Returns whether it was kept.
-    fn record(&mut self, team: Vec<usize>, outcome: f64, weight: f64) -> bool;
+    /// probability). Returns whether it was kept; an empty team, an agent outside the
+    /// population, or an outcome outside `[0, 1]` or a weight that is negative or not finite
+    /// is refused with [`SelectorError::BadTeam`] / [`SelectorError::Config`].
+    fn record(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+    ) -> Result<bool, SelectorError>;
 
     /// One training update from what was recorded; the mean loss if there was anything to
     /// learn from.
@@ -85,6 +92,29 @@ pub trait TeamSelector {
         minibatch: usize,
         rng: &mut SelectorRng,
     ) -> Result<Option<f32>, SelectorError>;
+}
+
+/// Checks a game result before a selector takes it in (see [`TeamSelector::record`]).
+pub fn validate_record(
+    team: &[usize],
+    num_agents: usize,
+    outcome: f64,
+    weight: f64,
+) -> Result<(), SelectorError> {
+    if team.is_empty() || team.iter().any(|&a| a >= num_agents) {
+        return Err(SelectorError::BadTeam);
+    }
+    if !(0.0..=1.0).contains(&outcome) {
+        return Err(SelectorError::Config(format!(
+            "an outcome of {outcome}; outcomes lie in [0, 1]"
+        )));
+    }
+    if !(weight.is_finite() && weight >= 0.0) {
+        return Err(SelectorError::Config(format!(
+            "a weight of {weight}; weights are finite and non-negative"
+        )));
+    }
+    Ok(())
 }
 
 /// Every member uniformly at random, independently.
@@ -138,8 +168,14 @@ impl TeamSelector for UniformSelector {
         Ok(TeamDistribution::uniform(self.num_agents, k))
     }
 
-    fn record(&mut self, _team: Vec<usize>, _outcome: f64, _weight: f64) -> bool {
-        false
+    fn record(
+        &mut self,
+        team: Vec<usize>,
+        outcome: f64,
+        weight: f64,
+    ) -> Result<bool, SelectorError> {
+        validate_record(&team, self.num_agents, outcome, weight)?;
+        Ok(false)
     }
 
     fn update(

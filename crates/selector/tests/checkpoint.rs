@@ -27,7 +27,8 @@ fn trained() -> (BerteamSelector, SelectorRng) {
             vec![rng.random_range(0..5), rng.random_range(0..5)],
             1.0,
             2.0,
-        );
+        )
+        .unwrap();
     }
     sel.update(64, 16, &mut rng).unwrap();
     (sel, rng)

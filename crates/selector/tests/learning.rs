@@ -54,7 +54,8 @@ fn exact_distribution_sums_to_one_and_matches_sampling() {
     let mut sel = small(4, 2);
     // Give the network some structure first.
     for _ in 0..40 {
-        sel.record(vec![rng.random_range(0..2), 3], 1.0, 1.0);
+        sel.record(vec![rng.random_range(0..2), 3], 1.0, 1.0)
+            .unwrap();
     }
     sel.update(256, 64, &mut rng).unwrap();
     let noise = NoiseModel {
@@ -88,7 +89,7 @@ fn learns_the_dominant_pair_from_uniform_play() {
     for _ in 0..3000 {
         let team: Vec<usize> = (0..2).map(|_| rng.random_range(0..5)).collect();
         let won = rng.random::<f64>() < dominant_pair(&team);
-        sel.record(team, if won { 1.0 } else { 0.0 }, 1.0);
+        sel.record(team, if won { 1.0 } else { 0.0 }, 1.0).unwrap();
     }
     for _ in 0..60 {
         sel.update(256, 64, &mut rng).unwrap();
@@ -125,7 +126,8 @@ fn inverse_probability_weights_track_win_rates_under_self_play() {
         for s in sel.sample(100, 2, None, Some(&noise), &mut rng).unwrap() {
             let weight = (1.0 / (d.prob(&s.members) * 16.0)).min(13.0);
             let won = rng.random::<f64>() < win(&s.members);
-            sel.record(s.members, if won { 1.0 } else { 0.0 }, weight);
+            sel.record(s.members, if won { 1.0 } else { 0.0 }, weight)
+                .unwrap();
         }
         sel.update(512, 128, &mut rng).unwrap();
     }
@@ -187,7 +189,7 @@ fn team_rock_paper_scissors_learns_the_three_agreeing_teams_equally() {
             let s = team_rps(&pair[0].members, &pair[1].members);
             for (team, outcome) in [(&pair[0], s), (&pair[1], 1.0 - s)] {
                 let weight = (1.0 / (d.prob(&team.members) * 9.0)).min(13.0);
-                sel.record(team.members.clone(), outcome, weight);
+                sel.record(team.members.clone(), outcome, weight).unwrap();
             }
         }
         sel.update(512, 128, &mut rng).unwrap();

@@ -60,7 +60,7 @@ fn learns_basic_team_plus_sum_of_input_mod_4() {
         if i % 6 == 5 {
             // Items without a context share the minibatches (the research pushes both kinds):
             // without one, the team is the basic team.
-            assert!(sel.record(BASIC_TEAM.to_vec(), 1.0, 1.0));
+            assert!(sel.record(BASIC_TEAM.to_vec(), 1.0, 1.0).unwrap());
             continue;
         }
         let (ctx, s) = random_context(&mut rng);

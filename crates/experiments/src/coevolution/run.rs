@@ -293,7 +293,7 @@ impl CoevolutionRun {
             games: played.len(),
             ..GenerationStats::default()
         };
-        let records = self.fold_results(&teams, played, &mut stats);
+        let records = self.fold_results(&teams, played, &mut stats)?;
         stats.ppo_updates = self.absorb(records)?;
         self.breed(&mut stats, &mut rng)?;
         self.generation += 1;
@@ -332,7 +332,7 @@ impl CoevolutionRun {
         teams: &[[SampledTeam; 2]],
         played: Vec<(GameResult, Vec<Seat>)>,
         stats: &mut GenerationStats,
-    ) -> Vec<Vec<EpisodeRecord>> {
+    ) -> Result<Vec<Vec<EpisodeRecord>>, CoevolutionError> {
         let mut records: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); self.members.len()];
         let (mut return_sum, mut episodes) = (0.0, 0usize);
         for ([blue, red], (result, seats)) in teams.iter().zip(played) {
@@ -343,7 +343,8 @@ impl CoevolutionRun {
                 .update(&blue.members, blue.first, &red.members, red.first, s);
             for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
                 let weight = self.ipw_weight(team);
-                self.selector.record(team.members.clone(), outcome, weight);
+                self.selector
+                    .record(team.members.clone(), outcome, weight)?;
             }
             let members = blue.members.iter().chain(&red.members);
             for (&m, seat) in members.zip(seats) {
@@ -356,7 +357,7 @@ impl CoevolutionRun {
         }
         stats.mean_steps /= stats.games.max(1) as f64;
         stats.mean_return = return_sum / episodes.max(1) as f64;
-        records
+        Ok(records)
     }
 
     /// The buffer weight of a sampled team: 1, or its inverse path probability (capped).
