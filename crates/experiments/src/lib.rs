@@ -8,12 +8,15 @@
 //!   ([`plots`]) and exact resume from checkpoints;
 //! * [`train_ppo`] — one PPO agent trained against a fixed team, with a learning curve;
 //! * [`coevolution`] — a population of PPO agents trained from the games BERTeam schedules
-//!   (Figure 2), with its analysis.
+//!   (Figure 2), with its analysis;
+//! * [`member`] — the population's members (PPO, DQN, fixed) and the players they send to
+//!   games.
 
 #![warn(missing_docs)]
 
 pub mod coevolution;
 pub mod fixed;
+pub mod member;
 pub mod plots;
 pub mod report;
 pub mod stats;

@@ -52,8 +52,8 @@ fn member_bytes(run: &CoevolutionRun) -> Vec<Vec<u8>> {
     run.members()
         .iter()
         .map(|m| match m {
-            Member::Ppo(a) => a.to_bytes(),
             Member::Fixed(f) => vec![f.index()],
+            learner => learner.to_bytes(),
         })
         .collect()
 }

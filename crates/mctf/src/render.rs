@@ -330,7 +330,7 @@ mod tests {
         let labels: Vec<String> = (0..4).map(|i| format!("agent {i}")).collect();
         let svg = render_svg(&cfg, &t, &labels, "Blue wins");
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-        assert_eq!(svg.matches("<polyline").count() >= 4, true);
+        assert!(svg.matches("<polyline").count() >= 4);
         assert!(svg.contains("Blue wins"));
     }
 }

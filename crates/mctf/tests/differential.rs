@@ -8,6 +8,7 @@
 //! * the substep takes the sine and cosine of the new and the mean heading from direction
 //!   cosines instead of `sin(atan2(..))` (exact identities, ~1.4× faster; last-bit
 //!   differences), see `dynamics.rs`.
+//!
 //! Over all ten episodes the largest differences seen are 6.0e-6 m in position, 5.7e-5° in
 //! heading, 1.2e-7 m/s in speed (one `float32` ulp) and 1.1e-10 in thrust, so the test allows
 //! 1e-4 m, 1e-3°, 1e-6 m/s and 1e-9, and exact equality for every flag, counter and cooldown

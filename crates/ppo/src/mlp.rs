@@ -351,10 +351,6 @@ fn tanh_grad(d: &mut [f32], h: &[f32]) {
 mod tests {
     use super::*;
 
-    fn net() -> Mlp {
-        net_with(Activation::Tanh)
-    }
-
     fn net_with(activation: Activation) -> Mlp {
         let mut m = Mlp::zeros_with(&[3, 4, 2], activation);
         // The ReLU net is shifted so no pre-activation sits on the kink at 0 (where the
@@ -416,7 +412,7 @@ mod tests {
         let mut d = c.to_vec();
         let mut grad = vec![0.0; m.params.len()];
         m.backward(&cache, &mut d, &mut grad);
-        for i in 0..m.params.len() {
+        for (i, &g) in grad.iter().enumerate() {
             let p = m.params[i];
             m.params[i] = p + h;
             let up = loss(&m);
@@ -425,9 +421,8 @@ mod tests {
             m.params[i] = p;
             let numeric = (up - down) / (2.0 * h as f64);
             assert!(
-                (numeric - grad[i] as f64).abs() < 2e-3,
-                "param {i}: {numeric} vs {}",
-                grad[i]
+                (numeric - g as f64).abs() < 2e-3,
+                "param {i}: {numeric} vs {g}"
             );
         }
     }

@@ -118,7 +118,7 @@ fn buffer_fills_across_games_and_continues_after_an_update() {
     assert_eq!(agent.buffer().len(), absorbed - 300 * updates);
     // The update cut a game: the buffer resumes mid-episode (no episode start at 0) unless the
     // game ended exactly at the boundary.
-    if agent.buffer().len() > 0 {
+    if !agent.buffer().is_empty() {
         assert!(agent.buffer().episode_starts.iter().filter(|&&s| s).count() <= 1);
     }
 }

@@ -723,7 +723,10 @@ mod tests {
     fn bad_results_are_refused_where_they_enter() {
         let mut sel = selector();
         let n = sel.num_agents();
-        assert_eq!(sel.record(vec![0, n], 1.0, 1.0), Err(SelectorError::BadTeam));
+        assert_eq!(
+            sel.record(vec![0, n], 1.0, 1.0),
+            Err(SelectorError::BadTeam)
+        );
         assert_eq!(sel.record(vec![], 1.0, 1.0), Err(SelectorError::BadTeam));
         assert!(sel.record(vec![0, 1], 1.5, 1.0).is_err());
         assert!(sel.record(vec![0, 1], 1.0, f64::INFINITY).is_err());

@@ -65,7 +65,7 @@ fn exact_distribution_sums_to_one_and_matches_sampling() {
         let d = sel.exact_distribution(2, noise, None).unwrap();
         assert!((d.total() - 1.0).abs() < 1e-9, "total {}", d.total());
         let samples = sel.sample(20_000, 2, None, noise, &mut rng).unwrap();
-        let mut freq = vec![0.0; 16];
+        let mut freq = [0.0; 16];
         for s in &samples {
             freq[d.index(&s.members)] += 1.0 / samples.len() as f64;
         }

@@ -19,14 +19,14 @@
 //!   evaluation game, as in the research's trials.
 
 use berteam_arena::{play_round, unordered_teams, FixedRoster, Seed, Tournament};
-use berteam_ppo::Seat;
 use berteam_selector::TeamDistribution;
 use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::run::{CoevolutionRun, Member};
+use super::run::CoevolutionRun;
 use super::CoevolutionError;
+use crate::member::{Member, Player};
 use crate::report::{compensate, occurrence_of};
 use crate::stats::spearman;
 
@@ -77,9 +77,9 @@ pub fn aggression(
             for _ in 0..trials {
                 let mut seats = Vec::with_capacity(game.num_players());
                 for _ in 0..game.team_size {
-                    seats.push(m.seat(&game, false)?);
+                    seats.push(m.player(&game, false)?);
                 }
-                seats.extend(opp.iter().map(|&f| Seat::fixed(f, &game)));
+                seats.extend(opp.iter().map(|&f| Player::fixed(f, &game)));
                 games.push(seats);
             }
         }
@@ -369,9 +369,9 @@ impl CoevolutionRun {
                 for _ in 0..config.trials {
                     let ours = team
                         .iter()
-                        .map(|&m| members[m].seat(game, false))
+                        .map(|&m| members[m].player(game, false))
                         .collect::<Result<Vec<_>, _>>()?;
-                    let theirs = opp.iter().map(|&f| Seat::fixed(f, game));
+                    let theirs = opp.iter().map(|&f| Player::fixed(f, game));
                     let blue = side_rng.random::<bool>();
                     games.push(if blue {
                         ours.into_iter().chain(theirs).collect()

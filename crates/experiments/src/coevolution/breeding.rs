@@ -44,21 +44,83 @@ fn draw(p: &[f64], rng: &mut impl Rng) -> usize {
     p.len() - 1
 }
 
-/// `count` members of `pool` drawn without replacement, each draw ∝ `softmax(sign · r)` of
-/// those left.
-fn draw_without_replacement(
-    ratings: &[f64],
+/// `count` members of `pool` drawn without replacement, each draw from `probs(those left)`.
+fn draw_without_replacement_by(
+    probs: &dyn Fn(&[usize]) -> Vec<f64>,
     mut pool: Vec<usize>,
     count: usize,
-    sign: f64,
     rng: &mut impl Rng,
 ) -> Vec<usize> {
     let mut out = Vec::with_capacity(count);
     for _ in 0..count.min(pool.len()) {
-        let i = draw(&softmax(ratings, &pool, sign), rng);
+        let i = draw(&probs(&pool), rng);
         out.push(pool.remove(i));
     }
     out
+}
+
+/// `count` members of `pool` drawn without replacement, each draw ∝ `softmax(sign · r)` of
+/// those left.
+fn draw_without_replacement(
+    ratings: &[f64],
+    pool: Vec<usize>,
+    count: usize,
+    sign: f64,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    draw_without_replacement_by(&|left| softmax(ratings, left, sign), pool, count, rng)
+}
+
+/// How breeding weighs agents: the distributions over a set of slots that targets and
+/// sources are drawn from.
+pub trait Selection {
+    /// The probability of each slot of `pool` as a clone target (weak agents likelier).
+    fn target_probs(&self, pool: &[usize]) -> Vec<f64>;
+    /// The probability of each slot of `pool` as a clone source (strong agents likelier).
+    fn source_probs(&self, pool: &[usize]) -> Vec<f64>;
+    /// The score the elite is ranked by.
+    fn score(&self, slot: usize) -> f64;
+}
+
+/// Scaled Elo: targets ∝ `softmax(−R)`, sources ∝ `softmax(R)` (spec §5.5).
+pub struct EloSelection<'a>(pub &'a [f64]);
+
+impl Selection for EloSelection<'_> {
+    fn target_probs(&self, pool: &[usize]) -> Vec<f64> {
+        softmax(self.0, pool, -1.0)
+    }
+    fn source_probs(&self, pool: &[usize]) -> Vec<f64> {
+        softmax(self.0, pool, 1.0)
+    }
+    fn score(&self, slot: usize) -> f64 {
+        self.0[slot]
+    }
+}
+
+/// A win-rate estimate `f ∈ [0, 1]` (MCAA's fitness, spec §6.1): targets ∝ `1 − f`, sources
+/// ∝ `f` (uniform where every weight is 0).
+pub struct RateSelection<'a>(pub &'a [f64]);
+
+fn proportional(w: impl Iterator<Item = f64>) -> Vec<f64> {
+    let w: Vec<f64> = w.map(|x| x.max(0.0)).collect();
+    let total: f64 = w.iter().sum();
+    if total > 0.0 {
+        w.iter().map(|x| x / total).collect()
+    } else {
+        vec![1.0 / w.len() as f64; w.len()]
+    }
+}
+
+impl Selection for RateSelection<'_> {
+    fn target_probs(&self, pool: &[usize]) -> Vec<f64> {
+        proportional(pool.iter().map(|&i| 1.0 - self.0[i]))
+    }
+    fn source_probs(&self, pool: &[usize]) -> Vec<f64> {
+        proportional(pool.iter().map(|&i| self.0[i]))
+    }
+    fn score(&self, slot: usize) -> f64 {
+        self.0[slot]
+    }
 }
 
 /// `pool` without its `elite` best members by rating (ties: the lower index ranks higher).
@@ -84,18 +146,44 @@ pub fn clones(
     rng: &mut impl Rng,
 ) -> Vec<Replacement> {
     let targets = without_elite(ratings, pool, config.elite_protection);
-    let targets = draw_without_replacement(ratings, targets, config.clone_replacements, -1.0, rng);
-    if targets.is_empty() {
+    clones_among(&EloSelection(ratings), targets, ages, pool, config, rng)
+}
+
+/// [`clones`] with targets drawn from `targets` (already without the elite and whatever else
+/// is protected) by `selection`'s target weights, sources from `sources` by its source
+/// weights.
+pub fn clones_among(
+    selection: &dyn Selection,
+    targets: Vec<usize>,
+    ages: &[u64],
+    sources: &[usize],
+    config: &BreedingConfig,
+    rng: &mut impl Rng,
+) -> Vec<Replacement> {
+    let probs = |left: &[usize]| selection.target_probs(left);
+    let targets = draw_without_replacement_by(&probs, targets, config.clone_replacements, rng);
+    if targets.is_empty() || sources.is_empty() {
         return Vec::new();
     }
-    let source_p = softmax(ratings, pool, 1.0);
-    let sources: Vec<usize> = targets.iter().map(|_| pool[draw(&source_p, rng)]).collect();
+    let source_p = selection.source_probs(sources);
+    let drawn: Vec<usize> = targets
+        .iter()
+        .map(|_| sources[draw(&source_p, rng)])
+        .collect();
     targets
         .into_iter()
-        .zip(sources)
+        .zip(drawn)
         .filter(|&(target, _)| ages[target] > config.protect_new)
         .map(|(target, source)| Replacement { target, source })
         .collect()
+}
+
+/// `pool` without its `elite` best members by `selection`'s score.
+pub fn without_elite_by(selection: &dyn Selection, pool: &[usize], elite: usize) -> Vec<usize> {
+    let scores: Vec<f64> = (0..=pool.iter().copied().max().unwrap_or(0))
+        .map(|i| selection.score(i))
+        .collect();
+    without_elite(&scores, pool, elite)
 }
 
 /// The agents replaced by fresh ones this generation (`mutate`): of the pool's agents whose

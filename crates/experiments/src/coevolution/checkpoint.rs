@@ -10,8 +10,9 @@ use burn::prelude::Device;
 use serde::{Deserialize, Serialize};
 
 use super::config::CoevolutionConfig;
-use super::run::{CoevolutionRun, History, Member, SlotInfo};
+use super::run::{CoevolutionRun, History, SlotInfo};
 use super::CoevolutionError;
+use crate::member::Member;
 
 const MAGIC: &[u8; 8] = b"BTCOEVO\x01";
 
@@ -39,14 +40,7 @@ impl CoevolutionRun {
             history: self.history.clone(),
         };
         let header = serde_json::to_vec(&header).map_err(|e| bad(e.to_string()))?;
-        let agents: Vec<Vec<u8>> = self
-            .members
-            .iter()
-            .map(|m| match m {
-                Member::Ppo(a) => a.to_bytes(),
-                Member::Fixed(_) => Vec::new(),
-            })
-            .collect();
+        let agents: Vec<Vec<u8>> = self.members.iter().map(Member::to_bytes).collect();
         let selector = self.selector.to_bytes(None)?;
         let mut sections: Vec<&[u8]> = vec![&header];
         sections.extend(agents.iter().map(Vec::as_slice));
@@ -73,9 +67,7 @@ impl CoevolutionRun {
         };
         let mut bytes = serde_json::to_vec(&header).map_err(|e| bad(e.to_string()))?;
         for m in &self.members {
-            if let Member::Ppo(a) = m {
-                bytes.extend_from_slice(&a.to_bytes());
-            }
+            bytes.extend_from_slice(&m.to_bytes());
         }
         let dist = self
             .selector

@@ -60,9 +60,10 @@ pub mod run;
 
 use thiserror::Error;
 
+pub use crate::member::Member;
 pub use analysis::{aggression, Analysis, AnalysisConfig, OccurrenceStats};
 pub use config::{BreedingConfig, CoevolutionConfig, TeamTrainingConfig};
-pub use run::{CoevolutionRun, GenerationStats, History, Member, Snapshot};
+pub use run::{CoevolutionRun, GenerationStats, History, Snapshot};
 
 /// Why a coevolution run stopped.
 #[derive(Debug, Error)]
@@ -76,6 +77,9 @@ pub enum CoevolutionError {
     /// A PPO agent failed.
     #[error(transparent)]
     Ppo(#[from] berteam_ppo::PpoError),
+    /// A learner failed.
+    #[error(transparent)]
+    Member(#[from] crate::member::MemberError),
     /// A game could not be played.
     #[error(transparent)]
     Game(#[from] mctf::GameError),

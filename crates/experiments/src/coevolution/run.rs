@@ -3,21 +3,21 @@
 use std::time::Instant;
 
 use berteam_arena::{play_round, CaptainElo, Seed};
-use berteam_ppo::{EpisodeRecord, PpoAgent, Seat};
+use berteam_ppo::PpoAgent;
 use berteam_selector::{
     BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng, TrainConfig,
 };
 use burn::prelude::Device;
-use mctf::{FixedAgent, GameOptions, GameResult, RewardFn};
+use mctf::{GameOptions, GameResult, RewardFn};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::analysis::{aggression, team_type_mass};
 use super::breeding;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
+use crate::member::{absorb_all, Member, MemberError, Player, Record};
 use crate::stats::std_dev;
 
 /// Generator streams derived from the run's seed.
@@ -27,35 +27,6 @@ pub(crate) const AGENT_STREAM: u64 = 12;
 pub(crate) const CLONE_STREAM: u64 = 13;
 pub(crate) const SNAPSHOT_STREAM: u64 = 14;
 const SELECTOR_WEIGHTS_STREAM: u64 = 15;
-
-/// A member of the population.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Member {
-    /// A learning agent.
-    Ppo(Box<PpoAgent>),
-    /// A fixed-policy agent (never cloned, cloned over or mutated).
-    Fixed(FixedAgent),
-}
-
-impl Member {
-    /// A seat in a game of `game`. PPO agents sample their actions (in evaluation games too,
-    /// as the research's trials do) and record their transitions if `record`.
-    pub fn seat(&self, game: &mctf::CtfConfig, record: bool) -> Result<Seat, CoevolutionError> {
-        Ok(match self {
-            Member::Ppo(a) if record => Seat::Ppo(a.actor(false)?),
-            Member::Ppo(a) => Seat::Ppo(a.actor(false)?.without_record()),
-            Member::Fixed(f) => Seat::fixed(*f, game),
-        })
-    }
-
-    /// A short name: `ppo` or the fixed agent's label.
-    pub fn label(&self) -> String {
-        match self {
-            Member::Ppo(_) => "ppo".into(),
-            Member::Fixed(f) => f.label().into(),
-        }
-    }
-}
 
 /// A slot of the population: its member and the bookkeeping of breeding.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -227,10 +198,10 @@ impl CoevolutionRun {
         &self.history
     }
 
-    /// The slots of the breedable (PPO) agents.
+    /// The slots of the breedable (learning) agents.
     fn breedable(&self) -> Vec<usize> {
         (0..self.members.len())
-            .filter(|&i| matches!(self.members[i], Member::Ppo(_)))
+            .filter(|&i| self.members[i].learns())
             .collect()
     }
 
@@ -270,7 +241,7 @@ impl CoevolutionRun {
                 blue.members
                     .iter()
                     .chain(&red.members)
-                    .map(|&m| self.members[m].seat(&self.config.game, true))
+                    .map(|&m| self.members[m].player(&self.config.game, true))
                     .collect::<Result<Vec<_>, _>>()
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -330,10 +301,10 @@ impl CoevolutionRun {
     fn fold_results(
         &mut self,
         teams: &[[SampledTeam; 2]],
-        played: Vec<(GameResult, Vec<Seat>)>,
+        played: Vec<(GameResult, Vec<Player>)>,
         stats: &mut GenerationStats,
-    ) -> Result<Vec<Vec<EpisodeRecord>>, CoevolutionError> {
-        let mut records: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); self.members.len()];
+    ) -> Result<Vec<Vec<Record>>, CoevolutionError> {
+        let mut records: Vec<Vec<Record>> = vec![Vec::new(); self.members.len()];
         let (mut return_sum, mut episodes) = (0.0, 0usize);
         for ([blue, red], (result, seats)) in teams.iter().zip(played) {
             let s = result.blue_outcome;
@@ -372,33 +343,15 @@ impl CoevolutionRun {
         }
     }
 
-    /// Every PPO agent takes in its records in game order (agents in parallel: each agent's
-    /// result depends only on its own records). Returns the number of updates run.
-    fn absorb(&mut self, records: Vec<Vec<EpisodeRecord>>) -> Result<usize, CoevolutionError> {
-        let generation = self.generation;
-        let updates = self
-            .members
-            .par_iter_mut()
-            .zip(records)
-            .enumerate()
-            .map(|(i, (member, recs))| {
-                let Member::Ppo(agent) = member else {
-                    return Ok(0);
-                };
-                let mut updates = 0;
-                for rec in &recs {
-                    updates += agent.absorb(rec)?.len();
-                }
-                if updates > 0 && !agent.is_finite() {
-                    return Err(CoevolutionError::NotFinite {
-                        generation,
-                        what: format!("agent {i}'s networks"),
-                    });
-                }
-                Ok(updates)
-            })
-            .collect::<Result<Vec<usize>, CoevolutionError>>()?;
-        Ok(updates.iter().sum())
+    /// Every agent takes in its records in game order. Returns the number of updates run.
+    fn absorb(&mut self, records: Vec<Vec<Record>>) -> Result<usize, CoevolutionError> {
+        absorb_all(&mut self.members, records).map_err(|e| match e {
+            MemberError::NotFinite { agent } => CoevolutionError::NotFinite {
+                generation: self.generation,
+                what: format!("agent {agent}'s networks"),
+            },
+            e => e.into(),
+        })
     }
 
     /// Clones, re-centring, ageing, then mutation (spec §5.5).
@@ -412,23 +365,18 @@ impl CoevolutionRun {
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
         let g = self.generation;
         for r in breeding::clones(&self.elo.ratings, &ages, &pool, &cfg, rng) {
-            let Member::Ppo(source) = &self.members[r.source] else {
-                unreachable!("the pool holds PPO agents only");
-            };
-            let mut clone = source.clone();
-            clone.reseed(
-                Seed(self.config.seed)
-                    .derive(CLONE_STREAM)
-                    .derive(g as u64)
-                    .derive(r.target as u64)
-                    .0,
-            );
+            let seed = Seed(self.config.seed)
+                .derive(CLONE_STREAM)
+                .derive(g as u64)
+                .derive(r.target as u64);
+            let mut clone = self.members[r.source].reseeded(seed.0);
             if cfg.push_old_rollout {
-                if let Member::Ppo(old) = &self.members[r.target] {
-                    clone.absorb_buffer(old.buffer())?;
+                if let (Member::Ppo(new), Member::Ppo(old)) = (&mut clone, &self.members[r.target])
+                {
+                    new.absorb_buffer(old.buffer())?;
                 }
             }
-            self.members[r.target] = Member::Ppo(clone);
+            self.members[r.target] = clone;
             self.elo.ratings[r.target] = self.elo.ratings[r.source];
             self.slots[r.target].age = 0;
             self.slots[r.target].born = g + 1;
