@@ -9,12 +9,15 @@
 //! * [`train_ppo`] — one PPO agent trained against a fixed team, with a learning curve;
 //! * [`coevolution`] — a population of PPO agents trained from the games BERTeam schedules
 //!   (Figure 2), with its analysis;
+//! * [`comparison`] — the four hybrids of BERTeam or MCAA with coevolution or MAP-Elites on
+//!   islands of PPO and DQN agents, and the algorithm Elo (Table 2);
 //! * [`member`] — the population's members (PPO, DQN, fixed) and the players they send to
 //!   games.
 
 #![warn(missing_docs)]
 
 pub mod coevolution;
+pub mod comparison;
 pub mod fixed;
 pub mod member;
 pub mod plots;

@@ -67,6 +67,31 @@ impl McaaSelector {
         })
     }
 
+    /// The island of each agent.
+    pub fn island_of(&self) -> &[usize] {
+        &self.island_of
+    }
+
+    /// Checks a mainland read from a file: its islands, logits and counts agree and are
+    /// finite.
+    pub fn check(&self) -> Result<(), SelectorError> {
+        let rebuilt = Self::new(self.island_of.clone(), self.update_rate)?;
+        let consistent = rebuilt.members == self.members
+            && self.logits.len() == rebuilt.logits.len()
+            && self.counts.len() == rebuilt.counts.len()
+            && self
+                .logits
+                .iter()
+                .chain(&self.counts)
+                .all(|v| v.is_finite());
+        if !consistent {
+            return Err(SelectorError::Checkpoint(
+                "the mainland's islands, logits and counts disagree".into(),
+            ));
+        }
+        Ok(())
+    }
+
     /// Islands.
     pub fn islands(&self) -> usize {
         self.logits.len()

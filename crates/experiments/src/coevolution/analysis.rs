@@ -52,7 +52,7 @@ pub fn fixed_teams(team_size: usize) -> Vec<Vec<FixedAgent>> {
 
 /// The game the aggression games are played in: the run's, with wall hits not counted as the
 /// opponent's tags (the research's aggression script requires that local patch).
-fn aggression_game(game: &CtfConfig) -> CtfConfig {
+pub(crate) fn aggression_game(game: &CtfConfig) -> CtfConfig {
     CtfConfig {
         oob_counts_as_tag: false,
         ..game.clone()
@@ -312,7 +312,7 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
 }
 
 /// The ratings of the fixed teams from their own round robin in `game`.
-fn fixed_team_elo(
+pub(crate) fn fixed_team_elo(
     game: &CtfConfig,
     samples: usize,
     seed: Seed,

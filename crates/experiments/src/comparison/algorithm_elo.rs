@@ -1,0 +1,330 @@
+//! The algorithm Elo A[Elo] of Table 2 (spec §7.3): teams sampled from each algorithm's final
+//! distribution play each other and the 28 fixed teams; one Elo per algorithm is fitted with
+//! the fixed teams held at their own tournament Elo (classic scale, 1000 = the average fixed
+//! team), with bootstrap confidence intervals.
+//!
+//! Choices: the fit is maximum likelihood (Bradley–Terry, ties as half wins) rather than the
+//! research's MSE on win rates, whose loop stops only when the parameters stop changing
+//! exactly (§9.24); one virtual tie against a 1000-rated team keeps all-win or all-loss records
+//! finite. Intervals are the 2.5 and 97.5 percentiles of fits to resampled games (each
+//! match-up's games drawn with replacement).
+
+use berteam_arena::{play_round, Seed};
+use mctf::{CtfConfig, GameOptions};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use super::run::ComparisonRun;
+use super::ComparisonError;
+use crate::coevolution::analysis::{fixed_team_elo, fixed_teams};
+use crate::member::Player;
+
+/// The evaluation's settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalConfig {
+    /// Games between each pair of algorithms. The research: 50.
+    pub games_per_pair: usize,
+    /// Games of each algorithm against each fixed team. The research: 50.
+    pub games_per_fixed: usize,
+    /// Games per pairing and side of the fixed teams' own tournament. Default 5.
+    pub fixed_samples: usize,
+    /// Bootstrap resamples for the intervals. Default 200.
+    pub bootstrap: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            games_per_pair: 50,
+            games_per_fixed: 50,
+            fixed_samples: 5,
+            bootstrap: 200,
+        }
+    }
+}
+
+/// Who a match-up is against.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Opponent {
+    /// Another algorithm (its index).
+    Algorithm(usize),
+    /// A fixed team (its index among the fixed teams) of known classic Elo.
+    Fixed {
+        /// The team's index.
+        team: usize,
+        /// Its classic Elo.
+        elo: f64,
+    },
+}
+
+/// One match-up's games: the algorithm's scores (1, ½, 0) against one opponent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MatchUp {
+    /// The algorithm.
+    pub algorithm: usize,
+    /// Its opponent.
+    pub opponent: Opponent,
+    /// The algorithm's score in each game.
+    pub scores: Vec<f64>,
+}
+
+/// The evaluation's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AlgorithmElo {
+    /// Classic Elo per algorithm.
+    pub elo: Vec<f64>,
+    /// 95 % bootstrap interval per algorithm.
+    pub interval: Vec<[f64; 2]>,
+    /// Every match-up.
+    pub matchups: Vec<MatchUp>,
+    /// The fixed teams' Elo from their tournament.
+    pub fixed_elo: Vec<f64>,
+    /// Games played (the fixed tournament excluded).
+    pub games: usize,
+}
+
+/// Games [`evaluate`] plays for `algorithms` (the fixed tournament excluded).
+pub fn evaluation_games(algorithms: usize, team_size: usize, config: &EvalConfig) -> usize {
+    let pairs = algorithms * algorithms.saturating_sub(1) / 2;
+    pairs * config.games_per_pair
+        + algorithms * fixed_teams(team_size).len() * config.games_per_fixed
+}
+
+/// Draws a team from an algorithm's final distribution (inverse CDF over ordered teams).
+fn draw_team(cdf: &[f64], n: usize, k: usize, rng: &mut impl Rng) -> Vec<usize> {
+    let u: f64 = rng.random::<f64>() * cdf.last().copied().unwrap_or(1.0);
+    let mut index = cdf.partition_point(|&c| c <= u).min(cdf.len() - 1);
+    let mut team = vec![0; k];
+    for j in (0..k).rev() {
+        team[j] = index % n;
+        index /= n;
+    }
+    team
+}
+
+/// Plays the evaluation of `runs` (all with the same game) and fits the algorithm Elos.
+pub fn evaluate(
+    runs: &[&ComparisonRun],
+    config: &EvalConfig,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<AlgorithmElo, ComparisonError> {
+    let game: &CtfConfig = &runs[0].config().game;
+    if runs.iter().any(|r| r.config().game != *game) {
+        return Err(ComparisonError::Config(
+            "the algorithms were run in different games".into(),
+        ));
+    }
+    let k = game.team_size;
+    let fixed = fixed_teams(k);
+    let fixed_elo = fixed_team_elo(game, config.fixed_samples, seed.derive(0), on_game)?;
+    let cdfs = runs
+        .iter()
+        .map(|r| {
+            let dist = r.selector().distribution(k)?;
+            let mut acc = 0.0;
+            Ok(dist
+                .probs
+                .iter()
+                .map(|p| {
+                    acc += p;
+                    acc
+                })
+                .collect::<Vec<f64>>())
+        })
+        .collect::<Result<Vec<_>, ComparisonError>>()?;
+    let mut rng = seed.derive(1).rng(0);
+    // Every game's match-up, in order.
+    let mut matchups: Vec<MatchUp> = Vec::new();
+    let mut plan: Vec<usize> = Vec::new();
+    for a in 0..runs.len() {
+        let opponents = (a + 1..runs.len())
+            .map(|b| (Opponent::Algorithm(b), config.games_per_pair))
+            .chain(
+                fixed_elo
+                    .iter()
+                    .enumerate()
+                    .map(|(team, &elo)| (Opponent::Fixed { team, elo }, config.games_per_fixed)),
+            );
+        for (opponent, games) in opponents {
+            plan.extend(std::iter::repeat_n(matchups.len(), games));
+            matchups.push(MatchUp {
+                algorithm: a,
+                opponent,
+                scores: Vec::with_capacity(games),
+            });
+        }
+    }
+    let mut games = Vec::with_capacity(plan.len());
+    let mut blue_is_a = Vec::with_capacity(plan.len());
+    for &m in &plan {
+        let (a, opp) = (matchups[m].algorithm, matchups[m].opponent);
+        let team_of = |i: usize, rng: &mut mctf::GameRng| -> Result<Vec<Player>, ComparisonError> {
+            let n = runs[i].members().len();
+            draw_team(&cdfs[i], n, k, rng)
+                .into_iter()
+                .map(|m| Ok(runs[i].members()[m].player(game, false)?))
+                .collect()
+        };
+        let ours = team_of(a, &mut rng)?;
+        let theirs = match opp {
+            Opponent::Algorithm(b) => team_of(b, &mut rng)?,
+            Opponent::Fixed { team, .. } => fixed[team]
+                .iter()
+                .map(|&x| Player::fixed(x, game))
+                .collect(),
+        };
+        let blue = rng.random::<bool>();
+        games.push(if blue {
+            ours.into_iter().chain(theirs).collect()
+        } else {
+            theirs.into_iter().chain(ours).collect()
+        });
+        blue_is_a.push(blue);
+    }
+    let played = play_round(
+        game,
+        GameOptions::default(),
+        games,
+        seed.derive(2),
+        0,
+        on_game,
+    )?;
+    for ((&m, (result, _)), blue) in plan.iter().zip(&played).zip(blue_is_a) {
+        let s = if blue {
+            result.blue_outcome
+        } else {
+            1.0 - result.blue_outcome
+        };
+        matchups[m].scores.push(s);
+    }
+    let elo = fit(runs.len(), &matchups);
+    let interval = bootstrap(runs.len(), &matchups, config.bootstrap, seed.derive(3));
+    Ok(AlgorithmElo {
+        elo,
+        interval,
+        games: played.len(),
+        matchups,
+        fixed_elo,
+    })
+}
+
+/// Maximum-likelihood classic Elos of `n` algorithms from their match-ups, by cyclic Newton
+/// steps on the concave log-likelihood (each algorithm also holds one virtual tie against a
+/// 1000-rated team).
+pub fn fit(n: usize, matchups: &[MatchUp]) -> Vec<f64> {
+    let c = std::f64::consts::LN_10 / 400.0;
+    let mut r = vec![1000.0; n];
+    for _ in 0..500 {
+        let mut largest = 0.0f64;
+        for i in 0..n {
+            let (mut grad, mut hess) = (0.0, 0.0);
+            let mut add = |opp: f64, s: f64| {
+                let p = 1.0 / (1.0 + (c * (opp - r[i])).exp());
+                grad += c * (s - p);
+                hess += c * c * p * (1.0 - p);
+            };
+            add(1000.0, 0.5);
+            for m in matchups {
+                let opp = match m.opponent {
+                    Opponent::Fixed { elo, .. } => elo,
+                    Opponent::Algorithm(b) => r[b],
+                };
+                if m.algorithm == i {
+                    m.scores.iter().for_each(|&s| add(opp, s));
+                } else if m.opponent == Opponent::Algorithm(i) {
+                    let a = r[m.algorithm];
+                    m.scores.iter().for_each(|&s| add(a, 1.0 - s));
+                }
+            }
+            let step = (grad / hess).clamp(-400.0, 400.0);
+            r[i] += step;
+            largest = largest.max(step.abs());
+        }
+        if largest < 1e-9 {
+            break;
+        }
+    }
+    r
+}
+
+/// 95 % percentile intervals from `resamples` fits to match-ups resampled with replacement.
+pub fn bootstrap(n: usize, matchups: &[MatchUp], resamples: usize, seed: Seed) -> Vec<[f64; 2]> {
+    let mut rng = seed.rng(0);
+    let mut fits: Vec<Vec<f64>> = vec![Vec::with_capacity(resamples); n];
+    for _ in 0..resamples {
+        let resampled: Vec<MatchUp> = matchups
+            .iter()
+            .map(|m| MatchUp {
+                scores: (0..m.scores.len())
+                    .map(|_| m.scores[rng.random_range(0..m.scores.len())])
+                    .collect(),
+                ..m.clone()
+            })
+            .collect();
+        for (i, e) in fit(n, &resampled).into_iter().enumerate() {
+            fits[i].push(e);
+        }
+    }
+    fits.into_iter()
+        .map(|mut v| {
+            if v.is_empty() {
+                return [f64::NAN; 2];
+            }
+            v.sort_by(f64::total_cmp);
+            let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+            [at(0.025), at(0.975)]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scores(wins: usize, games: usize) -> Vec<f64> {
+        (0..games).map(|g| (g < wins) as u8 as f64).collect()
+    }
+
+    #[test]
+    fn the_fit_recovers_known_strengths() {
+        // Algorithm 0 wins 3 in 4 against a 1000 team (expected: about +190, less the pull of
+        // the virtual tie); algorithm 1 wins 1 in 4 against algorithm 0.
+        let m = vec![
+            MatchUp {
+                algorithm: 0,
+                opponent: Opponent::Fixed {
+                    team: 0,
+                    elo: 1000.0,
+                },
+                scores: scores(300, 400),
+            },
+            MatchUp {
+                algorithm: 1,
+                opponent: Opponent::Algorithm(0),
+                scores: scores(100, 400),
+            },
+        ];
+        let r = fit(2, &m);
+        let logit = |p: f64| 400.0 / std::f64::consts::LN_10 * (p / (1.0 - p)).ln();
+        assert!((r[0] - (1000.0 + logit(0.75))).abs() < 5.0, "{r:?}");
+        assert!((r[1] - (r[0] - logit(0.75))).abs() < 5.0, "{r:?}");
+        let ci = bootstrap(2, &m, 100, Seed(1));
+        assert!(ci[0][0] < r[0] && r[0] < ci[0][1], "{ci:?}");
+        assert!(
+            ci[1][1] - ci[1][0] > ci[0][1] - ci[0][0],
+            "1 is anchored only through 0"
+        );
+    }
+
+    #[test]
+    fn teams_are_drawn_by_their_probability() {
+        // Two agents, teams of 2: only (1, 0) and (1, 1) have mass.
+        let cdf = [0.0, 0.0, 0.25, 1.0];
+        let mut rng = Seed(0).rng(0);
+        let draws: Vec<Vec<usize>> = (0..4000).map(|_| draw_team(&cdf, 2, 2, &mut rng)).collect();
+        assert!(draws.iter().all(|t| t[0] == 1));
+        let ones = draws.iter().filter(|t| t[1] == 1).count() as f64 / 4000.0;
+        assert!((ones - 0.75).abs() < 0.03, "{ones}");
+    }
+}
