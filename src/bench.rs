@@ -44,6 +44,18 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         warmup: usize,
     },
+    /// A generation of Table 2's setup (coevolution and MAP-Elites) and the selectors' updates.
+    Compare {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Generations measured (the median is reported).
+        #[arg(long, default_value_t = 10)]
+        generations: usize,
+        /// Generations run first (buffers fill, updates reach their rate).
+        #[arg(long, default_value_t = 5)]
+        warmup: usize,
+    },
     /// The DQN learner: gradient step, decision, game, absorbing a game ([64,64] and [96,96]).
     Dqn {
         /// Print one JSON object.
@@ -92,6 +104,11 @@ pub fn run(target: Target) -> Result<()> {
         Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
         Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
         Target::Dqn { json, reps } => crate::bench_dqn::run(json, reps)?,
+        Target::Compare {
+            json,
+            generations,
+            warmup,
+        } => crate::bench_compare::run(json, generations, warmup)?,
         Target::Coevolve {
             json,
             generations,

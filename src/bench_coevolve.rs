@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use berteam_experiments::coevolution::{CoevolutionConfig, CoevolutionRun};
-use berteam_selector::{BerteamSelector, BufferConfig, SelectorRng, TrainConfig};
+use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, SelectorRng, TrainConfig};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
@@ -50,6 +50,31 @@ pub fn peak_rss_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// One BERTeam update (median of 5) of the network `model` on a full buffer of random
+/// winning pairs.
+pub fn berteam_update_ms(model: &BerteamConfig, batch: usize, minibatch: usize) -> Result<f64> {
+    let mut sel = BerteamSelector::new(
+        model.clone(),
+        TrainConfig::default(),
+        BufferConfig::default(),
+        &Device::flex(),
+        0,
+    )?;
+    let mut rng = SelectorRng::seed_from_u64(1);
+    let n = model.num_agents;
+    for _ in 0..5000 {
+        sel.record(
+            vec![rng.random_range(0..n), rng.random_range(0..n)],
+            1.0,
+            1.0,
+        )?;
+    }
+    median_ms(5, || {
+        sel.update(batch, minibatch, &mut rng)?;
+        Ok(())
+    })
+}
+
 /// Measures and prints.
 pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
     let mut config = CoevolutionConfig::default();
@@ -68,28 +93,8 @@ pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
             updates.push(s.ppo_updates as f64);
         }
     }
-    let mut sel = BerteamSelector::new(
-        run.config().model.clone(),
-        TrainConfig::default(),
-        BufferConfig::default(),
-        &Device::flex(),
-        0,
-    )?;
-    let mut rng = SelectorRng::seed_from_u64(1);
-    let n = run.config().population();
-    for _ in 0..5000 {
-        sel.record(
-            vec![rng.random_range(0..n), rng.random_range(0..n)],
-            1.0,
-            1.0,
-        )?;
-    }
     let t = &run.config().team_training;
-    let (batch, minibatch) = (t.batch_size, t.minibatch);
-    let berteam_update_ms = median_ms(5, || {
-        sel.update(batch, minibatch, &mut rng)?;
-        Ok(())
-    })?;
+    let berteam_update_ms = berteam_update_ms(&run.config().model, t.batch_size, t.minibatch)?;
     let f = CoevolveFigures {
         generation_ms: median(total),
         games_ms: median(games),

@@ -3,9 +3,11 @@
 mod bench;
 mod bench_berteam;
 mod bench_coevolve;
+mod bench_compare;
 mod bench_dqn;
 mod bench_ppo;
 mod coevolve;
+mod compare;
 mod fixed;
 mod network_args;
 mod play;
@@ -47,6 +49,9 @@ enum Command {
     /// PPO agents coevolving with BERTeam (paper Figure 2): train, checkpoint, resume and
     /// analyse.
     Coevolve(Box<coevolve::CoevolveArgs>),
+    /// The paper's Table 2: BERTeam or MCAA with coevolution or MAP-Elites on islands of PPO
+    /// and DQN agents, rated by algorithm Elo.
+    Compare(Box<compare::CompareArgs>),
     /// Train one PPO agent against a fixed team and print its learning curve.
     TrainPpo(train_ppo::TrainPpoArgs),
     /// Play one game between two teams of fixed agents and print the result.
@@ -107,6 +112,7 @@ fn main() -> ExitCode {
         Command::Fixed(args) => fixed::run(&args),
         Command::TrainPpo(args) => train_ppo::run(&args),
         Command::Coevolve(args) => coevolve::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Play {
             blue,
             red,

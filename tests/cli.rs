@@ -487,3 +487,160 @@ fn play_tournament_and_render_take_teams_of_the_configs_size() {
     );
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
+
+fn compare_args(out: &std::path::Path, config: &std::path::Path) -> Vec<String> {
+    [
+        "compare",
+        "--islands",
+        "ppo:8:2;dqn:8:2",
+        "--generations",
+        "8",
+        "--games-per-generation",
+        "2",
+        "--checkpoint-every",
+        "1",
+        "--protect-new",
+        "2",
+        "--train-freq",
+        "2",
+        "--batch-size",
+        "16",
+        "--minibatch",
+        "8",
+        "--d-model",
+        "16",
+        "--heads",
+        "2",
+        "--encoder-layers",
+        "1",
+        "--decoder-layers",
+        "1",
+        "--replay-buffer-capacity",
+        "300",
+        "--games-per-pair",
+        "2",
+        "--games-per-fixed",
+        "1",
+        "--fixed-samples",
+        "1",
+        "--bootstrap",
+        "10",
+        "--threads",
+        "1",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([
+        "--out".to_string(),
+        out.display().to_string(),
+        "--config".to_string(),
+        config.display().to_string(),
+    ])
+    .collect()
+}
+
+fn digests(stderr: &[u8]) -> Vec<String> {
+    String::from_utf8_lossy(stderr)
+        .lines()
+        .filter_map(|l| Some(l.split("state digest ").nth(1)?.trim().to_string()))
+        .collect()
+}
+
+#[test]
+fn compare_killed_at_any_moment_resumes_to_the_same_state() {
+    let config = tmp("compare-game.json");
+    std::fs::write(&config, r#"{"max_time": 100}"#).unwrap();
+    let whole = tmp("compare-whole");
+    let start = std::time::Instant::now();
+    let args = compare_args(&whole, &config);
+    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    let elapsed = start.elapsed();
+    let expected = digests(&out.stderr);
+    assert_eq!(expected.len(), 4, "{err}");
+    let table = std::fs::read_to_string(whole.join("table2.md")).unwrap();
+    assert!(table.contains("MCAA + MAP-Elites"), "{table}");
+    assert!(whole.join("table2.png").exists() && whole.join("results.json").exists());
+
+    let killed = tmp("compare-killed");
+    let mut kills = 0;
+    for fraction in [0.2, 0.45, 0.7] {
+        let mut args = compare_args(&killed, &config);
+        args.push("--resume".into());
+        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
+            .args(&args)
+            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(elapsed.mul_f64(fraction));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 2,
+        "the run was too short to interrupt ({elapsed:?})"
+    );
+    let mut args = compare_args(&killed, &config);
+    args.push("--resume".into());
+    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(digests(&out.stderr), expected);
+}
+
+#[test]
+fn compare_refuses_bad_settings_and_overwrites() {
+    for (args, needle) in [
+        (
+            vec!["compare", "--algorithms", "berteam-sgd"],
+            "--algorithms",
+        ),
+        (
+            vec![
+                "compare",
+                "--algorithms",
+                "mcaa-coevolution,mcaa-coevolution",
+            ],
+            "twice",
+        ),
+        (vec!["compare", "--seeds", "1,x"], "--seeds"),
+        (
+            vec!["compare", "--islands", "sac:64:3"],
+            "unknown agent kind",
+        ),
+        (
+            vec!["compare", "--islands", "ppo:64:0"],
+            "at least one agent",
+        ),
+        (vec!["compare", "--dqn-training", "fast"], "--dqn-training"),
+        (vec!["compare", "--fitness-rate", "2"], "fitness rate"),
+        (
+            vec!["compare", "--replay-buffer-capacity", "0"],
+            "buffer_size",
+        ),
+    ] {
+        let out = berteam(&args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let dir = tmp("compare-overwrite");
+    let run = dir.join("seed-0").join("berteam-coevolution");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("checkpoint.bin"), b"an earlier run").unwrap();
+    let dir_s = dir.display().to_string();
+    let out = berteam(&["compare", "--out", &dir_s]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pass --resume"));
+    assert_eq!(
+        std::fs::read(run.join("checkpoint.bin")).unwrap(),
+        b"an earlier run"
+    );
+}

@@ -9,6 +9,7 @@ use plotters::style::register_font;
 
 use crate::coevolution::analysis::AGGRESSION_THRESHOLD;
 use crate::coevolution::{Analysis, History as CoevolutionHistory};
+use crate::comparison::report::Table2;
 use crate::fixed::History;
 use crate::train_ppo::TrainPpoReport;
 
@@ -521,6 +522,65 @@ pub fn coevolution_training(
 }
 
 /// The range of `v` with 5 % padding on both sides (a unit range around a constant).
+/// Table 2: each algorithm's A[Elo] per seed with its bootstrap interval, and the paper's
+/// value as a black bar.
+pub fn table2(path: &Path, t: &Table2) -> Result<(), PlotError> {
+    let title = format!("Algorithm Elo after {} generations", t.generations);
+    let values: Vec<f64> = t
+        .rows
+        .iter()
+        .flat_map(|r| {
+            let paper = r.paper.map(|p| p.0);
+            r.interval.iter().flatten().copied().chain(paper)
+        })
+        .filter(|v| v.is_finite())
+        .collect();
+    let (lo, hi) = padded(&values);
+    let labels: Vec<String> = t.rows.iter().map(|r| r.name.clone()).collect();
+    let x_label = labels.join("   |   ");
+    let frame = Frame {
+        x_ticks: false,
+        y: (lo, hi),
+        legend: SeriesLabelPosition::UpperRight,
+        ..Frame::unit(
+            &title,
+            &x_label,
+            "A[Elo] (1000 = mean fixed team)",
+            t.rows.len() as f64,
+        )
+    };
+    unit_chart(path, frame, |chart| {
+        let seeds = t.seeds.len().max(1) as f64;
+        for (i, r) in t.rows.iter().enumerate() {
+            for (j, (&e, iv)) in r.elo.iter().zip(&r.interval).enumerate() {
+                let x = i as f64 + 0.2 + 0.6 * (j as f64 + 0.5) / seeds;
+                let bar =
+                    PathElement::new(vec![(x, iv[0]), (x, iv[1])], PALETTE[0].stroke_width(3));
+                let dot = Circle::new((x, e), 5, PALETTE[0].filled());
+                chart.draw_series([bar]).map_err(|e| e.to_string())?;
+                let series = chart.draw_series([dot]).map_err(|e| e.to_string())?;
+                if i == 0 && j == 0 {
+                    series
+                        .label("this run (95 % interval)")
+                        .legend(|(x, y)| Circle::new((x + 7, y), 5, PALETTE[0].filled()));
+                }
+            }
+            if let Some((p, _, _)) = r.paper {
+                let x = i as f64;
+                let line =
+                    PathElement::new(vec![(x + 0.15, p), (x + 0.85, p)], BLACK.stroke_width(2));
+                let series = chart.draw_series([line]).map_err(|e| e.to_string())?;
+                if i == 0 {
+                    series.label("paper").legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(2))
+                    });
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
 fn padded(v: &[f64]) -> (f64, f64) {
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -44,6 +44,7 @@ pub mod algorithm_elo;
 pub mod checkpoint;
 pub mod config;
 pub mod niche;
+pub mod report;
 pub mod run;
 
 use thiserror::Error;
