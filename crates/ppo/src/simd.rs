@@ -1,11 +1,13 @@
 //! Runtime selection of AVX-512 or AVX2 builds of the hand-written kernels.
 //!
 //! The crate is compiled for the baseline x86-64 target (SSE2), so the kernels are written as
-//! plain loops that the compiler vectorises, and each is also compiled with AVX-512 and with
-//! AVX2 enabled, chosen at run time by what the CPU has. The loops never use fused multiply-add and keep the
-//! same operation order in every lane, so both builds give bit-identical results.
+//! plain loops that the compiler vectorises, and each is also compiled with AVX-512F and with
+//! AVX2 enabled, the widest the CPU has chosen at run time. The loops never use fused
+//! multiply-add and keep the same operation order in every lane, so the three builds give
+//! bit-identical results.
 
-/// Calls `$f($args)` through an AVX2-enabled copy when the CPU supports it.
+/// Calls `$f($args)` through an AVX-512F-enabled copy when the CPU supports it, else an
+/// AVX2-enabled copy when it supports that, else the baseline build.
 macro_rules! dispatch {
     ($f:ident($($arg:expr),*)) => {{
         #[cfg(target_arch = "x86_64")]

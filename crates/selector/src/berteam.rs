@@ -81,7 +81,8 @@ pub struct BerteamSelector {
     buffer: ReplayBuffer,
 }
 
-/// One masked training example: inputs, targets, which positions count, and the weight.
+/// A minibatch of masked training examples, `batch` items of `k` positions flattened item by
+/// item: inputs, targets, which positions count, each item's weight and context.
 struct MaskedBatch {
     inputs: Vec<i64>,
     targets: Vec<i64>,

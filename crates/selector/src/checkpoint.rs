@@ -1,7 +1,7 @@
 //! Checkpoints of a [`BerteamSelector`]: network, optimiser state, replay buffer, settings and
 //! (optionally) the caller's generator, in one self-checking byte string.
 //!
-//! Layout: magic `BERTEAM\x01`, then three length-prefixed sections — a JSON header (settings,
+//! Layout: magic `BERTEAM\x02` (format version 2), then three length-prefixed sections — a JSON header (settings,
 //! buffer, generator), the network's burnpack record, the optimiser's record — and an FNV-1a
 //! checksum of everything before it. A truncated or corrupted file, or one made for another
 //! architecture, is refused with an error saying which.

@@ -51,11 +51,11 @@
 //! weights then scale the step size) or by the weights' sum (`WeightSum`). Adam, lr 1e-3
 //! (`TrainConfig::learning_rate`), ε 1e-8 (PyTorch's defaults).
 //!
-//! Each minibatch runs in two halves on two threads, the second on a fork of the network
-//! (burn serialises backward passes that share one autodiff graph); the summed half-gradients
-//! are the minibatch's gradient (tested against a step in one piece). Dropout masks come from
-//! a generator seeded per half from the selector's generator, so training is reproducible and
-//! independent of the thread count.
+//! Each minibatch runs in two halves, one after the other on the same network (a half on a
+//! `fork` of the network, on a second thread, left burn autodiff state behind on every step:
+//! see BENCHMARKS.md); the summed half-gradients are the minibatch's gradient (tested against a
+//! step in one piece). Dropout masks come from a generator seeded per half from the selector's
+//! generator, so training is reproducible and independent of the thread count.
 //!
 //! ## The replay buffer ([`buffer`], spec §4)
 //!
@@ -73,7 +73,9 @@
 //! [`TeamSelector::sample`] fills the masked positions one at a time in uniformly random order,
 //! each from the network's distribution at that position (eval mode: no dropout), optionally
 //! around a captain already placed at a random position, optionally through the experiments'
-//! per-agent noise `(1 − t_i)·p_i + t_i/N` renormalised, and restricted to valid members.
+//! per-agent noise `(1 − t_i)·p_i + t_i/N` renormalised. [`BerteamSelector::exact_distribution`]
+//! and the observation-conditioned `sample_given` can also restrict each position to a mask of
+//! valid members (the original's `valid_members`, spec §3.4; the experiments never restrict).
 //! [`TeamSelector::distribution`] (and [`BerteamSelector::exact_distribution`]) enumerates the same process exactly, batching every
 //! partial team of one tree level into one forward pass.
 //!
@@ -84,8 +86,9 @@
 //! * In training, the encoder's dropout over the `[CLS2]` context is drawn once per half
 //!   minibatch, not once per sample as the original's one-sample-at-a-time loop does (drawing
 //!   it per sample would cost a third more arithmetic); the decoder's dropout is per sample.
-//! * The observation-conditioned input (an LSTM over each player's observations, spec §1.4) is
-//!   not implemented yet; the research uses it only in a retry path that fails at its HEAD.
+//! * The observation-conditioned input (an LSTM over each player's observations, spec §1.4,
+//!   `BerteamConfig::observations`) is off by default: the research queries it only in a retry
+//!   path that fails at its HEAD, and this project's experiments never do.
 
 #![warn(missing_docs)]
 
