@@ -453,3 +453,17 @@ impl FixedRun {
         })
     }
 }
+
+/// Runs the whole experiment in memory, without checkpoints or progress (for sweeps: the
+/// `berteam fixed` command adds both), and compares BERTeam with the true strengths.
+pub fn run_in_memory(config: FixedConfig) -> Result<crate::FixedResults, FixedError> {
+    let started = std::time::Instant::now();
+    let mut run = FixedRun::new(config)?;
+    while !run.finished() {
+        run.step_epoch()?;
+    }
+    let t0 = std::time::Instant::now();
+    let truth = crate::true_strength(run.config().truth_samples, run.config().seed, &|| {})?;
+    let tournament = t0.elapsed().as_secs_f64();
+    crate::compare(&run, &truth, tournament, started.elapsed().as_secs_f64())
+}

@@ -163,10 +163,26 @@ impl CtfConfig {
     /// Parses a JSON config; missing keys take their defaults, unknown keys are refused.
     /// The result is validated.
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
-        let config: Self =
-            serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let config: Self = serde_json::from_str(text).map_err(|e| {
+            ConfigError::Parse(match Self::offending_key(text) {
+                Some(key) => format!("key {key:?}: {e}"),
+                None => e.to_string(),
+            })
+        })?;
         config.validate()?;
         Ok(config)
+    }
+
+    /// The first key of a JSON object that does not parse on its own (serde's message for a
+    /// wrong type does not name the field).
+    fn offending_key(text: &str) -> Option<String> {
+        let serde_json::Value::Object(map) = serde_json::from_str(text).ok()? else {
+            return None;
+        };
+        map.into_iter().find_map(|(key, value)| {
+            let one = serde_json::Value::Object([(key.clone(), value)].into_iter().collect());
+            serde_json::from_value::<Self>(one).is_err().then_some(key)
+        })
     }
 
     /// Checks every value; the simulator only accepts validated configs.
@@ -343,5 +359,9 @@ mod tests {
         assert!(err.contains("unknown field `max_tme`"), "{err}");
         assert!(CtfConfig::from_json(r#"{"tau": -1}"#).is_err());
         assert!(CtfConfig::from_json("{not json").is_err());
+        let err = CtfConfig::from_json(r#"{"tau": 0.1, "max_time": "long"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("\"max_time\""), "{err}");
     }
 }

@@ -86,3 +86,39 @@ pub enum ComparisonError {
         what: String,
     },
 }
+
+/// Runs every config (one seed's algorithms, each to its `generations`) in memory, then the
+/// algorithm Elo, and builds Table 2 (for sweeps: `berteam compare` adds checkpoints and
+/// progress).
+pub fn run_in_memory(
+    configs: &[ComparisonConfig],
+    eval: &EvalConfig,
+    seed: u64,
+) -> Result<report::Table2, ComparisonError> {
+    if configs.is_empty() {
+        return Err(ComparisonError::Config("no algorithm to run".into()));
+    }
+    let mut runs = Vec::with_capacity(configs.len());
+    for c in configs {
+        let mut run = ComparisonRun::new(c.clone())?;
+        while !run.finished() {
+            run.step_generation(&|| {})?;
+        }
+        runs.push(run);
+    }
+    let refs: Vec<&ComparisonRun> = runs.iter().collect();
+    let result = evaluate(&refs, eval, berteam_arena::Seed(seed).derive(30), &|| {})?;
+    let algorithms: Vec<Algorithm> = configs.iter().map(|c| c.algorithm).collect();
+    let times = vec![runs
+        .iter()
+        .map(|r| report::timings(r.history(), r.config().team_training.train_freq))
+        .collect()];
+    let generations = runs.iter().map(|r| r.generation()).min().unwrap_or(0);
+    Ok(report::table2(
+        &algorithms,
+        generations,
+        &[seed],
+        vec![result],
+        &times,
+    ))
+}

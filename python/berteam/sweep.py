@@ -1,0 +1,76 @@
+"""Experiment sweeps on Ray: every (setting, seed) of `fixed`, `coevolve` or `compare` as a Ray
+task running the Rust experiment in its worker process (no subprocess, no files), results
+gathered as dicts (what `results.json` holds).
+
+>>> import ray
+>>> from berteam.sweep import sweep
+>>> ray.init(num_cpus=2)
+>>> results = sweep("fixed", [{"games": 3000}, {"games": 3000, "ipw_cap": 5.0}], seeds=[0, 1])
+
+`settings` override the library defaults key by key (nested dicts merge; for `compare` they
+apply to every algorithm's config, `"eval"` to the evaluation); unknown keys raise
+`ValueError` in the task, as the Rust side refuses them.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from typing import Any, Dict, Iterable, List, Mapping, Optional
+
+from berteam import _core
+
+KINDS = ("fixed", "coevolve", "compare")
+
+
+def defaults(kind: str) -> Dict[str, Any]:
+    """The library defaults of an experiment's settings."""
+    return json.loads(_core.default_config(kind))
+
+
+def _merge(base: Any, override: Any) -> Any:
+    if isinstance(base, dict) and isinstance(override, Mapping):
+        out = dict(base)
+        for k, v in override.items():
+            out[k] = _merge(base[k], v) if k in base else v
+        return out
+    return copy.deepcopy(override)
+
+
+def settings_for(kind: str, overrides: Mapping[str, Any], seed: int) -> Dict[str, Any]:
+    """The full settings of one task: the defaults, then `overrides`, then the seed."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown experiment {kind!r}: one of {KINDS}")
+    base = defaults(kind)
+    if kind == "fixed":
+        return _merge(base, {**overrides, "seed": seed})
+    if kind == "coevolve":
+        config = _merge(base["config"], {**overrides.get("config", {}), "seed": seed})
+        return {"config": config, "analysis": _merge(base["analysis"], overrides.get("analysis", {}))}
+    per_config = {k: v for k, v in overrides.items() if k != "eval"}
+    configs = [_merge(c, {**per_config, "seed": seed}) for c in base["configs"]]
+    return {"configs": configs, "eval": _merge(base["eval"], overrides.get("eval", {})), "seed": seed}
+
+
+def run(kind: str, settings: Mapping[str, Any]) -> Dict[str, Any]:
+    """Runs one experiment in this process and returns its results."""
+    return json.loads(_core.run_experiment(kind, json.dumps(settings)))
+
+
+def sweep(
+    kind: str,
+    settings: Iterable[Mapping[str, Any]] = ({},),
+    seeds: Iterable[int] = (0,),
+    num_cpus: Optional[float] = 1,
+) -> List[Dict[str, Any]]:
+    """Runs every (setting, seed) pair as a Ray task (`ray.init` first, or Ray starts a local
+    cluster); returns `[{"settings": ..., "seed": ..., "results": ...}]` in order."""
+    import ray
+
+    task = ray.remote(num_cpus=num_cpus)(run)
+    jobs = [(s, seed, settings_for(kind, s, seed)) for s in settings for seed in seeds]
+    refs = [task.remote(kind, full) for _, _, full in jobs]
+    return [
+        {"settings": dict(s), "seed": seed, "results": result}
+        for (s, seed, _), result in zip(jobs, ray.get(refs))
+    ]
