@@ -49,6 +49,48 @@ pub enum ConfigError {
     /// A config file could not be parsed (unknown option, wrong type, bad syntax).
     #[error("config: {0}")]
     Parse(String),
+    /// A value is valid in principle but far beyond what a game can use: refused up front
+    /// instead of running for hours (or for ever).
+    #[error("config: `{field}` {value:e} is above this implementation's limit of {limit:e}")]
+    TooLarge {
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The largest value accepted.
+        limit: f64,
+    },
+}
+
+/// The largest values a config may hold (each at least 100× the research's).
+pub mod limits {
+    /// Players per team.
+    pub const TEAM_SIZE: usize = 32;
+    /// Substeps per env step.
+    pub const SIM_SPEEDUP_FACTOR: u32 = 1000;
+    /// Captures that end a game.
+    pub const MAX_SCORE: u32 = 1_000_000;
+    /// Env steps per game (`max_time / (sim_speedup_factor · tau)`).
+    pub const STEPS_PER_GAME: f64 = 1e6;
+    /// Field side, metres.
+    pub const WORLD_SIDE: f64 = 1e5;
+    /// Any speed (m/s), acceleration (m/s²), rate (°/s), time (s) or other magnitude.
+    pub const MAGNITUDE: f64 = 1e6;
+    /// Player-substeps per game (`steps · sim_speedup_factor · players`): about 130 ns each,
+    /// so a game of this many takes about half a minute (the research's: 16,800).
+    pub const WORK_PER_GAME: f64 = 2e8;
+}
+
+fn at_most(field: &'static str, value: f64, limit: f64) -> Result<(), ConfigError> {
+    if value <= limit {
+        Ok(())
+    } else {
+        Err(ConfigError::TooLarge {
+            field,
+            value,
+            limit,
+        })
+    }
 }
 
 /// Every setting of the simulator. Defaults are the values the BERTeam research used
@@ -215,6 +257,7 @@ impl CtfConfig {
         non_negative("max_acc", self.max_acc)?;
         non_negative("max_dec", self.max_dec)?;
         self.validate_thrust_map()?;
+        self.validate_limits()?;
         let [w, h] = self.world_size;
         let fits = 2.0 * self.agent_radius + 2.0 * self.flag_keepout < w / 2.0
             && self.flag_keepout + self.agent_radius < h / 2.0;
@@ -224,6 +267,54 @@ impl CtfConfig {
                 flag_keepout: self.flag_keepout,
                 width: w,
                 height: h,
+            });
+        }
+        Ok(())
+    }
+
+    fn validate_limits(&self) -> Result<(), ConfigError> {
+        use limits::*;
+        at_most("team_size", self.team_size as f64, TEAM_SIZE as f64)?;
+        at_most(
+            "sim_speedup_factor",
+            self.sim_speedup_factor as f64,
+            SIM_SPEEDUP_FACTOR as f64,
+        )?;
+        at_most("max_score", self.max_score as f64, MAX_SCORE as f64)?;
+        at_most("world_size[0]", self.world_size[0], WORLD_SIDE)?;
+        at_most("world_size[1]", self.world_size[1], WORLD_SIDE)?;
+        for (field, value) in [
+            ("agent_radius", self.agent_radius),
+            ("catch_radius", self.catch_radius),
+            ("flag_keepout", self.flag_keepout),
+            ("max_speed", self.max_speed),
+            ("tau", self.tau),
+            ("max_time", self.max_time),
+            ("tagging_cooldown", self.tagging_cooldown),
+            ("speed_factor", self.speed_factor),
+            ("max_thrust", self.max_thrust),
+            ("max_rudder", self.max_rudder),
+            ("turn_loss", self.turn_loss),
+            ("turn_rate", self.turn_rate),
+            ("max_acc", self.max_acc),
+            ("max_dec", self.max_dec),
+        ] {
+            at_most(field, value, MAGNITUDE)?;
+        }
+        let steps = self.max_time / self.step_seconds();
+        if steps > STEPS_PER_GAME {
+            return Err(ConfigError::TooLarge {
+                field: "max_time / (sim_speedup_factor * tau) (steps per game)",
+                value: steps.ceil(),
+                limit: STEPS_PER_GAME,
+            });
+        }
+        let work = steps.ceil() * self.sim_speedup_factor as f64 * (2 * self.team_size) as f64;
+        if work > WORK_PER_GAME {
+            return Err(ConfigError::TooLarge {
+                field: "steps * sim_speedup_factor * players (work per game)",
+                value: work,
+                limit: WORK_PER_GAME,
             });
         }
         Ok(())
@@ -359,6 +450,26 @@ mod tests {
         assert!(err.contains("unknown field `max_tme`"), "{err}");
         assert!(CtfConfig::from_json(r#"{"tau": -1}"#).is_err());
         assert!(CtfConfig::from_json("{not json").is_err());
+        for (json, field) in [
+            (r#"{"turn_rate": 1e308}"#, "turn_rate"),
+            (r#"{"tau": 1e12}"#, "tau"),
+            (
+                r#"{"sim_speedup_factor": 1000000000}"#,
+                "sim_speedup_factor",
+            ),
+            (r#"{"world_size": [1000000, 100]}"#, "world_size[0]"),
+            (r#"{"max_time": 100000, "tau": 0.001}"#, "steps per game"),
+            (
+                r#"{"max_time": 1000000, "sim_speedup_factor": 1000, "team_size": 32}"#,
+                "work per game",
+            ),
+        ] {
+            let err = CtfConfig::from_json(json).unwrap_err().to_string();
+            assert!(
+                err.contains(field) && err.contains("limit"),
+                "{json}: {err}"
+            );
+        }
         let err = CtfConfig::from_json(r#"{"tau": 0.1, "max_time": "long"}"#)
             .unwrap_err()
             .to_string();

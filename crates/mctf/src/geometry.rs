@@ -37,8 +37,16 @@ pub fn py_mod(x: f64, m: f64) -> f64 {
 }
 
 /// Wraps an angle into [−180, 180] by adding or subtracting 360 (both ends are kept as they are).
+///
+/// The reference loops, one 360 at a time; so does this for every angle a game produces (a few
+/// turns at most, the same bits). Beyond ±36,000° (only reachable through absurd settings, on
+/// which the reference never returns) the angle is first reduced exactly with `%`, and an
+/// infinite one gives NaN instead of a loop without end.
 #[inline]
 pub fn angle180(mut deg: f64) -> f64 {
+    if deg.abs() > 36_000.0 {
+        deg %= 360.0;
+    }
     while deg > 180.0 {
         deg -= 360.0;
     }
@@ -247,6 +255,12 @@ mod tests {
         assert_eq!(angle180(-180.0), -180.0);
         assert_eq!(angle180(190.0), -170.0);
         assert_eq!(angle180(-540.0), -180.0);
+        // Absurd angles return at once (the reference would loop for ever).
+        for deg in [1e308, -1e300, 3.6e4 + 1.0, 1e17] {
+            let a = angle180(deg);
+            assert!((-180.0..=180.0).contains(&a), "{deg}: {a}");
+        }
+        assert!(angle180(f64::INFINITY).is_nan());
     }
 
     #[test]

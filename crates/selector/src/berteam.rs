@@ -383,6 +383,10 @@ impl BerteamSelector {
                     }
                 }
             }
+            if next.is_empty() {
+                // Every probability was NaN or 0: a diverged or damaged network.
+                return Err(SelectorError::NotFinite);
+            }
             level = next;
         }
         let mut dist = TeamDistribution {

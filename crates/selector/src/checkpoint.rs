@@ -131,13 +131,23 @@ impl BerteamSelector {
         )?;
         let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(model_bytes.to_vec()))
             .map_err(|e| err(e.to_string()))?;
-        let model = sel.network().clone().load_record(record);
+        let model = sel
+            .network()
+            .clone()
+            .try_load_record(record)
+            .map_err(|e| err(format!("the network does not match its settings: {e}")))?;
         let optim_record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optim_bytes.to_vec()))
             .map_err(|e| err(e.to_string()))?;
-        let optim = AdamConfig::new()
-            .with_epsilon(1e-8)
-            .init()
-            .load_record(optim_record);
+        // burn's optimiser loader has no fallible variant and panics on a malformed record (a
+        // file damaged behind a recomputed checksum: the fuzz tests make them); the panic is
+        // turned into an error here.
+        let optim = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            AdamConfig::new()
+                .with_epsilon(1e-8)
+                .init()
+                .load_record(optim_record)
+        }))
+        .map_err(|_| err("the optimiser state is malformed"))?;
         sel.restore(model, optim, header.buffer);
         Ok((sel, header.rng))
     }

@@ -29,6 +29,9 @@ pub enum SelectorError {
         /// Team size.
         team_size: usize,
     },
+    /// The network's output is not a distribution (NaN): it diverged or was loaded damaged.
+    #[error("the network's output is not finite (NaN): it diverged, or its file is damaged")]
+    NotFinite,
     /// A checkpoint could not be read or written.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
