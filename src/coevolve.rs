@@ -218,6 +218,7 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     if args.checkpoint_every == 0 || args.report_every == 0 {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
+    let _lock = berteam_arena::io::lock_folder(&args.out)?;
     let ckpt = checkpoint_path(&args.out);
     let mut run = if args.resume || args.analyze_only {
         let mut c = config.clone();

@@ -269,6 +269,8 @@ fn save(run: &ComparisonRun, dir: &Path) -> Result<()> {
 
 /// Trains (or resumes) one run to its end.
 fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<ComparisonRun> {
+    // One run per folder at a time; other algorithms may train into the same --out at once.
+    let _lock = berteam_arena::io::lock_folder(dir)?;
     let ckpt = dir.join("checkpoint.bin");
     let mut run = if args.resume && ckpt.exists() {
         load(dir, &config)?

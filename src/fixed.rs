@@ -121,6 +121,7 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config();
     config.validate()?;
+    let _lock = berteam_arena::io::lock_folder(&args.out)?;
     let started = Instant::now();
     let ckpt = checkpoint_path(&args.out);
     let mut run = if args.resume {

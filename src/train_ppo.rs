@@ -154,6 +154,7 @@ fn print_report(r: &TrainPpoReport, opponents: &[FixedAgent]) {
 pub fn run(args: &TrainPpoArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
+    let _lock = berteam_arena::io::lock_folder(&args.out)?;
     let bar = progress(config.env_steps, "env steps");
     let (agent, report) = train_ppo(&config, &|steps| bar.set_position(steps))?;
     bar.finish_and_clear();

@@ -644,3 +644,46 @@ fn compare_refuses_bad_settings_and_overwrites() {
         b"an earlier run"
     );
 }
+
+#[test]
+fn two_runs_in_one_folder_are_refused_and_a_read_only_folder_is_named() {
+    let config = tmp("lock-game.json");
+    std::fs::write(&config, r#"{"max_time": 100}"#).unwrap();
+    let out = tmp("lock-coevolve");
+    let mut args = coevolve_args(&out, &config);
+    args.iter_mut()
+        .filter(|a| *a == "10")
+        .for_each(|a| *a = "400".into());
+    let mut first = Command::new(env!("CARGO_BIN_EXE_berteam"))
+        .args(&args)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the first run holds the folder.
+    let lock = out.join(".lock");
+    let start = std::time::Instant::now();
+    while !lock.exists() && start.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let mut second = coevolve_args(&out, &config);
+    second.push("--resume".into());
+    let refused = berteam(&second.iter().map(String::as_str).collect::<Vec<_>>());
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("another berteam run is using"), "{err}");
+
+    // A folder that cannot be written: the error names it.
+    let blocked = tmp("not-a-folder");
+    std::fs::write(&blocked, b"a file where the output folder should be").unwrap();
+    let out_s = blocked.join("run").display().to_string();
+    let out = berteam(&["coevolve", "--out", &out_s, "--generations", "1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("cannot create folder") && err.contains("not-a-folder"),
+        "{err}"
+    );
+}

@@ -27,11 +27,41 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         std::process::id()
     ));
     let mut f = fs::File::create(&tmp).map_err(annotate("write", &tmp))?;
-    f.write_all(bytes)
+    let written = f
+        .write_all(bytes)
         .and_then(|_| f.sync_all())
-        .map_err(annotate("write", &tmp))?;
-    fs::rename(&tmp, path).map_err(annotate("replace", path))?;
-    Ok(())
+        .map_err(annotate("write", &tmp))
+        .and_then(|_| fs::rename(&tmp, path).map_err(annotate("replace", path)));
+    if written.is_err() {
+        // A full disk or a read-only folder: the previous file stays as it was.
+        let _ = fs::remove_file(&tmp);
+    }
+    written
+}
+
+/// Holds an exclusive lock on an output folder (the file `.lock` in it) for as long as the
+/// returned file lives; the operating system releases it when the process ends, even by
+/// `kill -9`. A second run given the same folder is refused with an error naming it.
+pub fn lock_folder(dir: &Path) -> std::io::Result<fs::File> {
+    fs::create_dir_all(dir).map_err(annotate("create folder", dir))?;
+    let path = dir.join(".lock");
+    let file = fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(annotate("open", &path))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(fs::TryLockError::WouldBlock) => Err(Error::new(
+            ErrorKind::WouldBlock,
+            format!(
+                "another berteam run is using {} (wait for it, or choose another --out)",
+                dir.display()
+            ),
+        )),
+        Err(fs::TryLockError::Error(e)) => Err(annotate("lock", &path)(e)),
+    }
 }
 
 /// FNV-1a of `bytes`: the checksum of [`frame`] (and a cheap digest of any state).
@@ -94,6 +124,16 @@ pub fn unframe<'a>(magic: &[u8; 8], bytes: &'a [u8]) -> Result<Vec<&'a [u8]>, St
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_locked_folder_refuses_a_second_lock_until_released() {
+        let dir = std::env::temp_dir().join(format!("berteam-lock-{}", std::process::id()));
+        let first = lock_folder(&dir).unwrap();
+        let err = lock_folder(&dir).unwrap_err().to_string();
+        assert!(err.contains("another berteam run"), "{err}");
+        drop(first);
+        assert!(lock_folder(&dir).is_ok());
+    }
 
     #[test]
     fn frames_round_trip_and_refuse_damage() {
