@@ -274,10 +274,10 @@ fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
         let s = run.step_generation(&|| {})?;
         bar.inc(1);
         let g = run.generation();
-        if g % args.checkpoint_every == 0 || run.finished() {
+        if g.is_multiple_of(args.checkpoint_every) || run.finished() {
             save(run, &args.out)?;
         }
-        if g % args.report_every == 0 {
+        if g.is_multiple_of(args.report_every) {
             let all = &run.history().generations;
             let recent = &all[all.len().saturating_sub(args.report_every)..];
             let ties = recent.iter().map(|s| s.ties).sum::<usize>() as f64

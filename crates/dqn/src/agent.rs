@@ -329,11 +329,11 @@ impl DqnAgent {
                 continue;
             }
             let c = &self.config;
-            if self.timesteps % c.target_update_interval == 0 {
+            if self.timesteps.is_multiple_of(c.target_update_interval) {
                 polyak_update(&q, &mut self.target, c.tau);
                 self.target_updates += 1;
             }
-            if self.timesteps % c.train_freq == 0 && self.timesteps > c.learning_starts {
+            if self.timesteps.is_multiple_of(c.train_freq) && self.timesteps > c.learning_starts {
                 for _ in 0..c.gradient_steps {
                     self.step(&mut q, &mut scratch);
                 }

@@ -366,7 +366,7 @@ impl FixedRun {
         }
         self.games_played += games;
         self.epoch += 1;
-        let due = self.epoch % self.config.train_freq == 0 || self.finished();
+        let due = self.epoch.is_multiple_of(self.config.train_freq) || self.finished();
         if due {
             let loss = self.selector.update(
                 self.config.batch_size,

@@ -200,7 +200,7 @@ fn play_games(
             let records: Vec<_> = seats.into_iter().filter_map(Seat::into_record).collect();
             let ret =
                 records.iter().map(|r| r.reward_sum()).sum::<f64>() / records.len().max(1) as f64;
-            let blue = (first + i as u64) % 2 == 0;
+            let blue = (first + i as u64).is_multiple_of(2);
             GameOutcome {
                 score: if blue {
                     result.blue_outcome

@@ -121,7 +121,10 @@ fn every_algorithm_is_the_same_for_any_thread_count_and_after_resume() {
             assert_eq!(behaviour, 0, "{name}");
         } else {
             // 10 opponent teams per measured agent.
-            assert!(behaviour > 0 && behaviour % 10 == 0, "{name}: {behaviour}");
+            assert!(
+                behaviour > 0 && behaviour.is_multiple_of(10),
+                "{name}: {behaviour}"
+            );
             assert!(one.slots().iter().all(|s| s.behaviour.is_some()), "{name}");
         }
     }

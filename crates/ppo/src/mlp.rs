@@ -132,7 +132,7 @@ impl Mlp {
             std::mem::swap(&mut cur, &mut next);
         }
         // `cur` holds the output; make sure it ends in `out`.
-        if layers % 2 == 0 {
+        if layers.is_multiple_of(2) {
             std::mem::swap(cur, next);
         }
     }

@@ -270,7 +270,10 @@ impl CoevolutionRun {
         self.generation += 1;
         let t2 = Instant::now();
 
-        if self.generation % self.config.team_training.train_freq == 0 {
+        if self
+            .generation
+            .is_multiple_of(self.config.team_training.train_freq)
+        {
             let t = &self.config.team_training;
             let loss = self.selector.update(t.batch_size, t.minibatch, &mut rng)?;
             if loss.is_some_and(|l| !l.is_finite()) {
@@ -289,7 +292,7 @@ impl CoevolutionRun {
             (t3 - t2).as_secs_f64(),
         ];
         let every = self.config.snapshot_every;
-        if every > 0 && self.generation % every == 0 {
+        if every > 0 && self.generation.is_multiple_of(every) {
             self.snapshot()?;
         }
         self.history.generations.push(stats.clone());

@@ -318,7 +318,10 @@ impl ComparisonRun {
         self.breed(&mut stats, &mut rng)?;
         self.generation += 1;
         let t2 = Instant::now();
-        if self.generation % self.config.team_training.train_freq == 0 {
+        if self
+            .generation
+            .is_multiple_of(self.config.team_training.train_freq)
+        {
             let t = &self.config.team_training;
             let loss = match &mut self.selector {
                 Selector::Berteam(b) => b.update(t.batch_size, t.minibatch, &mut rng)?,
