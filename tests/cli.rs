@@ -687,3 +687,97 @@ fn two_runs_in_one_folder_are_refused_and_a_read_only_folder_is_named() {
         "{err}"
     );
 }
+
+/// `results.json` without its wall-clock timings.
+fn timeless(path: &std::path::Path) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(map) => {
+                map.retain(|k, _| !k.contains("seconds") && !k.contains("timings"));
+                map.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(items) => items.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    strip(&mut v);
+    v
+}
+
+#[test]
+fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
+    let args = |out: &std::path::Path| -> Vec<String> {
+        [
+            "fixed",
+            "--games",
+            "2500",
+            "--truth-samples",
+            "1",
+            "--d-model",
+            "16",
+            "--heads",
+            "2",
+            "--encoder-layers",
+            "1",
+            "--decoder-layers",
+            "1",
+            "--batch-size",
+            "64",
+            "--minibatch",
+            "32",
+            "--threads",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = tmp("fixed-whole");
+    let start = std::time::Instant::now();
+    let out = berteam(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let elapsed = start.elapsed();
+    let killed = tmp("fixed-killed");
+    let mut kills = 0;
+    for fraction in [0.2, 0.4, 0.6] {
+        let mut a = args(&killed);
+        if killed.join("checkpoint.bin").exists() {
+            a.push("--resume".into());
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
+            .args(&a)
+            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(elapsed.mul_f64(fraction));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 2,
+        "the run was too short to interrupt ({elapsed:?})"
+    );
+    let mut a = args(&killed);
+    a.push("--resume".into());
+    let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        timeless(&killed.join("results.json")),
+        timeless(&whole.join("results.json"))
+    );
+}
