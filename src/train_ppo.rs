@@ -2,9 +2,11 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use anyhow::{bail, Result};
 use berteam_arena::io::write_atomic;
-use berteam_experiments::{plots, train_ppo, Teammate, TrainPpoConfig, TrainPpoReport};
+use berteam_experiments::train_ppo::TrainPpoRun;
+use berteam_experiments::{plots, Teammate, TrainPpoConfig, TrainPpoReport};
 use mctf::FixedAgent;
 
 use crate::teams::{describe, parse_agents, parse_team, parse_widths};
@@ -33,9 +35,15 @@ pub struct TrainPpoArgs {
     /// Seed of the run.
     #[arg(long, default_value_t = t().seed)]
     seed: u64,
-    /// Output folder (report.json, learning_curve.png, agent.json).
+    /// Output folder (report.json, learning_curve.png, agent.json, checkpoint.bin).
     #[arg(long, default_value = "out/train-ppo")]
     out: PathBuf,
+    /// Continue the run in --out (same settings; --steps may grow).
+    #[arg(long)]
+    resume: bool,
+    /// Rounds of games between checkpoints.
+    #[arg(long, default_value_t = 20)]
+    checkpoint_every: usize,
     /// Worker threads for games (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -155,9 +163,38 @@ pub fn run(args: &TrainPpoArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
     let _lock = berteam_arena::io::lock_folder(&args.out)?;
+    if args.checkpoint_every == 0 {
+        bail!("--checkpoint-every must be at least 1");
+    }
+    let ckpt = args.out.join("checkpoint.bin");
+    let started = std::time::Instant::now();
+    let mut run = if args.resume {
+        let bytes = std::fs::read(&ckpt)
+            .with_context(|| format!("--resume: cannot read {}", ckpt.display()))?;
+        TrainPpoRun::from_bytes(&bytes, &config)
+            .with_context(|| format!("in {}", ckpt.display()))?
+    } else {
+        if ckpt.exists() {
+            bail!(
+                "{} already holds a run: pass --resume to continue it, or another --out",
+                ckpt.display()
+            );
+        }
+        TrainPpoRun::new(config.clone())?
+    };
     let bar = progress(config.env_steps, "env steps");
-    let (agent, report) = train_ppo(&config, &|steps| bar.set_position(steps))?;
+    let mut rounds = 0;
+    while !run.finished() {
+        run.step_round()?;
+        bar.set_position(run.steps());
+        rounds += 1;
+        if rounds % args.checkpoint_every == 0 {
+            write_atomic(&ckpt, &run.to_bytes(started.elapsed().as_secs_f64()))?;
+        }
+    }
+    write_atomic(&ckpt, &run.to_bytes(started.elapsed().as_secs_f64()))?;
     bar.finish_and_clear();
+    let (agent, report) = run.finish(started.elapsed().as_secs_f64())?;
     write_atomic(
         &args.out.join("report.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),

@@ -781,3 +781,80 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
         timeless(&whole.join("results.json"))
     );
 }
+
+#[test]
+fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
+    let args = |out: &std::path::Path| -> Vec<String> {
+        [
+            "train-ppo",
+            "--steps",
+            "40000",
+            "--n-steps",
+            "512",
+            "--games-per-round",
+            "4",
+            "--window",
+            "4",
+            "--eval-games",
+            "4",
+            "--checkpoint-every",
+            "1",
+            "--threads",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = tmp("train-ppo-whole");
+    let start = std::time::Instant::now();
+    let out = berteam(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let elapsed = start.elapsed();
+    let killed = tmp("train-ppo-killed");
+    let mut kills = 0;
+    for fraction in [0.25, 0.5, 0.75] {
+        let mut a = args(&killed);
+        if killed.join("checkpoint.bin").exists() {
+            a.push("--resume".into());
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
+            .args(&a)
+            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(elapsed.mul_f64(fraction));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 2,
+        "the run was too short to interrupt ({elapsed:?})"
+    );
+    let mut a = args(&killed);
+    a.push("--resume".into());
+    let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        timeless(&killed.join("report.json")),
+        timeless(&whole.join("report.json"))
+    );
+    assert_eq!(
+        std::fs::read(killed.join("agent.json")).unwrap(),
+        std::fs::read(whole.join("agent.json")).unwrap()
+    );
+}

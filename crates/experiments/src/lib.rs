@@ -27,4 +27,6 @@ pub mod train_ppo;
 
 pub use fixed::{FixedConfig, FixedError, FixedRun, History, IpwTeam};
 pub use report::{compare, markdown, true_strength, FixedResults, TeamRow, TrueStrength};
-pub use train_ppo::{train_ppo, Outcomes, Teammate, TrainPpoConfig, TrainPpoError, TrainPpoReport};
+pub use train_ppo::{
+    train_ppo, Outcomes, Teammate, TrainPpoConfig, TrainPpoError, TrainPpoReport, TrainPpoRun,
+};

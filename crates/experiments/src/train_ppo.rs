@@ -223,53 +223,162 @@ fn evaluate(config: &TrainPpoConfig, agent: &PpoAgent) -> Result<Outcomes, Train
     Ok(o.finish())
 }
 
-/// Trains; `on_round(env_steps)` is called after every round. Returns the trained agent and
-/// the report.
+/// A training run in progress: everything needed to continue it exactly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainPpoRun {
+    config: TrainPpoConfig,
+    agent: PpoAgent,
+    untrained: Outcomes,
+    steps: u64,
+    games: u64,
+    curve: Vec<CurvePoint>,
+    window: Outcomes,
+    /// Wall-clock seconds of earlier processes (a resumed run adds its own).
+    seconds_before: f64,
+}
+
+/// The part of a run saved as JSON (the agent goes in a section of its own).
+#[derive(Serialize, Deserialize)]
+struct RunHeader {
+    config: TrainPpoConfig,
+    untrained: Outcomes,
+    steps: u64,
+    games: u64,
+    curve: Vec<CurvePoint>,
+    window: Outcomes,
+    seconds: f64,
+}
+
+const MAGIC: &[u8; 8] = b"BTPPOTR\x01";
+
+impl TrainPpoRun {
+    /// A fresh run: a new agent, measured before training.
+    pub fn new(config: TrainPpoConfig) -> Result<Self, TrainPpoError> {
+        config.validate()?;
+        let agent = PpoAgent::new(config.ppo.clone(), Seed(config.seed).derive(AGENT_STREAM).0)?;
+        let untrained = evaluate(&config, &agent)?;
+        Ok(Self {
+            config,
+            agent,
+            untrained,
+            steps: 0,
+            games: 0,
+            curve: Vec::new(),
+            window: Outcomes::default(),
+            seconds_before: 0.0,
+        })
+    }
+
+    /// Env steps trained so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Whether training is done.
+    pub fn finished(&self) -> bool {
+        self.steps >= self.config.env_steps
+    }
+
+    /// One round of games in parallel, then the agent learns from them in game order.
+    pub fn step_round(&mut self) -> Result<(), TrainPpoError> {
+        let seed = Seed(self.config.seed).derive(TRAIN_STREAM);
+        let n = self.config.games_per_round as u64;
+        let round = play_games(&self.config, &self.agent, seed, self.games, n)?;
+        for g in &round {
+            for rec in &g.records {
+                self.agent.absorb(rec)?;
+            }
+            self.steps += g.steps;
+            self.games += 1;
+            self.window.add(g);
+            if self.window.games == self.config.window {
+                self.curve.push(CurvePoint {
+                    env_steps: self.steps,
+                    games: self.games as usize,
+                    outcomes: std::mem::take(&mut self.window).finish(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Measures the trained agent; returns it and the report (`seconds`: this process's
+    /// wall-clock time, added to the earlier processes').
+    pub fn finish(self, seconds: f64) -> Result<(PpoAgent, TrainPpoReport), TrainPpoError> {
+        let trained = evaluate(&self.config, &self.agent)?;
+        let report = TrainPpoReport {
+            config: self.config,
+            untrained: self.untrained,
+            trained,
+            curve: self.curve,
+            updates: self.agent.updates(),
+            wall_seconds: self.seconds_before + seconds,
+        };
+        Ok((self.agent, report))
+    }
+
+    /// The run as bytes, `seconds` being this process's time so far.
+    pub fn to_bytes(&self, seconds: f64) -> Vec<u8> {
+        let header = RunHeader {
+            config: self.config.clone(),
+            untrained: self.untrained,
+            steps: self.steps,
+            games: self.games,
+            curve: self.curve.clone(),
+            window: self.window,
+            seconds: self.seconds_before + seconds,
+        };
+        let header = serde_json::to_vec(&header).expect("a header serialises");
+        berteam_arena::io::frame(MAGIC, &[&header, &self.agent.to_bytes()])
+    }
+
+    /// Restores a run; `config` must equal the saved one except for `env_steps`, which may
+    /// grow.
+    pub fn from_bytes(bytes: &[u8], config: &TrainPpoConfig) -> Result<Self, TrainPpoError> {
+        let bad = |m: String| TrainPpoError::Config(format!("checkpoint: {m}"));
+        let sections = berteam_arena::io::unframe(MAGIC, bytes).map_err(bad)?;
+        let [header, agent] = sections[..] else {
+            return Err(bad("expected two sections".into()));
+        };
+        let h: RunHeader =
+            serde_json::from_slice(header).map_err(|e| bad(format!("bad header: {e}")))?;
+        let saved = TrainPpoConfig {
+            env_steps: config.env_steps,
+            ..h.config.clone()
+        };
+        if saved != *config {
+            return Err(bad(
+                "it was made with other settings (only --steps may change on --resume)".into(),
+            ));
+        }
+        let agent = PpoAgent::from_bytes(agent)?;
+        if *agent.config() != config.ppo {
+            return Err(bad("its agent has other PPO settings".into()));
+        }
+        Ok(Self {
+            config: config.clone(),
+            agent,
+            untrained: h.untrained,
+            steps: h.steps,
+            games: h.games,
+            curve: h.curve,
+            window: h.window,
+            seconds_before: h.seconds,
+        })
+    }
+}
+
+/// Trains to the end in memory; `on_round(env_steps)` is called after every round. Returns the
+/// trained agent and the report.
 pub fn train_ppo(
     config: &TrainPpoConfig,
     on_round: &dyn Fn(u64),
 ) -> Result<(PpoAgent, TrainPpoReport), TrainPpoError> {
-    config.validate()?;
     let started = std::time::Instant::now();
-    let root = Seed(config.seed);
-    let mut agent = PpoAgent::new(config.ppo.clone(), root.derive(AGENT_STREAM).0)?;
-    let untrained = evaluate(config, &agent)?;
-    let train_seed = root.derive(TRAIN_STREAM);
-    let (mut steps, mut games) = (0u64, 0u64);
-    let (mut curve, mut window) = (Vec::new(), Outcomes::default());
-    while steps < config.env_steps {
-        let round = play_games(
-            config,
-            &agent,
-            train_seed,
-            games,
-            config.games_per_round as u64,
-        )?;
-        for g in &round {
-            for rec in &g.records {
-                agent.absorb(rec)?;
-            }
-            steps += g.steps;
-            games += 1;
-            window.add(g);
-            if window.games == config.window {
-                curve.push(CurvePoint {
-                    env_steps: steps,
-                    games: games as usize,
-                    outcomes: std::mem::take(&mut window).finish(),
-                });
-            }
-        }
-        on_round(steps);
+    let mut run = TrainPpoRun::new(config.clone())?;
+    while !run.finished() {
+        run.step_round()?;
+        on_round(run.steps());
     }
-    let trained = evaluate(config, &agent)?;
-    let report = TrainPpoReport {
-        config: config.clone(),
-        untrained,
-        trained,
-        curve,
-        updates: agent.updates(),
-        wall_seconds: started.elapsed().as_secs_f64(),
-    };
-    Ok((agent, report))
+    run.finish(started.elapsed().as_secs_f64())
 }
