@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from berteam import VectorEnv, parallel_env
+from berteam import VectorEnv, _core, parallel_env
 
 
 def parallel_env_steps_per_s(seconds: float) -> float:
@@ -51,6 +51,7 @@ def main(argv=None):
     figures = {
         "parallel_env_steps_per_s": parallel_env_steps_per_s(args.seconds),
         "vector_env_steps_per_s": vector_env_steps_per_s(args.num_envs, args.seconds),
+        "rust_steps_per_s_1core": _core.rust_steps_per_s(args.seconds),
         "num_envs": args.num_envs,
         "cpus": os.cpu_count(),
     }
@@ -59,6 +60,7 @@ def main(argv=None):
         return
     print(f"ParallelEnv (dict API, one game):      {figures['parallel_env_steps_per_s']:>12,.0f} env steps/s")
     print(f"VectorEnv ({args.num_envs} games, numpy, all cores): {figures['vector_env_steps_per_s']:>12,.0f} env steps/s")
+    print(f"the simulator alone in Rust (1 core):  {figures['rust_steps_per_s_1core']:>12,.0f} env steps/s")
     print("Pyquaticus 847b (the research's simulator): about 113 env steps/s")
 
 

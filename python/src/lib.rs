@@ -275,8 +275,8 @@ impl VectorGame {
                 actions.shape()
             )));
         }
-        let flat = actions.as_array().iter().copied().collect::<Vec<i64>>();
-        let acts = flat
+        let acts = actions
+            .as_slice()?
             .chunks(n)
             .map(|c| actions_from(c, n))
             .collect::<PyResult<Vec<_>>>()?;
@@ -698,6 +698,33 @@ fn run_experiment(py: Python<'_>, kind: &str, settings: &str) -> PyResult<String
     }
 }
 
+/// Env steps per second of the simulator alone, one core, uniformly random actions, resets
+/// included (what `berteam bench sim` reports), for the Python benchmark's comparison.
+#[pyfunction]
+fn rust_steps_per_s(py: Python<'_>, seconds: f64) -> PyResult<f64> {
+    use rand::Rng;
+    let mut env = CtfEnv::new(CtfConfig::default()).map_err(value_error)?;
+    let budget = std::time::Duration::from_secs_f64(seconds.clamp(0.1, 600.0));
+    Ok(py.detach(|| {
+        let mut rng = GameRng::seed_from_u64(1);
+        let mut actions = vec![Action::STOP; env.players().len()];
+        let (mut steps, start) = (0u64, std::time::Instant::now());
+        while start.elapsed() < budget {
+            for _ in 0..1000 {
+                for a in &mut actions {
+                    *a = Action::new(rng.random_range(0..NUM_ACTIONS as u8)).expect("in range");
+                }
+                env.step(&actions).expect("a running game steps");
+                steps += 1;
+                if env.terminated() || env.truncated() {
+                    env.reset();
+                }
+            }
+        }
+        steps as f64 / start.elapsed().as_secs_f64()
+    }))
+}
+
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -708,6 +735,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Mcaa>()?;
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_steps_per_s, m)?)?;
     m.add("NUM_ACTIONS", NUM_ACTIONS)?;
     Ok(())
 }
