@@ -858,3 +858,47 @@ fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
         std::fs::read(whole.join("agent.json")).unwrap()
     );
 }
+
+#[test]
+fn compare_reports_mean_and_spread_over_seeds() {
+    let config = tmp("seeds-game.json");
+    std::fs::write(&config, r#"{"max_time": 60}"#).unwrap();
+    let out = tmp("compare-seeds");
+    let mut args = compare_args(&out, &config);
+    args.extend(
+        [
+            "--seeds",
+            "0,1",
+            "--algorithms",
+            "berteam-coevolution,mcaa-coevolution",
+        ]
+        .map(String::from),
+    );
+    let o = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["seeds"], serde_json::json!([0, 1]));
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for row in rows {
+        let elo: Vec<f64> = row["elo"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_f64().unwrap())
+            .collect();
+        assert_eq!(elo.len(), 2);
+        let mean = (elo[0] + elo[1]) / 2.0;
+        assert!((row["elo_mean"].as_f64().unwrap() - mean).abs() < 1e-9);
+        assert!(row["elo_sd"].as_f64().unwrap() >= 0.0);
+    }
+    for seed in ["seed-0", "seed-1"] {
+        assert!(out
+            .join(seed)
+            .join("mcaa-coevolution")
+            .join("checkpoint.bin")
+            .exists());
+    }
+    assert!(String::from_utf8_lossy(&o.stdout).contains(" ± "));
+}
