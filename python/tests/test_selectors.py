@@ -56,3 +56,29 @@ def test_bad_results_are_refused(make):
         sel.sample(1, 2, captain=9)
     with pytest.raises(ValueError):
         type(sel).load(b"not a selector")
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"d_model": 10**9}, "d_model"),
+        ({"n_heads": 3}, "multiple"),
+        ({"layers": 10**6}, "layers"),
+        ({"num_agents": 10**9}, "num_agents"),
+    ],
+)
+def test_absurd_sizes_are_refused_not_allocated(kwargs, needle):
+    args = {"num_agents": 5, **kwargs}
+    with pytest.raises(ValueError, match=needle):
+        BERTeam(**args)
+
+
+def test_absurd_requests_are_refused():
+    sel = small()
+    sel.record([1, 2], 1.0)
+    with pytest.raises(ValueError, match="limit"):
+        sel.sample(10**9, 2)
+    with pytest.raises(ValueError, match="limit"):
+        sel.update(10**9, 1)
+    with pytest.raises(ValueError, match="limit"):
+        MCAA([0, 1]).sample(10**9, 2)

@@ -18,7 +18,12 @@ use crate::buffer::{BufferConfig, ReplayBuffer, TrainItem};
 use crate::context::TeamContext;
 use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
-use crate::selector::{validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector};
+use crate::selector::{
+    check_count, validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector,
+};
+
+/// The most samples one update draws.
+const MAX_BATCH: usize = 1 << 20;
 
 /// Reads every parameter once, which makes burn initialise it.
 struct InitialiseNow;
@@ -502,6 +507,7 @@ impl BerteamSelector {
     ) -> Result<Vec<SampledTeam>, SelectorError> {
         let n = self.config.num_agents;
         let count = captains.len();
+        check_count(count)?;
         if count == 0 {
             return Ok(Vec::new());
         }
@@ -602,6 +608,11 @@ impl BerteamSelector {
         minibatch: usize,
         rng: &mut SelectorRng,
     ) -> Result<Option<f32>, SelectorError> {
+        if batch > MAX_BATCH {
+            return Err(SelectorError::Config(format!(
+                "a batch of {batch} is above the limit of {MAX_BATCH}"
+            )));
+        }
         if self.buffer.is_empty() || batch == 0 {
             return Ok(None);
         }

@@ -154,6 +154,10 @@ impl TeamSelector for McaaSelector {
         if k == 0 || captain.is_some_and(|c| c >= self.num_agents()) {
             return Err(SelectorError::BadTeam);
         }
+        crate::selector::check_count(count)?;
+        if k > 1 << 16 {
+            return Err(SelectorError::Config(format!("teams of {k} are too large")));
+        }
         let (s, p) = (self.island_probs(), self.agent_probs());
         Ok((0..count)
             .map(|_| {

@@ -97,6 +97,19 @@ pub trait TeamSelector {
     ) -> Result<Option<f32>, SelectorError>;
 }
 
+/// The most teams one call samples.
+pub const MAX_TEAMS_PER_CALL: usize = 1 << 20;
+
+/// Refuses a request for more than [`MAX_TEAMS_PER_CALL`] teams.
+pub fn check_count(count: usize) -> Result<(), SelectorError> {
+    if count > MAX_TEAMS_PER_CALL {
+        return Err(SelectorError::Config(format!(
+            "{count} teams in one call is above the limit of {MAX_TEAMS_PER_CALL}"
+        )));
+    }
+    Ok(())
+}
+
 /// Checks a game result before a selector takes it in (see [`TeamSelector::record`]).
 pub fn validate_record(
     team: &[usize],
@@ -142,6 +155,10 @@ impl TeamSelector for UniformSelector {
     ) -> Result<Vec<SampledTeam>, SelectorError> {
         if k == 0 || captain.is_some_and(|c| c >= self.num_agents) {
             return Err(SelectorError::BadTeam);
+        }
+        check_count(count)?;
+        if k > 1 << 16 {
+            return Err(SelectorError::Config(format!("teams of {k} are too large")));
         }
         let lp = -(k as f64) * (self.num_agents as f64).ln();
         Ok((0..count)

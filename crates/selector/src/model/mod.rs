@@ -124,6 +124,26 @@ impl BerteamConfig {
             if o.obs_dim == 0 || o.lstm_layers == 0 {
                 return Err("observations: obs_dim and lstm_layers must be at least 1".into());
             }
+            if o.obs_dim > 1 << 16 || o.lstm_layers > 64 {
+                return Err(
+                    "observations: obs_dim is limited to 65536 and lstm_layers to 64".into(),
+                );
+            }
+        }
+        // Far beyond the paper's (128, 512, 3 + 3, 4 heads), but small enough not to exhaust
+        // memory on construction.
+        let limits = [
+            ("num_agents", self.num_agents, 100_000),
+            ("d_model", self.d_model, 8192),
+            ("d_ff", self.d_ff, 32_768),
+            ("n_heads", self.n_heads, 256),
+            ("encoder_layers", self.encoder_layers, 256),
+            ("decoder_layers", self.decoder_layers, 256),
+        ];
+        for (field, value, limit) in limits {
+            if value > limit {
+                return Err(format!("{field} {value} is above the limit of {limit}"));
+            }
         }
         Ok(())
     }
