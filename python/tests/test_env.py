@@ -109,3 +109,37 @@ def test_fixed_agents_check_their_input():
     batch = np.stack([obs[0], obs[0]])
     assert list(agent.act_batch(batch)) == [agent.act(obs[0])] * 2
     assert berteam.NUM_ACTIONS == 17
+
+
+def _cli():
+    import os
+    import pathlib
+
+    path = pathlib.Path(os.environ.get("BERTEAM_BIN", pathlib.Path(__file__).parents[2] / "target" / "release" / "berteam"))
+    return path if path.exists() else None
+
+
+@pytest.mark.parametrize("blue, red", [([2, 5], [1, 3]), ([0, 4], [2, 2]), ([5, 5], [2, 3]), ([1, 2], [0, 5])])
+def test_games_equal_the_rust_clis(blue, red):
+    # `berteam play --json` (built by `cargo test --release`) against the same game through
+    # the Python API: the same steps and score.
+    import json
+    import subprocess
+
+    cli = _cli()
+    if cli is None:
+        pytest.skip("the berteam binary is not built")
+    text = subprocess.run(
+        [str(cli), "play", "--blue", ",".join(map(str, blue)), "--red", ",".join(map(str, red)), "--json"],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    expected = json.loads(text)
+    env = parallel_env(reward="sparse")
+    obs, _ = env.reset()
+    players = [FixedAgent(a, p) for p, a in enumerate(blue + red)]
+    steps = 0
+    while env.agents:
+        obs, *_ = env.step({a: players[a].act(obs[a]) for a in env.agents})
+        steps += 1
+    assert steps == expected["steps"]
+    assert env.score() == expected["score"]

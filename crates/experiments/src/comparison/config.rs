@@ -321,6 +321,20 @@ impl ComparisonConfig {
         if self.generations > 10_000_000 {
             return bad("generations are limited to 10,000,000".into());
         }
+        // The research's comparison runs mutate nothing and push no old rollouts; this run does
+        // not implement either, so it refuses them rather than ignore them.
+        if self.breeding.mutation_prob != 0.0 || self.breeding.push_old_rollout {
+            return bad(
+                "mutation and push_old_rollout are not implemented in the comparison (the research runs it without)"
+                    .into(),
+            );
+        }
+        if self.team_training.ipw_cap.is_some() {
+            return bad(
+                "inverse-probability weights are not implemented in the comparison (the research runs it without)"
+                    .into(),
+            );
+        }
         if self.team_training.train_freq == 0 {
             return bad("the team selector's train_freq must be at least 1".into());
         }
@@ -358,6 +372,13 @@ mod tests {
         assert_eq!(c.island_of()[14..16], [0, 1]);
         assert_eq!(c.islands[3].label(), "DQN[96,96]");
         assert!(c.validate().is_ok());
+        let mut m = c.clone();
+        m.breeding.mutation_prob = 0.1;
+        assert!(m
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("not implemented"));
         for a in Algorithm::TABLE2 {
             assert_eq!(Algorithm::from_slug(&a.slug()), Some(a));
         }
