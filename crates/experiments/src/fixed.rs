@@ -145,6 +145,9 @@ impl FixedConfig {
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), FixedError> {
         let bad = |m: &str| Err(FixedError::Config(m.to_string()));
+        if self.games > 100_000_000 || self.games_per_epoch > 1_000_000 {
+            return bad("games are limited to 100,000,000 and games_per_epoch to 1,000,000");
+        }
         if self.games == 0 || self.games_per_epoch == 0 {
             return bad("games and games_per_epoch must be at least 1");
         }

@@ -78,6 +78,12 @@ impl TrainPpoConfig {
         if self.opponents.len() != 2 {
             return bad("the opposing team has 2 members");
         }
+        if self.env_steps > 10_000_000_000 || self.games_per_round > 100_000 {
+            return bad("env steps are limited to 1e10 and games per round to 100,000");
+        }
+        if self.eval_games > 1_000_000 || self.window > 1_000_000 {
+            return bad("evaluation games and the window are limited to 1,000,000");
+        }
         if self.games_per_round == 0 || self.window == 0 || self.eval_games == 0 {
             return bad("games per round, window and evaluation games must be at least 1");
         }

@@ -173,6 +173,12 @@ impl CoevolutionConfig {
             .map_err(|e| CoevolutionError::Config(e.to_string()))?;
         self.ppo.validate().map_err(CoevolutionError::Config)?;
         self.model.validate().map_err(CoevolutionError::Config)?;
+        if self.generations > 10_000_000 {
+            return bad(format!(
+                "{} generations are above the limit of 10,000,000",
+                self.generations
+            ));
+        }
         if self.population() < 2 {
             return bad("the population needs at least 2 agents".into());
         }
