@@ -7,12 +7,11 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use berteam_arena::io::write_atomic;
-use berteam_arena::Seed;
 use berteam_dqn::DqnTraining;
 use berteam_experiments::comparison::algorithm_elo::evaluation_games;
-use berteam_experiments::comparison::report::{markdown, table2, timings};
+use berteam_experiments::comparison::report::{markdown, table2};
 use berteam_experiments::comparison::{
-    evaluate, AgentKind, Algorithm, ComparisonConfig, ComparisonRun, EvalConfig, IslandConfig,
+    evaluate_seed, AgentKind, Algorithm, ComparisonConfig, ComparisonRun, EvalConfig, IslandConfig,
 };
 use berteam_experiments::plots;
 
@@ -359,14 +358,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             evaluation_games(runs.len(), k, &eval) as u64,
             &format!("evaluation games, seed {seed}"),
         );
-        let refs: Vec<&ComparisonRun> = runs.iter().collect();
-        let result = evaluate(&refs, &eval, Seed(*seed).derive(30), &|| bar.inc(1))?;
+        let (result, t) = evaluate_seed(&runs, &eval, *seed, &|| bar.inc(1))?;
         bar.finish_and_clear();
-        times.push(
-            runs.iter()
-                .map(|r| timings(r.history(), r.config().team_training.train_freq))
-                .collect::<Vec<_>>(),
-        );
+        times.push(t);
         evaluations.push(result);
     }
     let table = table2(&algorithms, generations, &seeds, evaluations, &times);

@@ -9,6 +9,31 @@ fn berteam(args: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
+/// Starts the run `args()` gives at each fraction of `elapsed` and SIGKILLs it then if it is
+/// still running; returns how many runs were killed.
+fn kill_at(
+    elapsed: std::time::Duration,
+    fractions: &[f64],
+    args: impl Fn() -> Vec<String>,
+) -> usize {
+    let mut kills = 0;
+    for &fraction in fractions {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
+            .args(args())
+            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(elapsed.mul_f64(fraction));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    kills
+}
+
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("berteam-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -378,25 +403,14 @@ fn coevolve_killed_at_any_moment_resumes_to_the_same_state() {
     let expected = digest(&out.stderr);
 
     let killed = tmp("coevolve-killed");
-    let mut kills = 0;
-    // SIGKILL at several moments spread over the run, then resume until it finishes.
-    for fraction in [0.15, 0.35, 0.6, 0.85] {
+    // SIGKILL at several moments spread over the run.
+    let kills = kill_at(elapsed, &[0.15, 0.35, 0.6, 0.85], || {
         let mut args = coevolve_args(&killed, &config);
         if killed.join("checkpoint.bin").exists() {
             args.push("--resume".into());
         }
-        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
-            .args(&args)
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(elapsed.mul_f64(fraction));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap();
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
+        args
+    });
     assert!(
         kills >= 2,
         "the run was too short to interrupt ({elapsed:?})"
@@ -564,23 +578,12 @@ fn compare_killed_at_any_moment_resumes_to_the_same_state() {
     assert!(whole.join("table2.png").exists() && whole.join("results.json").exists());
 
     let killed = tmp("compare-killed");
-    let mut kills = 0;
-    for fraction in [0.2, 0.45, 0.7] {
+    // SIGKILL at several moments spread over the run.
+    let kills = kill_at(elapsed, &[0.2, 0.45, 0.7], || {
         let mut args = compare_args(&killed, &config);
         args.push("--resume".into());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
-            .args(&args)
-            .stderr(std::process::Stdio::null())
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(elapsed.mul_f64(fraction));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap();
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
+        args
+    });
     assert!(
         kills >= 2,
         "the run was too short to interrupt ({elapsed:?})"
@@ -745,25 +748,14 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
     );
     let elapsed = start.elapsed();
     let killed = tmp("fixed-killed");
-    let mut kills = 0;
-    for fraction in [0.2, 0.4, 0.6] {
+    // SIGKILL at several moments spread over the run.
+    let kills = kill_at(elapsed, &[0.2, 0.4, 0.6], || {
         let mut a = args(&killed);
         if killed.join("checkpoint.bin").exists() {
             a.push("--resume".into());
         }
-        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
-            .args(&a)
-            .stderr(std::process::Stdio::null())
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(elapsed.mul_f64(fraction));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap();
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
+        a
+    });
     assert!(
         kills >= 2,
         "the run was too short to interrupt ({elapsed:?})"
@@ -818,25 +810,14 @@ fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
     );
     let elapsed = start.elapsed();
     let killed = tmp("train-ppo-killed");
-    let mut kills = 0;
-    for fraction in [0.25, 0.5, 0.75] {
+    // SIGKILL at several moments spread over the run.
+    let kills = kill_at(elapsed, &[0.25, 0.5, 0.75], || {
         let mut a = args(&killed);
         if killed.join("checkpoint.bin").exists() {
             a.push("--resume".into());
         }
-        let mut child = Command::new(env!("CARGO_BIN_EXE_berteam"))
-            .args(&a)
-            .stderr(std::process::Stdio::null())
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(elapsed.mul_f64(fraction));
-        if child.try_wait().unwrap().is_none() {
-            child.kill().unwrap();
-            kills += 1;
-        }
-        child.wait().unwrap();
-    }
+        a
+    });
     assert!(
         kills >= 2,
         "the run was too short to interrupt ({elapsed:?})"

@@ -95,3 +95,12 @@ pub enum CoevolutionError {
         what: String,
     },
 }
+
+impl From<crate::member::TrainingGameError> for CoevolutionError {
+    fn from(e: crate::member::TrainingGameError) -> Self {
+        match e {
+            crate::member::TrainingGameError::Member(e) => e.into(),
+            crate::member::TrainingGameError::Game(e) => e.into(),
+        }
+    }
+}

@@ -2,13 +2,13 @@
 
 use std::time::Instant;
 
-use berteam_arena::{play_round, CaptainElo, Seed};
+use berteam_arena::{CaptainElo, Seed};
 use berteam_ppo::PpoAgent;
 use berteam_selector::{
     BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng, TrainConfig,
 };
 use burn::prelude::Device;
-use mctf::{GameOptions, GameResult, RewardFn};
+use mctf::GameResult;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -17,7 +17,7 @@ use super::analysis::{aggression, team_type_mass};
 use super::breeding;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
-use crate::member::{absorb_all, Member, MemberError, Player, Record};
+use crate::member::{absorb_all, play_training_games, Member, MemberError, Player, Record};
 use crate::stats::std_dev;
 
 /// Generator streams derived from the run's seed.
@@ -235,26 +235,11 @@ impl CoevolutionRun {
         let mut rng = SelectorRng::seed_from_u64(seed.derive(GENERATION_STREAM).derive(g as u64).0);
         let t0 = Instant::now();
         let teams = self.matchmaking(&mut rng)?;
-        let games = teams
-            .iter()
-            .map(|[blue, red]| {
-                blue.members
-                    .iter()
-                    .chain(&red.members)
-                    .map(|&m| self.members[m].player(&self.config.game, true))
-                    .collect::<Result<Vec<_>, _>>()
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let options = GameOptions {
-            reward: RewardFn::CustomRew2,
-            ..GameOptions::default()
-        };
-        let played = play_round(
+        let played = play_training_games(
+            &self.members,
             &self.config.game,
-            options,
-            games,
+            &teams,
             seed.derive(GAME_STREAM).derive(g as u64),
-            0,
             on_game,
         )?;
         let t1 = Instant::now();

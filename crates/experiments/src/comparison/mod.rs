@@ -87,6 +87,23 @@ pub enum ComparisonError {
     },
 }
 
+/// One seed's part of Table 2: the algorithm Elo of `runs` (played on generators derived from
+/// `seed`) and each run's seconds per generation and per selector update.
+pub fn evaluate_seed(
+    runs: &[ComparisonRun],
+    eval: &EvalConfig,
+    seed: u64,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<(AlgorithmElo, Vec<(f64, f64)>), ComparisonError> {
+    let refs: Vec<&ComparisonRun> = runs.iter().collect();
+    let result = evaluate(&refs, eval, berteam_arena::Seed(seed).derive(30), on_game)?;
+    let times = runs
+        .iter()
+        .map(|r| report::timings(r.history(), r.config().team_training.train_freq))
+        .collect();
+    Ok((result, times))
+}
+
 /// Runs every config (one seed's algorithms, each to its `generations`) in memory, then the
 /// algorithm Elo, and builds Table 2 (for sweeps: `berteam compare` adds checkpoints and
 /// progress).
@@ -106,19 +123,23 @@ pub fn run_in_memory(
         }
         runs.push(run);
     }
-    let refs: Vec<&ComparisonRun> = runs.iter().collect();
-    let result = evaluate(&refs, eval, berteam_arena::Seed(seed).derive(30), &|| {})?;
+    let (result, times) = evaluate_seed(&runs, eval, seed, &|| {})?;
     let algorithms: Vec<Algorithm> = configs.iter().map(|c| c.algorithm).collect();
-    let times = vec![runs
-        .iter()
-        .map(|r| report::timings(r.history(), r.config().team_training.train_freq))
-        .collect()];
     let generations = runs.iter().map(|r| r.generation()).min().unwrap_or(0);
     Ok(report::table2(
         &algorithms,
         generations,
         &[seed],
         vec![result],
-        &times,
+        &[times],
     ))
+}
+
+impl From<crate::member::TrainingGameError> for ComparisonError {
+    fn from(e: crate::member::TrainingGameError) -> Self {
+        match e {
+            crate::member::TrainingGameError::Member(e) => e.into(),
+            crate::member::TrainingGameError::Game(e) => e.into(),
+        }
+    }
 }

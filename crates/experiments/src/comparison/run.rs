@@ -10,7 +10,7 @@ use berteam_selector::{
     TeamDistribution, TeamSelector, TrainConfig,
 };
 use burn::prelude::Device;
-use mctf::{GameOptions, RewardFn};
+use mctf::GameOptions;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -22,7 +22,7 @@ use crate::coevolution::analysis::{aggression_game, aggression_metric};
 use crate::coevolution::breeding::{
     clones_among, without_elite_by, EloSelection, RateSelection, Replacement, Selection,
 };
-use crate::member::{absorb_all, Member, MemberError, Player, Record};
+use crate::member::{absorb_all, play_training_games, Member, MemberError, Player, Record};
 
 const GENERATION_STREAM: u64 = 20;
 const GAME_STREAM: u64 = 21;
@@ -279,26 +279,11 @@ impl ComparisonRun {
         let mut rng = SelectorRng::seed_from_u64(seed.derive(GENERATION_STREAM).derive(g as u64).0);
         let t0 = Instant::now();
         let teams = self.matchmaking(&mut rng)?;
-        let games = teams
-            .iter()
-            .map(|[blue, red]| {
-                blue.members
-                    .iter()
-                    .chain(&red.members)
-                    .map(|&m| self.members[m].player(&self.config.game, true))
-                    .collect::<Result<Vec<_>, _>>()
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let options = GameOptions {
-            reward: RewardFn::CustomRew2,
-            ..GameOptions::default()
-        };
-        let played = play_round(
+        let played = play_training_games(
+            &self.members,
             &self.config.game,
-            options,
-            games,
+            &teams,
             seed.derive(GAME_STREAM).derive(g as u64),
-            0,
             on_game,
         )?;
         let t1 = Instant::now();
@@ -502,13 +487,12 @@ impl ComparisonRun {
     /// of {attacker easy, attacker hard, defender easy, defender hard}.
     fn measure_behaviour(&mut self, stats: &mut ComparisonStats) -> Result<(), ComparisonError> {
         let protect = self.config.breeding.protect_new;
+        let mut replaceable = vec![false; self.config.islands.len()];
+        for (s, slot) in self.slots.iter().enumerate() {
+            replaceable[self.island_of[s]] |= slot.age > protect;
+        }
         let due: Vec<usize> = (0..self.members.len())
-            .filter(|&s| self.slots[s].changed)
-            .filter(|&s| {
-                let isl = self.island_of[s];
-                (0..self.members.len())
-                    .any(|o| self.island_of[o] == isl && self.slots[o].age > protect)
-            })
+            .filter(|&s| self.slots[s].changed && replaceable[self.island_of[s]])
             .collect();
         if due.is_empty() {
             return Ok(());
