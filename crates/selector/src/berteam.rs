@@ -18,6 +18,9 @@ use crate::buffer::{BufferConfig, ReplayBuffer, TrainItem};
 use crate::context::TeamContext;
 use crate::distribution::{normalise, NoiseModel, TeamDistribution};
 use crate::model::{Berteam, BerteamConfig};
+use crate::native::adam::Adam;
+use crate::native::pass::Batch;
+use crate::native::NativeNet;
 use crate::selector::{
     check_count, validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector,
 };
@@ -63,6 +66,24 @@ pub struct TrainConfig {
     /// (exactly the same function, see `model::DecoderLayer`). Default true; false runs the
     /// full per-sample attention, for measuring the saving.
     pub single_token_shortcut: bool,
+    /// Which computation trains the network and evaluates it. Default: the crate's own
+    /// kernels where they apply.
+    #[serde(default)]
+    pub backend: TrainBackend,
+}
+
+/// Which code computes BERTeam's passes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainBackend {
+    /// The crate's own `f32` forward and backward passes and Adam ([`crate::native`]) for a
+    /// model without the observation input with the single-token shortcut on, burn's autodiff
+    /// otherwise. Default.
+    #[default]
+    Native,
+    /// burn's autodiff and Adam throughout: the reference the native kernels are tested
+    /// against, and the computation of every result recorded before them.
+    Burn,
 }
 
 impl Default for TrainConfig {
@@ -72,6 +93,7 @@ impl Default for TrainConfig {
             replacement: [0.8, 0.1, 0.1],
             normalization: LossNormalization::SampleCount,
             single_token_shortcut: true,
+            backend: TrainBackend::Native,
         }
     }
 }
@@ -83,7 +105,20 @@ pub struct BerteamSelector {
     device: Device,
     model: Berteam,
     optim: ModuleOptimizer,
+    /// The natively trained network; when present it, not `model`, holds the weights.
+    native: Option<NativeNet>,
+    /// The two halves' gradient buffers of the native step, kept between steps.
+    grads: [Vec<f32>; 2],
     buffer: ReplayBuffer,
+}
+
+impl TrainConfig {
+    /// Whether a model of `config` trains on the native kernels.
+    pub fn uses_native(&self, config: &BerteamConfig) -> bool {
+        self.backend == TrainBackend::Native
+            && self.single_token_shortcut
+            && config.observations.is_none()
+    }
 }
 
 /// A minibatch of masked training examples, `batch` items of `k` positions flattened item by
@@ -118,12 +153,19 @@ impl BerteamSelector {
             model
         });
         let optim = AdamConfig::new().with_epsilon(1e-8).init();
+        let native = train
+            .uses_native(&config)
+            .then(|| NativeNet::from_burn(&config, &model))
+            .transpose()
+            .map_err(SelectorError::Config)?;
         Ok(Self {
             config,
             train,
             device,
             model,
             optim,
+            native,
+            grads: Default::default(),
             buffer: ReplayBuffer::new(buffer),
         })
     }
@@ -143,25 +185,53 @@ impl BerteamSelector {
         &self.train
     }
 
-    /// The network (training copy, on the autodiff device).
-    pub fn network(&self) -> &Berteam {
-        &self.model
+    /// The network as a burn module (training copy, on the autodiff device), with the current
+    /// weights.
+    pub fn network(&self) -> Berteam {
+        match &self.native {
+            Some(native) => native.to_burn(self.model.clone()),
+            None => self.model.clone(),
+        }
     }
 
-    pub(crate) fn optimizer(&self) -> &ModuleOptimizer {
-        &self.optim
+    /// The optimiser's state: burn's, or the native kernels' Adam.
+    pub(crate) fn optimizer(&self) -> Result<&ModuleOptimizer, &Adam> {
+        match &self.native {
+            Some(native) => Err(native.adam()),
+            None => Ok(&self.optim),
+        }
     }
 
-    /// Replaces the trained state (used when loading a checkpoint).
-    pub(crate) fn restore(&mut self, model: Berteam, optim: ModuleOptimizer, buffer: ReplayBuffer) {
+    /// Replaces the trained state (used when loading a checkpoint): the network, the
+    /// optimiser's state (burn's, or the native Adam) and the buffer.
+    pub(crate) fn restore(
+        &mut self,
+        model: Berteam,
+        optim: Result<ModuleOptimizer, Adam>,
+        buffer: ReplayBuffer,
+    ) -> Result<(), SelectorError> {
         self.model = model.train();
-        self.optim = optim;
+        match (&mut self.native, optim) {
+            (Some(_), Err(adam)) => {
+                let mut native = NativeNet::from_burn(&self.config, &self.model)
+                    .map_err(SelectorError::Checkpoint)?;
+                native.set_adam(adam).map_err(SelectorError::Checkpoint)?;
+                self.native = Some(native);
+            }
+            (None, Ok(optim)) => self.optim = optim,
+            _ => {
+                return Err(SelectorError::Checkpoint(
+                    "the optimiser state is of the other backend".into(),
+                ))
+            }
+        }
         self.buffer = buffer;
+        Ok(())
     }
 
     /// The network in evaluation mode (no dropout, no autodiff).
     pub fn inference_model(&self) -> Berteam {
-        self.model.valid()
+        self.network().valid()
     }
 
     fn mask_id(&self) -> i64 {
@@ -232,7 +302,23 @@ impl BerteamSelector {
             LossNormalization::WeightSum => mb.weights.iter().sum::<f32>().max(f32::MIN_POSITIVE),
         };
         let seeds: [u64; 2] = [rng.random(), rng.random()];
-        Ok(self.step_in_halves(&mb, denominator, seeds, mb.batch.div_ceil(2)))
+        let split = mb.batch.div_ceil(2);
+        Ok(match self.native.as_mut() {
+            Some(native) => {
+                let batch = Batch {
+                    inputs: &mb.inputs,
+                    targets: &mb.targets,
+                    masked: &mb.masked,
+                    weights: &mb.weights,
+                    n: mb.batch,
+                    k: mb.k,
+                };
+                let loss = native.gradient(batch, split, denominator, seeds, &mut self.grads);
+                native.step(self.train.learning_rate, &self.grads);
+                loss
+            }
+            None => self.step_in_halves(&mb, denominator, seeds, split),
+        })
     }
 
     /// One Adam step on a masked minibatch, computed in two halves (rows `..split` and
@@ -315,7 +401,6 @@ impl BerteamSelector {
     /// for a masked position), in evaluation mode: `[row][position][agent]`, flattened.
     fn position_probs(
         &self,
-        model: &Berteam,
         context: Option<&TeamContext>,
         rows: &[Vec<Option<usize>>],
     ) -> Vec<f32> {
@@ -325,6 +410,10 @@ impl BerteamSelector {
             .iter()
             .flat_map(|r| r.iter().map(|m| m.map_or(self.mask_id(), |a| a as i64)))
             .collect();
+        if let Some(native) = &self.native {
+            return native.probabilities(&ids, k);
+        }
+        let model = self.model.valid();
         let teams = Tensor::<2, Int>::from_data(TensorData::new(ids, [rows.len(), k]), &d);
         let memory = model
             .contexts(&[context], &d, None)
@@ -362,12 +451,11 @@ impl BerteamSelector {
         let n = self.config.num_agents;
         check_size(n, k)?;
         self.check_context(context)?;
-        let model = self.inference_model();
         let mut level: BTreeMap<Vec<Option<usize>>, f64> = BTreeMap::new();
         level.insert(vec![None; k], 1.0);
         for _ in 0..k {
             let rows: Vec<Vec<Option<usize>>> = level.keys().cloned().collect();
-            let probs = self.position_probs(&model, context, &rows);
+            let probs = self.position_probs(context, &rows);
             let mut next = BTreeMap::new();
             for (r, row) in rows.iter().enumerate() {
                 let mass = level[row];
@@ -420,10 +508,9 @@ impl BerteamSelector {
     ) -> Vec<(f64, f64, Option<usize>)> {
         let n = self.config.num_agents;
         let k = rows[0].len();
-        let model = self.inference_model();
         let mut logp = vec![(0.0, 0.0, None); rows.len()];
         while rows.iter().any(|r| r.contains(&None)) {
-            let probs = self.position_probs(&model, context, rows);
+            let probs = self.position_probs(context, rows);
             for (r, row) in rows.iter_mut().enumerate() {
                 let open: Vec<usize> = (0..k).filter(|&j| row[j].is_none()).collect();
                 if open.is_empty() {
@@ -518,7 +605,7 @@ impl BerteamSelector {
         let mut captain_logp = vec![0.0; count];
         let mut captain_at = vec![None; count];
         if captains.iter().any(Option::is_some) {
-            let probs = self.position_probs(&self.inference_model(), context, &[vec![None; k]]);
+            let probs = self.position_probs(context, &[vec![None; k]]);
             for (i, c) in captains.iter().enumerate() {
                 let Some(c) = *c else { continue };
                 let mut at: Vec<f64> = (0..k).map(|j| probs[j * n + c] as f64).collect();
@@ -550,7 +637,7 @@ impl BerteamSelector {
     pub fn empty_team_marginal(&self, k: usize) -> Result<Vec<f64>, SelectorError> {
         check_size(self.config.num_agents, k)?;
         let n = self.config.num_agents;
-        let probs = self.position_probs(&self.inference_model(), None, &[vec![None; k]]);
+        let probs = self.position_probs(None, &[vec![None; k]]);
         Ok((0..n)
             .map(|a| (0..k).map(|j| probs[j * n + a] as f64).sum::<f64>() / k as f64)
             .collect())
@@ -720,6 +807,7 @@ impl TeamSelector for BerteamSelector {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::module::{ModuleVisitor, Param};
     use rand::SeedableRng;
 
     fn selector() -> BerteamSelector {
@@ -732,7 +820,152 @@ mod tests {
             ..BerteamConfig::new(5)
         };
         let buffer = BufferConfig::default();
-        BerteamSelector::new(config, TrainConfig::default(), buffer, &Device::flex(), 3).unwrap()
+        let train = TrainConfig {
+            backend: TrainBackend::Burn,
+            ..TrainConfig::default()
+        };
+        BerteamSelector::new(config, train, buffer, &Device::flex(), 3).unwrap()
+    }
+
+    /// A burn-trained selector of a small random model with dropout.
+    fn burn_selector(n: usize, d_ff: usize, seed: u64) -> BerteamSelector {
+        let config = BerteamConfig {
+            d_model: 32,
+            d_ff,
+            encoder_layers: 2,
+            decoder_layers: 3,
+            dropout: 0.1,
+            ..BerteamConfig::new(n)
+        };
+        let train = TrainConfig {
+            backend: TrainBackend::Burn,
+            ..TrainConfig::default()
+        };
+        BerteamSelector::new(config, train, BufferConfig::default(), &Device::flex(), seed)
+            .unwrap()
+    }
+
+    /// Collects each parameter's gradient in visiting order (zeros where burn has none).
+    struct GradReader<'a> {
+        grads: &'a GradientsParams,
+        out: Vec<f32>,
+    }
+
+    impl ModuleVisitor for GradReader<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            let n = param.val().shape().num_elements();
+            match self.grads.get::<D>(param.id) {
+                Some(g) => self
+                    .out
+                    .extend(g.into_data().convert::<f32>().iter::<f32>()),
+                None => self.out.extend(std::iter::repeat_n(0.0, n)),
+            }
+        }
+    }
+
+    /// `‖a − b‖ / ‖b‖` per tensor of the layout, the largest (tensors whose reference norm
+    /// is below 1e-7 are compared in absolute terms).
+    fn worst_relative_error(layout: &crate::native::layout::Layout, a: &[f32], b: &[f32]) -> f64 {
+        let mut at = 0;
+        let mut worst = 0.0f64;
+        for shape in &layout.shapes {
+            let len: usize = shape.iter().product();
+            let (x, y) = (&a[at..at + len], &b[at..at + len]);
+            let diff = x.iter().zip(y).map(|(p, q)| ((p - q) as f64).powi(2)).sum::<f64>();
+            let norm = y.iter().map(|q| (*q as f64).powi(2)).sum::<f64>();
+            let e = if norm > 1e-14 { (diff / norm).sqrt() } else { diff.sqrt() };
+            worst = worst.max(e);
+            at += len;
+        }
+        worst
+    }
+
+    fn random_items(n: usize, k: usize, count: usize, seed: u64) -> Vec<TrainItem> {
+        let mut rng = SelectorRng::seed_from_u64(seed);
+        (0..count)
+            .map(|_| TrainItem {
+                team: (0..k).map(|_| rng.random_range(0..n)).collect(),
+                weight: rng.random_range(0.2..3.0),
+                context: None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn native_loss_and_gradients_equal_burns() {
+        for (n, k, d_ff, count, seed) in [(5, 2, 64, 40, 1), (7, 3, 48, 33, 2), (50, 2, 128, 64, 3)] {
+            let sel = burn_selector(n, d_ff, seed);
+            let items = random_items(n, k, count, seed + 10);
+            let mb = sel.mask_batch(&items, &mut SelectorRng::seed_from_u64(seed + 20));
+            let denominator = count as f32;
+            let (burn_loss, burn_grads) =
+                sel.half_step(&sel.model, &mb, 0..count, denominator, 77);
+            let mut reader = GradReader {
+                grads: &burn_grads,
+                out: Vec::new(),
+            };
+            sel.model.visit(&mut reader);
+            let native = NativeNet::from_burn(&sel.config, &sel.model).unwrap();
+            let batch = Batch {
+                inputs: &mb.inputs,
+                targets: &mb.targets,
+                masked: &mb.masked,
+                weights: &mb.weights,
+                n: count,
+                k,
+            };
+            let mut grads: [Vec<f32>; 2] = Default::default();
+            // Everything in the first half, with the seed the burn pass used.
+            let loss = native.gradient(batch, count, denominator, [77, 78], &mut grads);
+            assert!(
+                ((loss - burn_loss) / burn_loss).abs() < 1e-5,
+                "N = {n}: loss {loss} vs burn's {burn_loss}"
+            );
+            let layout = crate::native::layout::Layout::new(&sel.config);
+            let e = worst_relative_error(&layout, &grads[0], &reader.out);
+            assert!(e < 1e-4, "N = {n}, k = {k}: gradient relative error {e}");
+        }
+    }
+
+    #[test]
+    fn native_steps_track_burns_and_evaluate_alike() {
+        let (n, k, count) = (6, 2, 48);
+        let mut burn = burn_selector(n, 64, 5);
+        let mut native = burn_selector(n, 64, 5);
+        native.train.backend = TrainBackend::Native;
+        native.native = Some(NativeNet::from_burn(&native.config, &native.model).unwrap());
+        let dist = |s: &BerteamSelector| s.exact_distribution(k, None, None).unwrap().probs;
+        let max_diff = |x: &[f64], y: &[f64]| {
+            x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+        };
+        assert!(max_diff(&dist(&burn), &dist(&native)) < 1e-6, "same weights, same distribution");
+        let before = dist(&burn);
+        for step in 0..5 {
+            let items = random_items(n, k, count, 100 + step);
+            let (mut r1, mut r2) = (
+                SelectorRng::seed_from_u64(step),
+                SelectorRng::seed_from_u64(step),
+            );
+            let a = burn.train_step(&items, &mut r1).unwrap();
+            let b = native.train_step(&items, &mut r2).unwrap();
+            assert!(((a - b) / a).abs() < 1e-4, "step {step}: loss {a} vs {b}");
+        }
+        let (a, b) = (dist(&burn), dist(&native));
+        assert!(max_diff(&a, &before) > 1e-3, "training moved the distribution");
+        assert!(max_diff(&a, &b) < 1e-4, "after 5 steps: {}", max_diff(&a, &b));
+        let layout = crate::native::layout::Layout::new(&burn.config);
+        let mut burn_params = layout.read(&burn.model).unwrap();
+        let mut native_params = native.native.as_ref().unwrap().params().to_vec();
+        // A key bias adds the same q·b to every score of a query, which the softmax cancels:
+        // its true gradient is 0 and both computations get rounding noise, which Adam turns
+        // into steps of ±lr. Those are left out of the comparison.
+        for l in &layout.decoder {
+            let b = l.self_attn.k.b;
+            burn_params[b..b + layout.d].fill(0.0);
+            native_params[b..b + layout.d].fill(0.0);
+        }
+        let e = worst_relative_error(&layout, &native_params, &burn_params);
+        assert!(e < 1e-4, "weights after 5 steps: relative error {e}");
     }
 
     #[test]

@@ -1,13 +1,14 @@
 //! Checkpoints of a [`BerteamSelector`]: network, optimiser state, replay buffer, settings and
 //! (optionally) the caller's generator, in one self-checking byte string.
 //!
-//! Layout: magic `BERTEAM\x02` (format version 2), then three length-prefixed sections — a JSON header (settings,
-//! buffer, generator), the network's burnpack record, the optimiser's record — and an FNV-1a
-//! checksum of everything before it. A truncated or corrupted file, or one made for another
+//! Layout: magic `BERTEAM\x03` (format version 3), then three length-prefixed sections — a
+//! JSON header (settings, buffer, generator), the network's burnpack record, the optimiser's
+//! state (burn's record, or the native kernels' Adam moments, by the settings' backend) — and
+//! an FNV-1a checksum of everything before it. A truncated or corrupted file, or one made for another
 //! architecture, is refused with an error saying which.
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, OptimizerRecord};
+use burn::optim::{AdamConfig, ModuleOptimizer, OptimizerRecord};
 use burn::prelude::Device;
 use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
@@ -16,11 +17,13 @@ use serde::{Deserialize, Serialize};
 use crate::berteam::{BerteamSelector, TrainConfig};
 use crate::buffer::ReplayBuffer;
 use crate::model::BerteamConfig;
+use crate::native::adam::Adam;
 use crate::selector::{SelectorError, SelectorRng};
 
-/// Magic number and format version (2: the crate's own encoder layers and the optional LSTM
-/// input; version-1 files are refused by the magic check).
-const MAGIC: &[u8; 8] = b"BERTEAM\x02";
+/// Magic number and format version (3: the native kernels' optimiser state; 2: the crate's
+/// own encoder layers and the optional LSTM input). Older files are refused by the magic
+/// check.
+const MAGIC: &[u8; 8] = b"BERTEAM\x03";
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -60,6 +63,22 @@ fn read_section<'a>(
     Ok(body)
 }
 
+/// burn's optimiser from its record's bytes.
+fn burn_optimizer(bytes: &[u8]) -> Result<ModuleOptimizer, SelectorError> {
+    let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(|e| err(e.to_string()))?;
+    // burn's optimiser loader has no fallible variant and panics on a malformed record (a
+    // file damaged behind a recomputed checksum: the fuzz tests make them); the panic is
+    // turned into an error here.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        AdamConfig::new()
+            .with_epsilon(1e-8)
+            .init()
+            .load_record(record)
+    }))
+    .map_err(|_| err("the optimiser state is malformed"))
+}
+
 impl BerteamSelector {
     /// Serialises the whole selector, with the caller's generator if given.
     pub fn to_bytes(&self, rng: Option<&SelectorRng>) -> Result<Vec<u8>, SelectorError> {
@@ -72,15 +91,17 @@ impl BerteamSelector {
         let header = serde_json::to_vec(&header).map_err(|e| err(e.to_string()))?;
         let model = self
             .network()
-            .clone()
             .into_record()
             .into_bytes()
             .map_err(|e| err(e.to_string()))?;
-        let optim = self
-            .optimizer()
-            .to_record()
-            .into_bytes()
-            .map_err(|e| err(e.to_string()))?;
+        let optim = match self.optimizer() {
+            Ok(burn) => burn
+                .to_record()
+                .into_bytes()
+                .map_err(|e| err(e.to_string()))?
+                .to_vec(),
+            Err(native) => native.to_bytes(),
+        };
         let mut out = MAGIC.to_vec();
         section(&mut out, &header);
         section(&mut out, &model);
@@ -100,8 +121,8 @@ impl BerteamSelector {
     ) -> Result<(Self, Option<SelectorRng>), SelectorError> {
         if bytes.len() < MAGIC.len() + 8 || &bytes[..MAGIC.len()] != MAGIC {
             return Err(err(
-                "not a BERTeam checkpoint of this version (bad magic number; files from before \
-                 version 2 cannot be read)",
+                "not a BERTeam checkpoint of this version (bad magic number; files of format \
+                 versions 1 and 2, written before the native kernels, cannot be read)",
             ));
         }
         let (body, sum) = bytes.split_at(bytes.len() - 8);
@@ -136,19 +157,12 @@ impl BerteamSelector {
             .clone()
             .try_load_record(record)
             .map_err(|e| err(format!("the network does not match its settings: {e}")))?;
-        let optim_record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optim_bytes.to_vec()))
-            .map_err(|e| err(e.to_string()))?;
-        // burn's optimiser loader has no fallible variant and panics on a malformed record (a
-        // file damaged behind a recomputed checksum: the fuzz tests make them); the panic is
-        // turned into an error here.
-        let optim = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            AdamConfig::new()
-                .with_epsilon(1e-8)
-                .init()
-                .load_record(optim_record)
-        }))
-        .map_err(|_| err("the optimiser state is malformed"))?;
-        sel.restore(model, optim, header.buffer);
+        let optim = if sel.train_config().uses_native(sel.config()) {
+            Err(Adam::from_bytes(optim_bytes).map_err(err)?)
+        } else {
+            Ok(burn_optimizer(optim_bytes)?)
+        };
+        sel.restore(model, optim, header.buffer)?;
         Ok((sel, header.rng))
     }
 }

@@ -99,9 +99,10 @@ pub mod context;
 pub mod distribution;
 pub mod mcaa;
 pub mod model;
+pub mod native;
 pub mod selector;
 
-pub use berteam::{BerteamSelector, LossNormalization, TrainConfig};
+pub use berteam::{BerteamSelector, LossNormalization, TrainBackend, TrainConfig};
 pub use buffer::{BufferConfig, ReplayBuffer, TrainItem};
 pub use context::TeamContext;
 pub use distribution::{NoiseModel, TeamDistribution};

@@ -27,6 +27,24 @@ impl Masks {
     }
 }
 
+impl Masks {
+    /// Fills `out` with the next mask values, in order: each `1/(1 − p)` with probability
+    /// `1 − p`, else 0 (32 random bits per element, kept when `bits ≥ p·2³²`). Every mask of
+    /// the crate, burn's and the native kernels', is drawn here.
+    pub fn fill(&self, p: f64, out: &mut [f32]) {
+        let threshold = (p * 4_294_967_296.0).round() as u64;
+        let scale = (1.0 / (1.0 - p)) as f32;
+        let mut g = self.0.borrow_mut();
+        for v in out {
+            *v = if u64::from(g.next_u32()) >= threshold {
+                scale
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
 /// A dropout mask of `shape`: each element `1/(1 − p)` with probability `1 − p`, else 0.
 pub fn mask<const D: usize>(
     shape: [usize; D],
@@ -34,19 +52,8 @@ pub fn mask<const D: usize>(
     masks: &Masks,
     device: &Device,
 ) -> Tensor<D> {
-    let n: usize = shape.iter().product();
-    let threshold = (p * 4_294_967_296.0).round() as u64;
-    let scale = (1.0 / (1.0 - p)) as f32;
-    let mut g = masks.0.borrow_mut();
-    let values: Vec<f32> = (0..n)
-        .map(|_| {
-            if u64::from(g.next_u32()) >= threshold {
-                scale
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let mut values = vec![0.0f32; shape.iter().product()];
+    masks.fill(p, &mut values);
     Tensor::from_data(TensorData::new(values, shape), device)
 }
 
