@@ -841,8 +841,14 @@ mod tests {
             backend: TrainBackend::Burn,
             ..TrainConfig::default()
         };
-        BerteamSelector::new(config, train, BufferConfig::default(), &Device::flex(), seed)
-            .unwrap()
+        BerteamSelector::new(
+            config,
+            train,
+            BufferConfig::default(),
+            &Device::flex(),
+            seed,
+        )
+        .unwrap()
     }
 
     /// Collects each parameter's gradient in visiting order (zeros where burn has none).
@@ -871,9 +877,17 @@ mod tests {
         for shape in &layout.shapes {
             let len: usize = shape.iter().product();
             let (x, y) = (&a[at..at + len], &b[at..at + len]);
-            let diff = x.iter().zip(y).map(|(p, q)| ((p - q) as f64).powi(2)).sum::<f64>();
+            let diff = x
+                .iter()
+                .zip(y)
+                .map(|(p, q)| ((p - q) as f64).powi(2))
+                .sum::<f64>();
             let norm = y.iter().map(|q| (*q as f64).powi(2)).sum::<f64>();
-            let e = if norm > 1e-14 { (diff / norm).sqrt() } else { diff.sqrt() };
+            let e = if norm > 1e-14 {
+                (diff / norm).sqrt()
+            } else {
+                diff.sqrt()
+            };
             worst = worst.max(e);
             at += len;
         }
@@ -893,13 +907,13 @@ mod tests {
 
     #[test]
     fn native_loss_and_gradients_equal_burns() {
-        for (n, k, d_ff, count, seed) in [(5, 2, 64, 40, 1), (7, 3, 48, 33, 2), (50, 2, 128, 64, 3)] {
+        for (n, k, d_ff, count, seed) in [(5, 2, 64, 40, 1), (7, 3, 48, 33, 2), (50, 2, 128, 64, 3)]
+        {
             let sel = burn_selector(n, d_ff, seed);
             let items = random_items(n, k, count, seed + 10);
             let mb = sel.mask_batch(&items, &mut SelectorRng::seed_from_u64(seed + 20));
             let denominator = count as f32;
-            let (burn_loss, burn_grads) =
-                sel.half_step(&sel.model, &mb, 0..count, denominator, 77);
+            let (burn_loss, burn_grads) = sel.half_step(&sel.model, &mb, 0..count, denominator, 77);
             let mut reader = GradReader {
                 grads: &burn_grads,
                 out: Vec::new(),
@@ -936,9 +950,15 @@ mod tests {
         native.native = Some(NativeNet::from_burn(&native.config, &native.model).unwrap());
         let dist = |s: &BerteamSelector| s.exact_distribution(k, None, None).unwrap().probs;
         let max_diff = |x: &[f64], y: &[f64]| {
-            x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+            x.iter()
+                .zip(y)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
         };
-        assert!(max_diff(&dist(&burn), &dist(&native)) < 1e-6, "same weights, same distribution");
+        assert!(
+            max_diff(&dist(&burn), &dist(&native)) < 1e-6,
+            "same weights, same distribution"
+        );
         let before = dist(&burn);
         for step in 0..5 {
             let items = random_items(n, k, count, 100 + step);
@@ -951,8 +971,15 @@ mod tests {
             assert!(((a - b) / a).abs() < 1e-4, "step {step}: loss {a} vs {b}");
         }
         let (a, b) = (dist(&burn), dist(&native));
-        assert!(max_diff(&a, &before) > 1e-3, "training moved the distribution");
-        assert!(max_diff(&a, &b) < 1e-4, "after 5 steps: {}", max_diff(&a, &b));
+        assert!(
+            max_diff(&a, &before) > 1e-3,
+            "training moved the distribution"
+        );
+        assert!(
+            max_diff(&a, &b) < 1e-4,
+            "after 5 steps: {}",
+            max_diff(&a, &b)
+        );
         let layout = crate::native::layout::Layout::new(&burn.config);
         let mut burn_params = layout.read(&burn.model).unwrap();
         let mut native_params = native.native.as_ref().unwrap().params().to_vec();

@@ -56,7 +56,9 @@ impl Adam {
     /// Reads [`to_bytes`](Self::to_bytes)' format; errors on a wrong length.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
         let word = |i: usize| -> Result<u64, String> {
-            let b = bytes.get(8 * i..8 * i + 8).ok_or("truncated optimiser state")?;
+            let b = bytes
+                .get(8 * i..8 * i + 8)
+                .ok_or("truncated optimiser state")?;
             Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
         };
         let (time, len) = (word(0)?, word(1)?);
@@ -93,17 +95,38 @@ impl Adam {
         let factor = bc2_sqrt / (1.0 - BETA_1.powi(t));
         let eps = EPSILON * bc2_sqrt;
         let lr = lr as f32;
-        let parts = params
-            .iter_mut()
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-            .zip(g_a.iter().zip(g_b));
-        for (((p, m), v), (a, b)) in parts {
-            let g = a + b;
-            *m = *m * BETA_1 + g * (1.0 - BETA_1);
-            *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
-            *p -= lr * (*m * factor / (v.sqrt() + eps));
-        }
+        let update = |p: &mut [f32], m: &mut [f32], v: &mut [f32], g_a: &[f32], g_b: &[f32]| {
+            berteam_kernels::dispatch!(adam_loop(p, m, v, (g_a, g_b), (lr, factor, eps)))
+        };
+        // Element-wise, so the two halves may run on two threads with the same result.
+        let half = n / 2;
+        let (p0, p1) = params.split_at_mut(half);
+        let (m0, m1) = self.m.split_at_mut(half);
+        let (v0, v1) = self.v.split_at_mut(half);
+        let ((a0, a1), (b0, b1)) = (g_a.split_at(half), g_b.split_at(half));
+        rayon::join(|| update(p0, m0, v0, a0, b0), || update(p1, m1, v1, a1, b1));
+    }
+}
+
+/// The update of [`Adam::step`] on aligned slices.
+#[inline(always)]
+fn adam_loop(
+    p: &mut [f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    (g_a, g_b): (&[f32], &[f32]),
+    (lr, factor, eps): (f32, f32, f32),
+) {
+    let parts = p
+        .iter_mut()
+        .zip(m.iter_mut())
+        .zip(v.iter_mut())
+        .zip(g_a.iter().zip(g_b));
+    for (((p, m), v), (a, b)) in parts {
+        let g = a + b;
+        *m = *m * BETA_1 + g * (1.0 - BETA_1);
+        *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
+        *p -= lr * (*m * factor / (v.sqrt() + eps));
     }
 }
 

@@ -8,9 +8,9 @@
 //! model's forward pass (attention weights, then the residual), so the same seed gives the
 //! same masks as [`crate::model`]'s training pass.
 
-use super::matmul::{matmul, Op};
 use super::layout::{Attn, Lin, Norm};
 use crate::model::Masks;
+use berteam_kernels::{matmul, Op};
 
 /// burn's `LayerNorm` epsilon.
 const LN_EPS: f32 = 1e-5;
@@ -25,6 +25,7 @@ pub fn draw(masks: Option<&Masks>, p: f64, len: usize) -> Option<Vec<f32>> {
 }
 
 /// `x ⊙ mask` in place (nothing without a mask).
+#[inline(always)]
 pub fn apply(x: &mut [f32], mask: &Option<Vec<f32>>) {
     if let Some(m) = mask {
         for (v, m) in x.iter_mut().zip(m) {
@@ -41,7 +42,15 @@ pub fn linear(params: &[f32], lin: Lin, x: &[f32], rows: usize) -> Vec<f32> {
         y.extend_from_slice(bias);
     }
     let w = &params[lin.w..lin.w + lin.n_in * lin.n_out];
-    matmul(&mut y, x, Op::N, w, Op::N, (rows, lin.n_in, lin.n_out), true);
+    matmul(
+        &mut y,
+        x,
+        Op::N,
+        w,
+        Op::N,
+        (rows, lin.n_in, lin.n_out),
+        true,
+    );
     y
 }
 
@@ -81,6 +90,11 @@ pub struct LnCache {
 
 /// Layer norm of each row of `x` (`[rows][d]`), in place.
 pub fn layer_norm(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCache {
+    berteam_kernels::dispatch!(layer_norm_loop(params, norm, x, d))
+}
+
+#[inline(always)]
+fn layer_norm_loop(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCache {
     let gamma = &params[norm.gamma..norm.gamma + d];
     let beta = &params[norm.beta..norm.beta + d];
     let mut cache = LnCache {
@@ -88,13 +102,19 @@ pub fn layer_norm(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCach
         rstd: Vec::with_capacity(x.len() / d),
     };
     for row in x.chunks_exact_mut(d) {
-        let mean = row.iter().sum::<f32>() / d as f32;
-        let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
-        let rstd = 1.0 / (var + LN_EPS).sqrt();
+        let mean = sum(row) / d as f32;
+        for v in row.iter_mut() {
+            *v -= mean;
+        }
+        let rstd = 1.0 / (dot(row, row) / d as f32 + LN_EPS).sqrt();
         cache.rstd.push(rstd);
-        for ((v, g), b) in row.iter_mut().zip(gamma).zip(beta) {
-            let xhat = (*v - mean) * rstd;
-            cache.xhat.push(xhat);
+        let start = cache.xhat.len();
+        cache.xhat.extend(row.iter().map(|v| v * rstd));
+        for ((v, xhat), (g, b)) in row
+            .iter_mut()
+            .zip(&cache.xhat[start..])
+            .zip(gamma.iter().zip(beta))
+        {
             *v = xhat * g + b;
         }
     }
@@ -110,24 +130,42 @@ pub fn layer_norm_back(
     d: usize,
     grad: &mut [f32],
 ) {
+    berteam_kernels::dispatch!(layer_norm_back_loop(params, norm, cache, dy, d, grad))
+}
+
+#[inline(always)]
+fn layer_norm_back_loop(
+    params: &[f32],
+    norm: Norm,
+    cache: &LnCache,
+    dy: &mut [f32],
+    d: usize,
+    grad: &mut [f32],
+) {
     let gamma = &params[norm.gamma..norm.gamma + d];
     for ((row, xhat), rstd) in dy
         .chunks_exact_mut(d)
         .zip(cache.xhat.chunks_exact(d))
         .zip(&cache.rstd)
     {
-        let (mut mean_g, mut mean_gx) = (0.0f32, 0.0f32);
-        for j in 0..d {
-            grad[norm.gamma + j] += row[j] * xhat[j];
-            grad[norm.beta + j] += row[j];
-            let g = row[j] * gamma[j];
-            mean_g += g;
-            mean_gx += g * xhat[j];
+        debug_assert!(norm.gamma + d <= norm.beta, "gamma lies before beta");
+        let (g_gamma, g_beta) = grad.split_at_mut(norm.beta);
+        let g_gamma = &mut g_gamma[norm.gamma..norm.gamma + d];
+        for ((gg, gb), (dy, x)) in g_gamma
+            .iter_mut()
+            .zip(&mut g_beta[..d])
+            .zip(row.iter().zip(xhat))
+        {
+            *gg += dy * x;
+            *gb += dy;
         }
-        mean_g /= d as f32;
-        mean_gx /= d as f32;
-        for j in 0..d {
-            row[j] = rstd * (row[j] * gamma[j] - mean_g - xhat[j] * mean_gx);
+        for (v, g) in row.iter_mut().zip(gamma) {
+            *v *= g;
+        }
+        let mean_g = sum(row) / d as f32;
+        let mean_gx = dot(row, xhat) / d as f32;
+        for (v, x) in row.iter_mut().zip(xhat) {
+            *v = rstd * (*v - mean_g - x * mean_gx);
         }
     }
 }
@@ -154,9 +192,7 @@ fn residual_norm(
 #[derive(Debug, Default)]
 pub struct AttnCache {
     x: Vec<f32>,
-    q: Vec<f32>,
-    k: Vec<f32>,
-    v: Vec<f32>,
+    qkv: Vec<f32>,
     probs: Vec<f32>,
     drop: Option<Vec<f32>>,
     ctx: Vec<f32>,
@@ -197,22 +233,35 @@ pub fn self_attention(
     s: Shape,
     dropout: (Option<&Masks>, f64),
 ) -> (Vec<f32>, AttnCache) {
+    berteam_kernels::dispatch!(self_attention_loop(params, attn, norm, x, s, dropout))
+}
+
+#[inline(always)]
+fn self_attention_loop(
+    params: &[f32],
+    attn: Attn,
+    norm: Norm,
+    x: Vec<f32>,
+    s: Shape,
+    dropout: (Option<&Masks>, f64),
+) -> (Vec<f32>, AttnCache) {
     let rows = s.rows();
-    let (q, k, v) = (
-        linear(params, attn.q, &x, rows),
-        linear(params, attn.k, &x, rows),
-        linear(params, attn.v, &x, rows),
-    );
     let (t, d, dk) = (s.t, s.d, s.d_k());
+    // Q, K and V in one product: qkv[row] = [q | k | v], 3d wide.
+    let qkv = qkv_linear(params, attn, &x, rows);
+    let (q_at, k_at) = (
+        |r: usize, h: usize| r * 3 * d + h * dk,
+        |r: usize, h: usize| r * 3 * d + d + h * dk,
+    );
     let scale = (dk as f32).sqrt();
     let mut probs = vec![0.0f32; s.n * s.heads * t * t];
     for (blk, p) in probs.chunks_exact_mut(t * t).enumerate() {
         let (seq, h) = (blk / s.heads, blk % s.heads);
         for i in 0..t {
-            let qi = &q[(seq * t + i) * d + h * dk..][..dk];
+            let qi = &qkv[q_at(seq * t + i, h)..][..dk];
             let row = &mut p[i * t..(i + 1) * t];
             for (j, r) in row.iter_mut().enumerate() {
-                let kj = &k[(seq * t + j) * d + h * dk..][..dk];
+                let kj = &qkv[k_at(seq * t + j, h)..][..dk];
                 *r = dot(qi, kj) / scale;
             }
             softmax_in_place(row);
@@ -227,7 +276,7 @@ pub fn self_attention(
         for i in 0..t {
             let out = (seq * t + i) * d + h * dk;
             for j in 0..t {
-                let vj = &v[(seq * t + j) * d + h * dk..][..dk];
+                let vj = &qkv[(seq * t + j) * 3 * d + 2 * d + h * dk..][..dk];
                 axpy(&mut ctx[out..out + dk], w[i * t + j], vj);
             }
         }
@@ -236,9 +285,7 @@ pub fn self_attention(
     let (res, ln) = residual_norm(params, norm, &x, &mut y, d, dropout);
     let cache = AttnCache {
         x,
-        q,
-        k,
-        v,
+        qkv,
         probs,
         drop,
         ctx,
@@ -254,6 +301,19 @@ pub fn self_attention_back(
     attn: Attn,
     norm: Norm,
     c: &AttnCache,
+    dy: Vec<f32>,
+    s: Shape,
+    grad: &mut [f32],
+) -> Vec<f32> {
+    berteam_kernels::dispatch!(self_attention_back_loop(params, attn, norm, c, dy, s, grad))
+}
+
+#[inline(always)]
+fn self_attention_back_loop(
+    params: &[f32],
+    attn: Attn,
+    norm: Norm,
+    c: &AttnCache,
     mut dy: Vec<f32>,
     s: Shape,
     grad: &mut [f32],
@@ -263,24 +323,30 @@ pub fn self_attention_back(
     let mut dx = dy.clone(); // the residual path
     apply(&mut dy, &c.res);
     let dctx = linear_back(params, attn.o, &c.ctx, &dy, rows, grad, true).expect("dx");
-    let (mut dq, mut dk_, mut dv) = (
-        vec![0.0f32; rows * d],
-        vec![0.0f32; rows * d],
-        vec![0.0f32; rows * d],
-    );
+    // ∂[q | k | v] per row, 3d wide, as in the forward pass.
+    let mut dqkv = vec![0.0f32; rows * 3 * d];
     let scale = (dk as f32).sqrt();
     let mut dw = vec![0.0f32; t * t];
     for (blk, p) in c.probs.chunks_exact(t * t).enumerate() {
         let (seq, h) = (blk / s.heads, blk % s.heads);
         let mask = c.drop.as_ref().map(|m| &m[blk * t * t..(blk + 1) * t * t]);
         let at = |i: usize| (seq * t + i) * d + h * dk;
+        let part = |i: usize, which: usize| (seq * t + i) * 3 * d + which * d + h * dk;
         // Weights w = p ⊙ mask; ctx_i = Σ_j w_ij v_j.
         for i in 0..t {
             for j in 0..t {
-                let w = p[i * t + j] * mask.map_or(1.0, |m| m[i * t + j]);
-                axpy(&mut dv[at(j)..at(j) + dk], w, &dctx[at(i)..at(i) + dk]);
-                let g = dot(&dctx[at(i)..at(i) + dk], &c.v[at(j)..at(j) + dk]);
-                dw[i * t + j] = g * mask.map_or(1.0, |m| m[i * t + j]);
+                let keep = mask.map_or(1.0, |m| m[i * t + j]);
+                let w = p[i * t + j] * keep;
+                axpy(
+                    &mut dqkv[part(j, 2)..part(j, 2) + dk],
+                    w,
+                    &dctx[at(i)..at(i) + dk],
+                );
+                let g = dot(
+                    &dctx[at(i)..at(i) + dk],
+                    &c.qkv[part(j, 2)..part(j, 2) + dk],
+                );
+                dw[i * t + j] = g * keep;
             }
         }
         // Through the softmax, then the scaled scores q·k / √d_k.
@@ -289,15 +355,81 @@ pub fn self_attention_back(
             let dot_dp: f32 = (0..t).map(|j| dw[i * t + j] * row[j]).sum();
             for j in 0..t {
                 let ds = row[j] * (dw[i * t + j] - dot_dp) / scale;
-                axpy(&mut dq[at(i)..at(i) + dk], ds, &c.k[at(j)..at(j) + dk]);
-                axpy(&mut dk_[at(j)..at(j) + dk], ds, &c.q[at(i)..at(i) + dk]);
+                axpy(
+                    &mut dqkv[part(i, 0)..part(i, 0) + dk],
+                    ds,
+                    &c.qkv[part(j, 1)..part(j, 1) + dk],
+                );
+                axpy(
+                    &mut dqkv[part(j, 1)..part(j, 1) + dk],
+                    ds,
+                    &c.qkv[part(i, 0)..part(i, 0) + dk],
+                );
             }
         }
     }
-    for (lin, dproj) in [(attn.q, &dq), (attn.k, &dk_), (attn.v, &dv)] {
-        let part = linear_back(params, lin, &c.x, dproj, rows, grad, true).expect("dx");
-        add(&mut dx, &part);
+    let part = qkv_linear_back(params, attn, &c.x, &dqkv, rows, grad);
+    add(&mut dx, &part);
+    dx
+}
+
+/// The three projections' weights side by side, `[d][3d]` (row i: `W_q[i] | W_k[i] | W_v[i]`).
+fn qkv_weights(params: &[f32], attn: Attn) -> Vec<f32> {
+    let d = attn.q.n_in;
+    let mut w = Vec::with_capacity(3 * d * d);
+    for i in 0..d {
+        for lin in [attn.q, attn.k, attn.v] {
+            w.extend_from_slice(&params[lin.w + i * d..lin.w + (i + 1) * d]);
+        }
     }
+    w
+}
+
+/// `[q | k | v]` for each row of `x` `[rows][d]`: `[rows][3d]`.
+fn qkv_linear(params: &[f32], attn: Attn, x: &[f32], rows: usize) -> Vec<f32> {
+    let d = attn.q.n_in;
+    let mut y = Vec::with_capacity(rows * 3 * d);
+    for _ in 0..rows {
+        for lin in [attn.q, attn.k, attn.v] {
+            y.extend_from_slice(&params[lin.b..lin.b + d]);
+        }
+    }
+    let w = qkv_weights(params, attn);
+    matmul(&mut y, x, Op::N, &w, Op::N, (rows, d, 3 * d), true);
+    y
+}
+
+/// Backward of [`qkv_linear`]: adds the three projections' gradients, returns `∂x`.
+fn qkv_linear_back(
+    params: &[f32],
+    attn: Attn,
+    x: &[f32],
+    dy: &[f32],
+    rows: usize,
+    grad: &mut [f32],
+) -> Vec<f32> {
+    let d = attn.q.n_in;
+    let mut gw = vec![0.0f32; 3 * d * d];
+    matmul(&mut gw, x, Op::T, dy, Op::N, (d, rows, 3 * d), false);
+    for (i, row) in gw.chunks_exact(3 * d).enumerate() {
+        for (which, lin) in [attn.q, attn.k, attn.v].into_iter().enumerate() {
+            add(
+                &mut grad[lin.w + i * d..lin.w + (i + 1) * d],
+                &row[which * d..(which + 1) * d],
+            );
+        }
+    }
+    for row in dy.chunks_exact(3 * d) {
+        for (which, lin) in [attn.q, attn.k, attn.v].into_iter().enumerate() {
+            add(
+                &mut grad[lin.b..lin.b + d],
+                &row[which * d..(which + 1) * d],
+            );
+        }
+    }
+    let mut dx = vec![0.0f32; rows * d];
+    let w = qkv_weights(params, attn);
+    matmul(&mut dx, dy, Op::N, &w, Op::T, (rows, 3 * d, d), false);
     dx
 }
 
@@ -314,6 +446,25 @@ pub struct FfCache {
 
 /// `LayerNorm(x + dropout(W₂·dropout(ReLU(W₁·x + b₁)) + b₂))` over `x` `[rows][d]`.
 pub fn feed_forward(
+    params: &[f32],
+    (inner, outer): (Lin, Lin),
+    norm: Norm,
+    x: Vec<f32>,
+    rows: usize,
+    dropout: (Option<&Masks>, f64),
+) -> (Vec<f32>, FfCache) {
+    berteam_kernels::dispatch!(feed_forward_loop(
+        params,
+        (inner, outer),
+        norm,
+        x,
+        rows,
+        dropout
+    ))
+}
+
+#[inline(always)]
+fn feed_forward_loop(
     params: &[f32],
     (inner, outer): (Lin, Lin),
     norm: Norm,
@@ -347,6 +498,27 @@ pub fn feed_forward_back(
     (inner, outer): (Lin, Lin),
     norm: Norm,
     c: &FfCache,
+    dy: Vec<f32>,
+    rows: usize,
+    grad: &mut [f32],
+) -> Vec<f32> {
+    berteam_kernels::dispatch!(feed_forward_back_loop(
+        params,
+        (inner, outer),
+        norm,
+        c,
+        dy,
+        rows,
+        grad
+    ))
+}
+
+#[inline(always)]
+fn feed_forward_back_loop(
+    params: &[f32],
+    (inner, outer): (Lin, Lin),
+    norm: Norm,
+    c: &FfCache,
     mut dy: Vec<f32>,
     rows: usize,
     grad: &mut [f32],
@@ -357,9 +529,7 @@ pub fn feed_forward_back(
     let mut dh = linear_back(params, outer, &c.dropped, &dy, rows, grad, true).expect("dx");
     apply(&mut dh, &c.drop);
     for (g, h) in dh.iter_mut().zip(&c.hidden) {
-        if *h <= 0.0 {
-            *g = 0.0;
-        }
+        *g = if *h > 0.0 { *g } else { 0.0 };
     }
     let part = linear_back(params, inner, &c.x, &dh, rows, grad, true).expect("dx");
     add(&mut dx, &part);
@@ -380,6 +550,21 @@ pub struct CrossCache {
 /// `Σ_h mask[row][h] · W_o,h(W_v·m + b_v)_h + b_o` — the per-head terms of the output
 /// projection, each kept or dropped with the attention-weight mask `[rows][heads]`.
 pub fn cross_attention(
+    params: &[f32],
+    attn: Attn,
+    norm: Norm,
+    x: Vec<f32>,
+    memory: &[f32],
+    s: Shape,
+    dropout: (Option<&Masks>, f64),
+) -> (Vec<f32>, CrossCache) {
+    berteam_kernels::dispatch!(cross_attention_loop(
+        params, attn, norm, x, memory, s, dropout
+    ))
+}
+
+#[inline(always)]
+fn cross_attention_loop(
     params: &[f32],
     attn: Attn,
     norm: Norm,
@@ -438,6 +623,24 @@ pub fn cross_attention_back(
     norm: Norm,
     c: &CrossCache,
     memory: &[f32],
+    dy: Vec<f32>,
+    s: Shape,
+    grad: &mut [f32],
+    d_memory: &mut [f32],
+) -> Vec<f32> {
+    berteam_kernels::dispatch!(cross_attention_back_loop(
+        params, attn, norm, c, memory, dy, s, grad, d_memory
+    ))
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn cross_attention_back_loop(
+    params: &[f32],
+    attn: Attn,
+    norm: Norm,
+    c: &CrossCache,
+    memory: &[f32],
     mut dy: Vec<f32>,
     s: Shape,
     grad: &mut [f32],
@@ -471,6 +674,7 @@ pub fn cross_attention_back(
 }
 
 /// Softmax of a row, in place (max subtracted first).
+#[inline(always)]
 pub fn softmax_in_place(row: &mut [f32]) {
     let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let mut sum = 0.0;
@@ -483,11 +687,41 @@ pub fn softmax_in_place(row: &mut [f32]) {
     }
 }
 
+/// `Σ a_i·b_i`, in eight interleaved partial sums (so the compiler can vectorise it).
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// `Σ a_i`, in eight interleaved partial sums.
+#[inline(always)]
+fn sum(a: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let chunks = a.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for x in chunks {
+        for l in 0..8 {
+            acc[l] += x[l];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
 
 /// `y += a·x`.
+#[inline(always)]
 fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += a * xi;
@@ -495,6 +729,7 @@ fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
 }
 
 /// `y += x`.
+#[inline(always)]
 pub fn add(y: &mut [f32], x: &[f32]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += xi;

@@ -17,7 +17,6 @@
 
 pub mod adam;
 pub mod blocks;
-pub mod matmul;
 pub mod layout;
 pub mod pass;
 

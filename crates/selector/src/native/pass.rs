@@ -13,8 +13,9 @@ use super::blocks::{
     layer_norm, layer_norm_back, linear, linear_back, self_attention, self_attention_back,
     softmax_in_place, AttnCache, CrossCache, FfCache, LnCache, Shape,
 };
-use super::layout::Layout;
+use super::layout::{Layout, Lin};
 use crate::model::{sinusoid, Masks};
+use berteam_kernels::{matmul, Op};
 
 /// A masked minibatch: `n` items of `k` positions, flattened item by item.
 #[derive(Debug, Clone, Copy)]
@@ -68,7 +69,12 @@ fn forward(
     let (d, heads) = (layout.d, layout.heads);
     let embedding = |id: usize| &params[layout.embedding + id * d..layout.embedding + (id + 1) * d];
     // The context: [CLS2] through the encoder, one token.
-    let one = Shape { n: 1, t: 1, d, heads };
+    let one = Shape {
+        n: 1,
+        t: 1,
+        d,
+        heads,
+    };
     let mut x = embedding(layout.agents).to_vec();
     let mut encoder = Vec::with_capacity(layout.encoder.len());
     for l in &layout.encoder {
@@ -82,8 +88,7 @@ fn forward(
     // The team: token embedding, the sinusoid appended, Linear(2d → d), dropout.
     let rows = n * k;
     let tokens: Vec<usize> = tokens.iter().map(|&t| t as usize).collect();
-    let embedded: Vec<f32> = tokens.iter().flat_map(|&t| embedding(t)).copied().collect();
-    let (x, positions_drop) = appender(layout, params, &embedded, (n, k), dropout);
+    let (x, positions_drop) = appender(layout, params, &tokens, k, dropout);
     let mut x = x;
     let s = Shape { n, t: k, d, heads };
     let mut decoder = Vec::with_capacity(layout.decoder.len());
@@ -109,41 +114,56 @@ fn forward(
     }
 }
 
-/// The positional appender: `[e, pe_j]·W + b` with the weight split into its token half and
-/// its position half (the position half's product computed once per position), then dropout.
+/// The positional appender: `[e, pe_j]·W + b`, then dropout. The weight is split into its
+/// token half and its position half, and each half's product is computed once per
+/// vocabulary entry and once per position (`(N + 2)·d²` and `k·d²` instead of `n·k·2d²`).
 fn appender(
     layout: &Layout,
     params: &[f32],
-    embedded: &[f32],
-    (n, k): (usize, usize),
+    tokens: &[usize],
+    k: usize,
     dropout: (Option<&Masks>, f64),
 ) -> (Vec<f32>, Option<Vec<f32>>) {
-    let (d, lin) = (layout.d, layout.positions);
-    let token_half = super::layout::Lin {
-        w: lin.w,
-        b: lin.b,
-        n_in: d,
-        n_out: d,
-    };
-    let mut y = linear(params, token_half, embedded, n * k);
-    let pe = sinusoid(k, d);
-    let position_half = &params[lin.w + d * d..lin.w + 2 * d * d];
-    let mut by_position = vec![0.0f32; k * d];
-    super::matmul::matmul(
-        &mut by_position,
-        &pe,
-        super::matmul::Op::N,
-        position_half,
-        super::matmul::Op::N,
-        (k, d, d),
-        false,
-    );
-    for (r, row) in y.chunks_exact_mut(d).enumerate() {
-        add(row, &by_position[(r % k) * d..(r % k + 1) * d]);
+    let d = layout.d;
+    let (by_token, by_position) = appender_tables(layout, params, k);
+    let mut y = Vec::with_capacity(tokens.len() * d);
+    for (r, &t) in tokens.iter().enumerate() {
+        let start = y.len();
+        y.extend_from_slice(&by_token[t * d..(t + 1) * d]);
+        add(&mut y[start..], &by_position[(r % k) * d..(r % k + 1) * d]);
     }
     let drop = draw(dropout.0, dropout.1, y.len());
     apply(&mut y, &drop);
     (y, drop)
+}
+
+/// `E·W_token + b` for every vocabulary entry (`[N + 2][d]`) and `pe·W_position` for every
+/// position (`[k][d]`).
+fn appender_tables(layout: &Layout, params: &[f32], k: usize) -> (Vec<f32>, Vec<f32>) {
+    let (d, lin, vocab) = (layout.d, layout.positions, layout.agents + 2);
+    let table = &params[layout.embedding..layout.embedding + vocab * d];
+    let by_token = linear(params, token_half(layout), table, vocab);
+    let mut by_position = vec![0.0f32; k * d];
+    let position_half = &params[lin.w + d * d..lin.w + 2 * d * d];
+    matmul(
+        &mut by_position,
+        &sinusoid(k, d),
+        Op::N,
+        position_half,
+        Op::N,
+        (k, d, d),
+        false,
+    );
+    (by_token, by_position)
+}
+
+/// The rows of the appender's `Linear(2d → d)` that multiply the token embedding, with its
+/// bias.
+fn token_half(layout: &Layout) -> Lin {
+    Lin {
+        n_in: layout.d,
+        ..layout.positions
+    }
 }
 
 /// Per-position probabilities over agents, `[n][k][N]`, in evaluation mode (no dropout).
@@ -175,24 +195,24 @@ pub fn loss_and_gradient(
         (n, k),
         (Some(dropout.0), dropout.1),
     );
-    // ∂loss/∂logits = coefficient · (softmax − one-hot), coefficient = counted · w / (count · denominator).
+    // ∂loss/∂logits = c·(softmax − one-hot), c = counts · weight / (count · denominator).
     let mut loss = 0.0f32;
     let mut d_logits = std::mem::take(&mut f.logits);
     for item in 0..n {
         let counted = &batch.masked[item * k..(item + 1) * k];
         let count: f32 = counted.iter().sum();
         let scale = batch.weights[item] / (count * denominator);
-        for j in 0..k {
+        for (j, &counts) in counted.iter().enumerate() {
             let t = item * k + j;
             let row = &mut d_logits[t * agents..(t + 1) * agents];
             let target = batch.targets[t] as usize;
             let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let sum: f32 = row.iter().map(|v| (v - max).exp()).sum();
             let log_sum = max + sum.ln();
-            loss += scale * counted[j] * (log_sum - row[target]);
+            loss += scale * counts * (log_sum - row[target]);
             for (a, v) in row.iter_mut().enumerate() {
                 let p = (*v - log_sum).exp();
-                *v = scale * counted[j] * (p - if a == target { 1.0 } else { 0.0 });
+                *v = scale * counts * (p - if a == target { 1.0 } else { 0.0 });
             }
         }
     }
@@ -209,8 +229,16 @@ fn backward(
     grad: &mut [f32],
 ) {
     let (d, heads, rows) = (layout.d, layout.heads, n * k);
-    let mut dx = linear_back(params, layout.output, &f.top, &d_logits, rows, grad, true).expect("dx");
-    layer_norm_back(params, layout.decoder_norm, &f.decoder_norm, &mut dx, d, grad);
+    let mut dx =
+        linear_back(params, layout.output, &f.top, &d_logits, rows, grad, true).expect("dx");
+    layer_norm_back(
+        params,
+        layout.decoder_norm,
+        &f.decoder_norm,
+        &mut dx,
+        d,
+        grad,
+    );
     let s = Shape { n, t: k, d, heads };
     let mut d_memory = vec![0.0f32; d];
     for (l, c) in layout.decoder.iter().zip(&f.decoder).rev() {
@@ -229,60 +257,79 @@ fn backward(
         );
         dx = self_attention_back(params, l.self_attn, l.norm_1, &c.attn, dx, s, grad);
     }
-    appender_back(layout, params, f, dx, (n, k), grad);
+    appender_back(layout, params, f, dx, k, grad);
     // The context.
-    layer_norm_back(params, layout.encoder_norm, &f.encoder_norm, &mut d_memory, d, grad);
-    let one = Shape { n: 1, t: 1, d, heads };
+    layer_norm_back(
+        params,
+        layout.encoder_norm,
+        &f.encoder_norm,
+        &mut d_memory,
+        d,
+        grad,
+    );
+    let one = Shape {
+        n: 1,
+        t: 1,
+        d,
+        heads,
+    };
     let mut dx = d_memory;
     for (l, c) in layout.encoder.iter().zip(&f.encoder).rev() {
-        dx = feed_forward_back(params, (l.ff_inner, l.ff_outer), l.norm_2, &c.ff, dx, 1, grad);
+        dx = feed_forward_back(
+            params,
+            (l.ff_inner, l.ff_outer),
+            l.norm_2,
+            &c.ff,
+            dx,
+            1,
+            grad,
+        );
         dx = self_attention_back(params, l.attn, l.norm_1, &c.attn, dx, one, grad);
     }
     let cls2 = layout.embedding + layout.agents * d;
     add(&mut grad[cls2..cls2 + d], &dx);
 }
 
-/// Backward of [`appender`] and of the token embedding.
+/// Backward of [`appender`] and of the token embedding: the gradient is summed per
+/// vocabulary entry and per position first, then goes through each half of the weight.
 fn appender_back(
     layout: &Layout,
     params: &[f32],
     f: &Forward,
     mut dy: Vec<f32>,
-    (n, k): (usize, usize),
+    k: usize,
     grad: &mut [f32],
 ) {
-    let (d, lin) = (layout.d, layout.positions);
+    let (d, lin, vocab) = (layout.d, layout.positions, layout.agents + 2);
     apply(&mut dy, &f.positions_drop);
-    let embedded: Vec<f32> = f
-        .tokens
-        .iter()
-        .flat_map(|&t| &params[layout.embedding + t * d..layout.embedding + (t + 1) * d])
-        .copied()
-        .collect();
-    let token_half = super::layout::Lin {
-        w: lin.w,
-        b: lin.b,
-        n_in: d,
-        n_out: d,
-    };
-    let d_embedded = linear_back(params, token_half, &embedded, &dy, n * k, grad, true).expect("dx");
-    // The position half: ∂W[d + i][o] += Σ_j pe[j][i] · Σ_{rows at position j} dy[row][o].
-    let pe = sinusoid(k, d);
-    let mut by_position = vec![0.0f32; k * d];
-    for (r, row) in dy.chunks_exact(d).enumerate() {
+    let (mut by_token, mut by_position) = (vec![0.0f32; vocab * d], vec![0.0f32; k * d]);
+    for (r, (row, &t)) in dy.chunks_exact(d).zip(&f.tokens).enumerate() {
+        add(&mut by_token[t * d..(t + 1) * d], row);
         add(&mut by_position[(r % k) * d..(r % k + 1) * d], row);
     }
+    let table = &params[layout.embedding..layout.embedding + vocab * d];
+    let d_table = linear_back(
+        params,
+        token_half(layout),
+        table,
+        &by_token,
+        vocab,
+        grad,
+        true,
+    );
+    add(
+        &mut grad[layout.embedding..layout.embedding + vocab * d],
+        &d_table.expect("dx"),
+    );
     let position_half = &mut grad[lin.w + d * d..lin.w + 2 * d * d];
-    super::matmul::matmul(
+    let pe = sinusoid(k, d);
+    matmul(
         position_half,
         &pe,
-        super::matmul::Op::T,
+        Op::T,
         &by_position,
-        super::matmul::Op::N,
+        Op::N,
         (d, k, d),
         true,
     );
-    for (&t, row) in f.tokens.iter().zip(d_embedded.chunks_exact(d)) {
-        add(&mut grad[layout.embedding + t * d..layout.embedding + (t + 1) * d], row);
-    }
 }

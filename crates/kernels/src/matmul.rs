@@ -26,8 +26,16 @@ pub fn matmul(
     accumulate: bool,
 ) {
     assert!(c.len() >= m * n, "output [{m}][{n}] of length {}", c.len());
-    assert!(a.len() >= m * k, "left operand [{m}][{k}] of length {}", a.len());
-    assert!(b.len() >= k * n, "right operand [{k}][{n}] of length {}", b.len());
+    assert!(
+        a.len() >= m * k,
+        "left operand [{m}][{k}] of length {}",
+        a.len()
+    );
+    assert!(
+        b.len() >= k * n,
+        "right operand [{k}][{n}] of length {}",
+        b.len()
+    );
     if m == 0 || n == 0 {
         return;
     }
@@ -74,7 +82,13 @@ pub fn matmul(
 mod tests {
     use super::*;
 
-    fn naive(a: &[f32], op_a: Op, b: &[f32], op_b: Op, (m, k, n): (usize, usize, usize)) -> Vec<f32> {
+    fn naive(
+        a: &[f32],
+        op_a: Op,
+        b: &[f32],
+        op_b: Op,
+        (m, k, n): (usize, usize, usize),
+    ) -> Vec<f32> {
         let at = |i: usize, p: usize| match op_a {
             Op::N => a[i * k + p],
             Op::T => a[p * m + i],
@@ -95,8 +109,12 @@ mod tests {
     #[test]
     fn every_layout_equals_the_naive_product() {
         let (m, k, n) = (7, 5, 9);
-        let a: Vec<f32> = (0..m * k).map(|i| ((i * 37) % 11) as f32 / 7.0 - 0.6).collect();
-        let b: Vec<f32> = (0..k * n).map(|i| ((i * 13) % 17) as f32 / 9.0 - 0.8).collect();
+        let a: Vec<f32> = (0..m * k)
+            .map(|i| ((i * 37) % 11) as f32 / 7.0 - 0.6)
+            .collect();
+        let b: Vec<f32> = (0..k * n)
+            .map(|i| ((i * 13) % 17) as f32 / 9.0 - 0.8)
+            .collect();
         for op_a in [Op::N, Op::T] {
             for op_b in [Op::N, Op::T] {
                 let want = naive(&a, op_a, &b, op_b, (m, k, n));
@@ -107,7 +125,11 @@ mod tests {
                 }
                 matmul(&mut c, &a, op_a, &b, op_b, (m, k, n), true);
                 for (x, y) in c.iter().zip(&want) {
-                    assert!((x - 2.0 * y).abs() < 1e-5, "accumulated: {x} vs {}", 2.0 * y);
+                    assert!(
+                        (x - 2.0 * y).abs() < 1e-5,
+                        "accumulated: {x} vs {}",
+                        2.0 * y
+                    );
                 }
             }
         }

@@ -1,0 +1,47 @@
+//! # berteam-kernels
+//!
+//! The few hand-written `f32` kernels the learners share:
+//!
+//! * [`dispatch!`] runs a plain loop through an AVX-512F- or AVX2-enabled copy of itself,
+//!   the widest the CPU has, chosen at run time. The crates are compiled for the baseline
+//!   x86-64 target (SSE2), so kernels are written as loops the compiler vectorises; they never
+//!   use fused multiply-add and keep one operation order in every lane, so every build gives
+//!   bit-identical results.
+//! * [`matmul`] is a row-major single-precision matrix product on `matrixmultiply`'s SGEMM
+//!   (its own runtime-selected AVX-512 / AVX2 kernels), one thread per call.
+
+pub mod matmul;
+
+pub use matmul::{matmul, Op};
+
+/// Calls `$f($args)` (and returns its value) through an AVX-512F-enabled copy when the CPU supports it, else an
+/// AVX2-enabled copy when it supports that, else the baseline build.
+#[macro_export]
+macro_rules! dispatch {
+    ($f:ident($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                unsafe { avx512(|| $f($($arg),*)) }
+            } else if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                unsafe { avx2(|| $f($($arg),*)) }
+            } else {
+                $f($($arg),*)
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $f($($arg),*)
+        }
+    }};
+}
