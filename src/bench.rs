@@ -98,9 +98,39 @@ struct SimFigures {
     tournament_games: usize,
 }
 
-/// Runs a benchmark target.
-pub fn run(target: Target) -> Result<()> {
-    match target {
+/// The most threads `--threads` may ask for.
+const MAX_THREADS: usize = 1024;
+
+/// The thread counts to measure at: `list` (comma-separated, each in 1..=1024), or 1 and
+/// every core.
+fn thread_counts(list: Option<&str>) -> Result<Vec<usize>> {
+    let Some(list) = list else {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut counts = vec![1, cores];
+        counts.dedup();
+        return Ok(counts);
+    };
+    list.split(',')
+        .map(|t| match t.trim().parse::<usize>() {
+            Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+            _ => anyhow::bail!("--threads: {t:?} is not a thread count from 1 to {MAX_THREADS}"),
+        })
+        .collect()
+}
+
+/// Runs a benchmark target once per thread count, each time in a rayon pool of that size
+/// (the figures print the count; with `--json`, one object a line per count).
+pub fn run(target: &Target, threads: Option<&str>) -> Result<()> {
+    for n in thread_counts(threads)? {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+        pool.install(|| run_at(target))?;
+    }
+    Ok(())
+}
+
+/// Runs a benchmark target on the current rayon pool.
+fn run_at(target: &Target) -> Result<()> {
+    match *target {
         Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
         Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
         Target::Dqn { json, reps } => crate::bench_dqn::run(json, reps)?,

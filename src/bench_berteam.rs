@@ -14,6 +14,7 @@ pub struct BerteamFigures {
     update_1024_ms_n7: f64,
     update_1024_ms_n50: f64,
     update_1024_ms_n7_full_attention: f64,
+    update_512_64_ms_n50: f64,
     sample25_ms_n7: f64,
     total_dist_ms_n7: f64,
     total_dist_ms_n50: f64,
@@ -43,19 +44,20 @@ fn selector(n: usize, shortcut: bool) -> Result<(BerteamSelector, SelectorRng)> 
 /// Measures and prints.
 pub fn run(json: bool, reps: usize) -> Result<()> {
     let reps = reps.max(1);
-    let update = |n: usize, shortcut: bool| -> Result<f64> {
+    let update = |n: usize, shortcut: bool, batch: usize, minibatch: usize| -> Result<f64> {
         let (mut sel, mut rng) = selector(n, shortcut)?;
         median_ms(reps, || {
-            sel.update(1024, 256, &mut rng)?;
+            sel.update(batch, minibatch, &mut rng)?;
             Ok(())
         })
     };
     let (sel7, mut rng7) = selector(7, true)?;
     let (sel50, _) = selector(50, true)?;
     let figures = BerteamFigures {
-        update_1024_ms_n7: update(7, true)?,
-        update_1024_ms_n50: update(50, true)?,
-        update_1024_ms_n7_full_attention: update(7, false)?,
+        update_1024_ms_n7: update(7, true, 1024, 256)?,
+        update_1024_ms_n50: update(50, true, 1024, 256)?,
+        update_1024_ms_n7_full_attention: update(7, false, 1024, 256)?,
+        update_512_64_ms_n50: update(50, true, 512, 64)?,
         sample25_ms_n7: median_ms(reps, || {
             sel7.sample(25, 2, None, None, &mut rng7)?;
             Ok(())
@@ -86,8 +88,12 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
             figures.update_1024_ms_n50
         );
         println!(
-            "  same, N = 7, full cross-attention (no shortcut):     {:8.1} ms",
+            "  same, N = 7, full cross-attention (burn; no shortcut): {:6.1} ms",
             figures.update_1024_ms_n7_full_attention
+        );
+        println!(
+            "  coevolution's update, 512 in minibatches of 64, N = 50: {:5.1} ms",
+            figures.update_512_64_ms_n50
         );
         println!(
             "  sample 25 teams, N = 7:                              {:8.1} ms",

@@ -103,6 +103,10 @@ enum Command {
     Bench {
         #[command(subcommand)]
         target: bench::Target,
+        /// Thread counts to measure at, each in a pool of its own (comma-separated). Default:
+        /// 1 and every core (just 1 on a one-core machine).
+        #[arg(long, global = true, value_name = "LIST")]
+        threads: Option<String>,
     },
 }
 
@@ -132,7 +136,7 @@ fn main() -> ExitCode {
             threads,
             game,
         } => tournament::run(&pool, samples, jsonl.as_deref(), threads, &game),
-        Command::Bench { target } => bench::run(target),
+        Command::Bench { target, threads } => bench::run(&target, threads.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -57,16 +57,33 @@ impl AdamState {
         let bias2_sqrt = (1.0 - (config.beta2 as f64).powi(t)).sqrt() as f32;
         let step_size = (config.learning_rate as f64 / bias1) as f32;
         let (b1, b2, eps) = (config.beta1, config.beta2, config.eps);
-        for (((p, g), m), v) in params
-            .iter_mut()
-            .zip(grad)
-            .zip(&mut self.m)
-            .zip(&mut self.v)
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step_size * *m / (v.sqrt() / bias2_sqrt + eps);
-        }
+        let (m, v) = (&mut self.m, &mut self.v);
+        crate::simd::dispatch!(adam_loop(
+            params,
+            grad,
+            (m, v),
+            (b1, b2, eps),
+            (step_size, bias2_sqrt)
+        ));
+    }
+}
+
+/// The element-wise update of [`AdamState::step`].
+#[inline(always)]
+fn adam_loop(
+    params: &mut [f32],
+    grad: &[f32],
+    (m, v): (&mut [f32], &mut [f32]),
+    (b1, b2, eps): (f32, f32, f32),
+    (step_size, bias2_sqrt): (f32, f32),
+) {
+    // PyTorch's `lr/(1 − β₁ᵗ) · m / (√v/√(1 − β₂ᵗ) + ε)` with the bias correction of v moved
+    // into the numerator and ε: one division per parameter instead of two.
+    let (step, eps) = (step_size * bias2_sqrt, eps * bias2_sqrt);
+    for (((p, g), m), v) in params.iter_mut().zip(grad).zip(m).zip(v) {
+        *m = b1 * *m + (1.0 - b1) * g;
+        *v = b2 * *v + (1.0 - b2) * g * g;
+        *p -= step * *m / (v.sqrt() + eps);
     }
 }
 

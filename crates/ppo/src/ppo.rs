@@ -5,8 +5,7 @@
 //! `−mean(min(A·r, A·clip(r, 1 ± ε)))` with `r = exp(log π − log π_old)`; value loss
 //! `mean((R − V)²)` (no value clipping); entropy bonus `−ent_coef·mean(H)`; total
 //! `L_π + ent_coef·L_H + vf_coef·L_V`; the gradient clipped to a global norm of
-//! `max_grad_norm`; one Adam step. The policy and value networks share no layer, so their
-//! forward and backward passes run side by side on two threads.
+//! `max_grad_norm`; one Adam step.
 
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -293,13 +292,37 @@ impl ValuePass {
 /// Scales both gradients so their joint norm is at most `max_norm` (PyTorch
 /// `clip_grad_norm_`: factor `max_norm / (norm + 1e-6)` when below 1). Returns the norm.
 pub fn clip_grad_norm(a: &mut [f32], b: &mut [f32], max_norm: f32) -> f32 {
-    let sq = |g: &[f32]| g.iter().map(|x| x * x).sum::<f32>();
-    let norm = (sq(a) + sq(b)).sqrt();
+    let norm = (crate::simd::dispatch!(sum_of_squares(a))
+        + crate::simd::dispatch!(sum_of_squares(b)))
+    .sqrt();
     let coef = max_norm / (norm + 1e-6);
     if coef < 1.0 {
-        a.iter_mut().chain(b.iter_mut()).for_each(|x| *x *= coef);
+        crate::simd::dispatch!(scale(a, coef));
+        crate::simd::dispatch!(scale(b, coef));
     }
     norm
+}
+
+/// `Σ x²` in sixteen interleaved partial sums (a vectorisable order; one sequential sum is
+/// latency-bound).
+#[inline(always)]
+fn sum_of_squares(x: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 16];
+    let chunks = x.chunks_exact(16);
+    let tail: f32 = chunks.remainder().iter().map(|v| v * v).sum();
+    for c in chunks {
+        for l in 0..16 {
+            acc[l] += c[l] * c[l];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+#[inline(always)]
+fn scale(x: &mut [f32], coef: f32) {
+    for v in x {
+        *v *= coef;
+    }
 }
 
 /// One PPO update of `net` from a full buffer; `end` describes what follows its last
@@ -326,10 +349,11 @@ pub fn update(
         for idx in order.chunks(config.minibatch) {
             mb.gather(buf, idx, &adv, &ret, config.normalize_advantage);
             let (policy, value) = (&net.policy, &net.value);
-            rayon::join(
-                || pi.run(policy, &mb, config),
-                || vf.run(value, &mb, config),
-            );
+            // One after the other: a minibatch is too small for two threads to pay (a join
+            // per minibatch made the update slower on two threads than on one), and the
+            // experiments run many learners' updates side by side instead.
+            pi.run(policy, &mb, config);
+            vf.run(value, &mb, config);
             clip_grad_norm(&mut pi.grad, &mut vf.grad, config.max_grad_norm);
             optim
                 .policy

@@ -51,12 +51,23 @@
 //! weights then scale the step size) or by the weights' sum (`WeightSum`). Adam, lr 1e-3
 //! (`TrainConfig::learning_rate`), ε 1e-8 (PyTorch's defaults).
 //!
-//! Each minibatch runs in two halves, one after the other on the same network (a half on a
-//! `fork` of the network, on a second thread, left burn autodiff state behind on every step:
-//! see BENCHMARKS.md); the summed half-gradients are the minibatch's gradient (tested against a
-//! step in one piece). Dropout masks come from a generator seeded per half from the selector's
-//! generator, so training is reproducible and independent of the thread count.
+//! Each minibatch runs in two halves, side by side on two threads when rayon has them; the
+//! summed half-gradients are the minibatch's gradient, summed in a fixed order. Dropout masks
+//! come from a generator seeded per half from the selector's generator, so training is
+//! reproducible and independent of the thread count.
 //!
+//! ## Two computations of the same network ([`TrainBackend`])
+//!
+//! By default ([`TrainBackend::Native`]) a model without the observation input trains and
+//! evaluates on the crate's own kernels ([`native`]): the parameters in one flat `f32`
+//! vector, hand-written forward and backward passes on SGEMM, Adam with burn's update rule.
+//! They compute what the burn model of [`model`] computes — same weights, same dropout masks
+//! from the same seed, same loss — in another floating-point order; the tests hold losses,
+//! gradients and trained weights to burn's within 1e-4 relative. The observation-conditioned
+//! model, the full cross-attention (`single_token_shortcut: false`) and
+//! [`TrainBackend::Burn`] run on burn's autodiff, as every result recorded before the native
+//! kernels did.
+
 //! ## The replay buffer ([`buffer`], spec §4)
 //!
 //! | [`BufferConfig`] field | default | paper / experiments |
