@@ -1,7 +1,7 @@
 //! `berteam fixed`: the fixed-policy experiment (paper Table 1), end to end.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
 use anyhow::{bail, Context, Result};
@@ -36,6 +36,11 @@ pub struct FixedArgs {
     /// Worker threads for games (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Least seconds between two checkpoints (one is written after an update once this
+    /// much time has passed since the last, and one at the end; 0: after every update).
+    /// Results do not depend on it.
+    #[arg(long, default_value_t = 10.0, value_parser = checkpoint_seconds)]
+    checkpoint_seconds: f64,
     /// Games per epoch.
     #[arg(long, default_value_t = d().games_per_epoch)]
     games_per_epoch: usize,
@@ -112,6 +117,16 @@ impl FixedArgs {
     }
 }
 
+/// `--checkpoint-seconds`: a number of seconds from 0 to a day.
+fn checkpoint_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if (0.0..=86_400.0).contains(&s) => Ok(s),
+        _ => Err(format!(
+            "{text:?} is not a number of seconds from 0 to 86400"
+        )),
+    }
+}
+
 fn checkpoint_path(out: &Path) -> PathBuf {
     out.join("checkpoint.bin")
 }
@@ -139,9 +154,14 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     };
     let bar = progress(config.epochs() as u64, "epochs");
     bar.set_position(run.epoch() as u64);
+    // A checkpoint holds the selector's network and optimiser (17 MB at the defaults): one
+    // after every update would cost a fifth of the run.
+    let interval = Duration::from_secs_f64(args.checkpoint_seconds);
+    let mut last_checkpoint = Instant::now();
     while !run.finished() {
-        if run.step_epoch()? {
+        if run.step_epoch()? && last_checkpoint.elapsed() >= interval {
             write_atomic(&ckpt, &run.to_bytes()?)?;
+            last_checkpoint = Instant::now();
         }
         bar.inc(1);
     }

@@ -731,6 +731,8 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
             "32",
             "--threads",
             "1",
+            "--checkpoint-seconds",
+            "0",
             "--out",
         ]
         .iter()

@@ -12,6 +12,53 @@ pub enum Op {
     T,
 }
 
+/// Up to this many rows, a product is computed row by row without SGEMM, whose packing of
+/// the whole right operand costs more than the product itself for so few rows (a single-row
+/// product of a 128 × 384 weight spent 80 % of its time packing).
+const FEW_ROWS: usize = 4;
+
+/// `c[i] += a[i]·op(b)` for each of the `m` rows: with `b` as stored, a sum of `b`'s rows
+/// scaled by `a[i]` (vectorised across the outputs); transposed, one dot product per output.
+#[inline(always)]
+fn few_rows(c: &mut [f32], a: &[f32], b: &[f32], op_b: Op, (m, k, n): (usize, usize, usize)) {
+    for i in 0..m {
+        let (row, out) = (&a[i * k..(i + 1) * k], &mut c[i * n..(i + 1) * n]);
+        match op_b {
+            Op::N => {
+                for (&x, b_row) in row.iter().zip(b.chunks_exact(n)) {
+                    for (o, w) in out.iter_mut().zip(b_row) {
+                        *o += x * w;
+                    }
+                }
+            }
+            Op::T => {
+                for (o, b_row) in out.iter_mut().zip(b.chunks_exact(k)) {
+                    *o += dot(row, b_row);
+                }
+            }
+        }
+    }
+}
+
+/// `Σ x_i·y_i` in sixteen interleaved partial sums.
+#[inline(always)]
+fn dot(x: &[f32], y: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 16];
+    let (cx, cy) = (x.chunks_exact(16), y.chunks_exact(16));
+    let tail: f32 = cx
+        .remainder()
+        .iter()
+        .zip(cy.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in cx.zip(cy) {
+        for l in 0..16 {
+            acc[l] += a[l] * b[l];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
 /// `c[m][n] = op(a)·op(b)` (or `c += op(a)·op(b)` with `accumulate`), where `op(a)` is
 /// `[m][k]` and `op(b)` `[k][n]`; `a` is stored `[m][k]` (`Op::N`) or `[k][m]` (`Op::T`), `b`
 /// `[k][n]` or `[n][k]`. Panics if a slice is shorter than its shape.
@@ -37,6 +84,13 @@ pub fn matmul(
         b.len()
     );
     if m == 0 || n == 0 {
+        return;
+    }
+    if m <= FEW_ROWS && op_a == Op::N {
+        if !accumulate {
+            c[..m * n].fill(0.0);
+        }
+        crate::dispatch!(few_rows(c, a, b, op_b, (m, k, n)));
         return;
     }
     if k == 0 {
@@ -108,7 +162,12 @@ mod tests {
 
     #[test]
     fn every_layout_equals_the_naive_product() {
-        let (m, k, n) = (7, 5, 9);
+        for (m, k, n) in [(7, 5, 9), (1, 37, 20), (3, 19, 33), (4, 16, 1)] {
+            check_every_layout(m, k, n);
+        }
+    }
+
+    fn check_every_layout(m: usize, k: usize, n: usize) {
         let a: Vec<f32> = (0..m * k)
             .map(|i| ((i * 37) % 11) as f32 / 7.0 - 0.6)
             .collect();
