@@ -9,6 +9,7 @@ use berteam_arena::io::write_atomic;
 use berteam_experiments::{
     compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
 };
+use berteam_selector::TrainBackend;
 use mctf::FixedAgent;
 
 use crate::tournament::{progress, set_threads};
@@ -76,11 +77,23 @@ pub struct FixedArgs {
     /// Adam learning rate.
     #[arg(long, default_value_t = d().learning_rate)]
     lr: f64,
+    /// Which computation trains BERTeam: `native` (the crate's kernels) or `burn` (burn's
+    /// autodiff, the computation of the results recorded before the native kernels; it
+    /// reproduces them bit for bit, at about twice the time).
+    #[arg(long, value_enum, default_value_t = BackendArg::Native)]
+    berteam_backend: BackendArg,
     #[command(flatten)]
     network: NetworkArgs,
     /// Games per pairing and side in the true-strength tournament.
     #[arg(long, default_value_t = d().truth_samples)]
     truth_samples: usize,
+}
+
+/// `--berteam-backend` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum BackendArg {
+    Native,
+    Burn,
 }
 
 /// `--ipw-team` values.
@@ -111,6 +124,10 @@ impl FixedArgs {
             k_captain: d().k_captain,
             k_member: d().k_member,
             learning_rate: self.lr,
+            backend: match self.berteam_backend {
+                BackendArg::Native => TrainBackend::Native,
+                BackendArg::Burn => TrainBackend::Burn,
+            },
             model: self.network.config(FixedAgent::ALL.len()),
             truth_samples: self.truth_samples,
         }

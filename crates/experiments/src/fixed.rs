@@ -24,7 +24,8 @@ use std::time::Instant;
 use berteam_arena::io::{frame, unframe};
 use berteam_arena::{play_round, CaptainElo, Seed};
 use berteam_selector::{
-    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainConfig,
+    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainBackend,
+    TrainConfig,
 };
 use burn::prelude::Device;
 use mctf::{CtfConfig, FixedAgent, GameOptions};
@@ -111,6 +112,10 @@ pub struct FixedConfig {
     pub k_member: f64,
     /// Adam learning rate. Default 1e-3.
     pub learning_rate: f64,
+    /// Which computation trains BERTeam. Default the native kernels; `Burn` gives the
+    /// results recorded before them (the README's earlier Table 1), bit for bit.
+    #[serde(default)]
+    pub backend: TrainBackend,
     /// The network (N = 7 agents).
     pub model: BerteamConfig,
     /// Games per pairing and side in the true-strength tournament. Default 5.
@@ -135,6 +140,7 @@ impl Default for FixedConfig {
             k_captain: 32.0,
             k_member: 1.0,
             learning_rate: 1e-3,
+            backend: TrainBackend::Native,
             model: BerteamConfig::new(FixedAgent::ALL.len()),
             truth_samples: 5,
         }
@@ -221,6 +227,7 @@ impl FixedRun {
         config.validate()?;
         let train = TrainConfig {
             learning_rate: config.learning_rate,
+            backend: config.backend,
             ..TrainConfig::default()
         };
         let buffer = BufferConfig {
