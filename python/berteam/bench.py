@@ -1,6 +1,9 @@
 """`python -m berteam.bench`: environment steps per second of the PettingZoo `ParallelEnv`
-(dict API, one game) and of the `VectorEnv` (numpy, all cores), with uniformly random actions,
-resets included."""
+(dict API, one game), of the `VectorEnv` (numpy, all cores) and of the training adapters
+(`LearnerVectorEnv`, and `SharedPolicyVecEnv` when stable-baselines3 is installed), at 64 and
+256 games, with uniformly random actions for the learning seats, resets included. The
+adapters' other seats are fixed agents deciding in Rust (1 learner and 3 fixed agents; 2 and
+2)."""
 
 from __future__ import annotations
 
@@ -42,25 +45,62 @@ def vector_env_steps_per_s(num_envs: int, seconds: float) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def adapter_steps_per_s(make, shape, seconds: float) -> float:
+    """Env steps (games × steps) per second of a training adapter."""
+    env, games = make()
+    rng = np.random.default_rng(2)
+    env.reset()
+    actions = rng.integers(0, 17, size=(64,) + shape)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for a in actions:
+            if hasattr(env, "step_async"):
+                env.step_async(a)
+                env.step_wait()
+            else:
+                env.step(a)
+            steps += games
+    return steps / (time.perf_counter() - start)
+
+
+def adapter_figures(num_envs: int, seconds: float) -> dict:
+    from berteam.training import LearnerVectorEnv
+
+    fixed = {1: 5, 2: 0, 3: 3}
+    figures = {
+        f"learner_vector_env_steps_per_s_{num_envs}": adapter_steps_per_s(
+            lambda: (LearnerVectorEnv(num_envs, fixed), num_envs), (num_envs,), seconds
+        )
+    }
+    try:
+        from berteam.sb3 import SharedPolicyVecEnv
+    except ImportError:
+        return figures
+    figures[f"sb3_vec_env_steps_per_s_{num_envs}"] = adapter_steps_per_s(
+        lambda: (SharedPolicyVecEnv(num_envs, fixed={2: 0, 3: 3}), num_envs), (2 * num_envs,), seconds
+    )
+    return figures
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
-    p.add_argument("--num-envs", type=int, default=256, help="games in the VectorEnv")
+    p.add_argument("--num-envs", type=int, nargs="+", default=[64, 256], help="games in the vectorised environments")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
-    figures = {
-        "parallel_env_steps_per_s": parallel_env_steps_per_s(args.seconds),
-        "vector_env_steps_per_s": vector_env_steps_per_s(args.num_envs, args.seconds),
-        "rust_steps_per_s_1core": _core.rust_steps_per_s(args.seconds),
-        "num_envs": args.num_envs,
-        "cpus": os.cpu_count(),
-    }
+    figures = {"parallel_env_steps_per_s": parallel_env_steps_per_s(args.seconds)}
+    for n in args.num_envs:
+        figures[f"vector_env_steps_per_s_{n}"] = vector_env_steps_per_s(n, args.seconds)
+        figures.update(adapter_figures(n, args.seconds))
+    figures["rust_steps_per_s_1core"] = _core.rust_steps_per_s(args.seconds)
+    figures["cpus"] = os.cpu_count()
     if args.json:
         print(json.dumps(figures))
         return
-    print(f"ParallelEnv (dict API, one game):      {figures['parallel_env_steps_per_s']:>12,.0f} env steps/s")
-    print(f"VectorEnv ({args.num_envs} games, numpy, all cores): {figures['vector_env_steps_per_s']:>12,.0f} env steps/s")
-    print(f"the simulator alone in Rust (1 core):  {figures['rust_steps_per_s_1core']:>12,.0f} env steps/s")
+    for key, value in figures.items():
+        if key.endswith("steps_per_s") or "_steps_per_s_" in key:
+            print(f"{key:<40} {value:>12,.0f} env steps/s")
+    print("(the simulator alone: rust_steps_per_s_1core; Pyquaticus 847b, the research's simulator: about 113 env steps/s)")
     print("Pyquaticus 847b (the research's simulator): about 113 env steps/s")
 
 

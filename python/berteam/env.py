@@ -1,6 +1,8 @@
-"""Marine CTF as a PettingZoo `ParallelEnv`, with Pyquaticus 847b's agent ids (0 .. 2n-1, blue
-first), action space `Discrete(17)` and normalised observations `Box(-1, 1, (obs_len,))`
-(values are not clipped, as in Pyquaticus)."""
+"""Marine CTF as a PettingZoo `ParallelEnv` (`parallel_env()`) and, through PettingZoo's
+converter, an AEC env (`env()`), with Pyquaticus 847b's agent ids: the integers 0 .. 2n-1,
+blue first (not strings, as Pyquaticus has them; PettingZoo's API tests accept both), action
+space `Discrete(17)` and normalised observations `Box(-1, 1, (obs_len,))` (values are not
+clipped, as in Pyquaticus)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from berteam import _core
 from berteam.config import config_json
@@ -25,7 +28,9 @@ class MarineCTF(ParallelEnv):
     vector picture in any mode). Rendering does not change the dynamics.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "name": "marine_ctf_v0", "is_parallelizable": True}
+    # `render_fps` is Pyquaticus 847b's (30). A frame here is one env step, 1 s of game time at
+    # the defaults, so a video at that rate plays 30 times faster than the game.
+    metadata = {"render_modes": ["rgb_array"], "name": "marine_ctf_v0", "is_parallelizable": True, "render_fps": 30}
 
     def __init__(
         self,
@@ -123,3 +128,13 @@ def parallel_env(
 ) -> MarineCTF:
     """A Marine CTF `ParallelEnv` (see `MarineCTF`)."""
     return MarineCTF(config=config, render_mode=render_mode, reward=reward)
+
+
+def env(
+    config: Optional[Mapping[str, Any]] = None,
+    render_mode: Optional[str] = None,
+    reward: str = "custom_rew2",
+) -> AECEnv:
+    """Marine CTF as a PettingZoo AEC env: `parallel_env()` through PettingZoo's
+    `parallel_to_aec` (agents act in turn; the game steps once all have acted)."""
+    return parallel_to_aec(parallel_env(config=config, render_mode=render_mode, reward=reward))

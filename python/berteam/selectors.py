@@ -8,11 +8,15 @@ probability of every ordered team as an `(N,) * k` array, and `save()` / `load(b
 
 from __future__ import annotations
 
+import json
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from berteam import _core
+
+#: BERTeam's defaults, read from the Rust library's configs (one source for both languages).
+BERTEAM_DEFAULTS = json.loads(_core.selector_defaults())["berteam"]
 
 Team = Tuple[List[int], int, float]
 
@@ -39,20 +43,24 @@ class _Selector:
 
 
 class BERTeam(_Selector):
-    """BERTeam over `num_agents` agents (the paper's network by default: d_model 128, 4 heads,
-    3 + 3 layers, dropout 0.1; Adam 1e-3; a buffer of 5000 winning teams)."""
+    """BERTeam over `num_agents` agents. Every setting left at None takes the library's
+    default (`BERTEAM_DEFAULTS`: the paper's network, d_model 128, 4 heads, 3 + 3 layers,
+    dropout 0.1; Adam 1e-3; a buffer of 5000 winning teams; updates of 512 samples in
+    minibatches of 64, as in coevolution)."""
 
-    def __init__(self, num_agents: int, d_model: int = 128, n_heads: int = 4, layers: int = 3,
-                 dropout: float = 0.1, learning_rate: float = 1e-3, capacity: int = 5000, seed: int = 0):
-        self._inner = _core.Berteam(num_agents, d_model, n_heads, layers, dropout, learning_rate, capacity, seed)
+    def __init__(self, num_agents: int, d_model: Optional[int] = None, n_heads: Optional[int] = None,
+                 layers: Optional[int] = None, dropout: Optional[float] = None,
+                 learning_rate: Optional[float] = None, capacity: Optional[int] = None, seed: int = 0):
+        self._inner = _core.BERTeam(num_agents, d_model, n_heads, layers, dropout, learning_rate, capacity, seed)
 
-    def update(self, batch: int = 512, minibatch: int = 64) -> Optional[float]:
-        return self._inner.update(batch, minibatch)
+    def update(self, batch: Optional[int] = None, minibatch: Optional[int] = None) -> Optional[float]:
+        sizes = {k: v for k, v in (("batch", batch), ("minibatch", minibatch)) if v is not None}
+        return self._inner.update(**sizes)
 
     @classmethod
     def load(cls, data: bytes) -> "BERTeam":
         self = cls.__new__(cls)
-        self._inner = _core.Berteam.load(data)
+        self._inner = _core.BERTeam.load(data)
         return self
 
 
@@ -61,7 +69,7 @@ class MCAA(_Selector):
     uniformly within it. `island_of[agent]` numbers the islands from 0."""
 
     def __init__(self, island_of: Sequence[int], update_rate: Optional[float] = None, seed: int = 0):
-        self._inner = _core.Mcaa(list(island_of), update_rate, seed)
+        self._inner = _core.MCAA(list(island_of), update_rate, seed)
 
     def island_probs(self) -> List[float]:
         return self._inner.island_probs()
@@ -72,5 +80,5 @@ class MCAA(_Selector):
     @classmethod
     def load(cls, data: bytes) -> "MCAA":
         self = cls.__new__(cls)
-        self._inner = _core.Mcaa.load(data)
+        self._inner = _core.MCAA.load(data)
         return self

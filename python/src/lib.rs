@@ -4,6 +4,7 @@
 //! input raises `ValueError` naming it.
 
 use berteam_arena::Seed;
+use berteam_experiments::coevolution::TeamTrainingConfig;
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, McaaSelector, SelectorRng, TeamSelector,
     TrainConfig,
@@ -323,6 +324,243 @@ impl VectorGame {
     }
 }
 
+/// Games in which some seats learn (their actions come from Python) and every other seat is
+/// a fixed agent stepped in Rust: the engine of the Gymnasium and stable-baselines3 training
+/// adapters. Observations, rewards and final observations are the learning seats' only.
+#[pyclass(module = "berteam._core")]
+struct LearnerGames {
+    envs: Vec<CtfEnv>,
+    /// Per game, the fixed seats' policies and the game's generator (the random agent's).
+    fixed: Vec<(Vec<(PlayerId, FixedPolicy)>, GameRng)>,
+    learners: Vec<PlayerId>,
+    /// `next_step` autoreset: a game that ended is reset by the next `step`, which ignores
+    /// its actions (Gymnasium 1.x's default); otherwise at once (`same_step`).
+    next_step: bool,
+    /// Games that ended at the last step and wait for their reset (`next_step` only).
+    pending: Vec<bool>,
+}
+
+/// One `LearnerGames` step's arrays: observations, rewards, terminated, truncated, final
+/// observations.
+type LearnerStep<'py> = (
+    Bound<'py, PyArray3<f32>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray3<f32>>,
+);
+
+#[pymethods]
+impl LearnerGames {
+    /// `num_envs` games of `config`; `learners` are the seats Python plays, `fixed` maps every
+    /// other seat to a fixed agent (0-6); `seed` seeds the random agent, game by game;
+    /// `autoreset` is "next_step" or "same_step".
+    #[new]
+    #[pyo3(signature = (num_envs, learners, fixed, config=None, reward="custom_rew2", seed=0, autoreset="next_step"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        num_envs: usize,
+        learners: Vec<usize>,
+        fixed: Vec<(usize, u8)>,
+        config: Option<&str>,
+        reward: &str,
+        seed: u64,
+        autoreset: &str,
+    ) -> PyResult<Self> {
+        if num_envs == 0 || num_envs > MAX_ENVS {
+            return Err(value_error(format!(
+                "num_envs {num_envs} must be in 1..={MAX_ENVS}"
+            )));
+        }
+        let next_step = match autoreset {
+            "next_step" => true,
+            "same_step" => false,
+            other => {
+                return Err(value_error(format!(
+                    "autoreset {other:?}: expected \"next_step\" or \"same_step\""
+                )))
+            }
+        };
+        let cfg = config_from(config)?;
+        let players = cfg.num_players();
+        let mut seen = vec![false; players];
+        for &seat in learners.iter().chain(fixed.iter().map(|(s, _)| s)) {
+            if seat >= players || std::mem::replace(&mut seen[seat], true) {
+                return Err(value_error(format!(
+                    "seat {seat} is outside 0..{players} or given twice"
+                )));
+            }
+        }
+        if let Some(missing) = seen.iter().position(|&s| !s) {
+            return Err(value_error(format!(
+                "seat {missing} is neither a learner nor a fixed agent"
+            )));
+        }
+        if learners.is_empty() {
+            return Err(value_error("at least one seat must learn"));
+        }
+        let agents = fixed
+            .iter()
+            .map(|&(seat, a)| {
+                FixedAgent::from_index(a)
+                    .map(|agent| (PlayerId(seat), agent))
+                    .ok_or_else(|| value_error(format!("agent {a} is not a fixed agent (0-6)")))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let mut env = CtfEnv::new(cfg.clone()).map_err(value_error)?;
+        env.set_rewards(reward_from(reward)?);
+        let fixed = (0..num_envs)
+            .map(|g| {
+                let policies = agents.iter().map(|&(p, a)| (p, a.policy(&cfg))).collect();
+                (
+                    policies,
+                    GameRng::seed_from_u64(Seed(seed).derive(g as u64).0),
+                )
+            })
+            .collect();
+        Ok(Self {
+            envs: vec![env; num_envs],
+            fixed,
+            learners: learners.into_iter().map(PlayerId).collect(),
+            next_step,
+            pending: vec![false; num_envs],
+        })
+    }
+
+    /// Games.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Resets every game; the learners' observations `(num_envs, learners, obs_len)`.
+    fn reset<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let (e, l, d) = self.shape();
+        let mut obs = vec![0.0; e * l * d];
+        let learners = &self.learners;
+        py.detach(|| {
+            self.envs
+                .par_iter_mut()
+                .zip(obs.par_chunks_mut(l * d))
+                .for_each(|(env, out)| {
+                    env.reset();
+                    seats_into(env, learners, out);
+                })
+        });
+        self.pending.fill(false);
+        obs.into_pyarray(py).reshape([e, l, d])
+    }
+
+    /// One step of every game with the learners' actions `(num_envs, learners)`. With
+    /// `next_step` autoreset a game that ended at the previous step is reset instead (its
+    /// actions ignored; reward 0, not terminated or truncated); with `same_step` a game that
+    /// ends is reset at once. Final observations hold an ended game's last observations
+    /// (zeros elsewhere; under `next_step` they equal the returned ones).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, i64>,
+    ) -> PyResult<LearnerStep<'py>> {
+        let (e, l, d) = self.shape();
+        if actions.shape() != [e, l] {
+            return Err(value_error(format!(
+                "actions of shape {:?}, expected ({e}, {l})",
+                actions.shape()
+            )));
+        }
+        let acts = actions
+            .as_slice()?
+            .chunks(l)
+            .map(|c| actions_from(c, l))
+            .collect::<PyResult<Vec<_>>>()?;
+        let mut obs = vec![0.0f32; e * l * d];
+        let mut fin = vec![0.0f32; e * l * d];
+        let mut rew = vec![0.0f64; e * l];
+        let mut ends = vec![(false, false); e];
+        let (learners, next_step) = (&self.learners, self.next_step);
+        py.detach(|| {
+            self.envs
+                .par_iter_mut()
+                .zip(self.fixed.par_iter_mut())
+                .zip(self.pending.par_iter_mut())
+                .zip(acts.par_iter())
+                .zip(obs.par_chunks_mut(l * d))
+                .zip(fin.par_chunks_mut(l * d))
+                .zip(rew.par_chunks_mut(l))
+                .zip(ends.par_iter_mut())
+                .with_min_len(8)
+                .for_each(|(((((((env, fixed), pending), a), o), f), r), end)| {
+                    if std::mem::take(pending) {
+                        env.reset();
+                    } else {
+                        step_with_fixed(env, fixed, learners, a);
+                        for (ri, &p) in r.iter_mut().zip(learners) {
+                            *ri = env.rewards()[p.0];
+                        }
+                        *end = (env.terminated(), env.truncated());
+                        if end.0 || end.1 {
+                            seats_into(env, learners, f);
+                            if next_step {
+                                *pending = true;
+                            } else {
+                                env.reset();
+                            }
+                        }
+                    }
+                    seats_into(env, learners, o);
+                })
+        });
+        let (term, trunc): (Vec<bool>, Vec<bool>) = ends.into_iter().unzip();
+        Ok((
+            obs.into_pyarray(py).reshape([e, l, d])?,
+            rew.into_pyarray(py).reshape([e, l])?,
+            term.into_pyarray(py),
+            trunc.into_pyarray(py),
+            fin.into_pyarray(py).reshape([e, l, d])?,
+        ))
+    }
+}
+
+impl LearnerGames {
+    fn shape(&self) -> (usize, usize, usize) {
+        let env = &self.envs[0];
+        (self.envs.len(), self.learners.len(), env.config().obs_len())
+    }
+}
+
+/// One step of a game: the learners' actions, the fixed seats' decisions on their
+/// observations.
+fn step_with_fixed(
+    env: &mut CtfEnv,
+    (policies, rng): &mut (Vec<(PlayerId, FixedPolicy)>, GameRng),
+    learners: &[PlayerId],
+    learner_actions: &[Action],
+) {
+    let mut actions = vec![Action::STOP; env.players().len()];
+    for (&p, &a) in learners.iter().zip(learner_actions) {
+        actions[p.0] = a;
+    }
+    let team_size = env.config().team_size;
+    for (p, policy) in policies.iter_mut() {
+        let decision = Decision {
+            obs: env.observation(*p),
+            normalizer: env.normalizer(),
+            player: *p,
+            team: p.team(team_size),
+        };
+        actions[p.0] = policy.act(&decision, rng);
+    }
+    env.step(&actions).expect("a running game steps");
+}
+
+/// The observations of `seats`, one after the other.
+fn seats_into(env: &CtfEnv, seats: &[PlayerId], out: &mut [f32]) {
+    let d = env.config().obs_len();
+    for (&p, chunk) in seats.iter().zip(out.chunks_exact_mut(d)) {
+        chunk.copy_from_slice(env.observation(p));
+    }
+}
+
 /// A fixed-policy agent playing one env slot.
 #[pyclass(module = "berteam._core")]
 struct FixedPlayer {
@@ -411,7 +649,7 @@ fn selector_error(e: berteam_selector::SelectorError) -> PyErr {
 }
 
 /// BERTeam.
-#[pyclass(module = "berteam._core")]
+#[pyclass(module = "berteam._core", name = "BERTeam")]
 struct Berteam {
     inner: BerteamSelector,
     rng: SelectorRng,
@@ -423,33 +661,37 @@ impl Berteam {
     /// `learning_rate`, a buffer of `capacity` winning teams; `seed` seeds the weights and the
     /// selector's generator.
     #[new]
-    #[pyo3(signature = (num_agents, d_model=128, n_heads=4, layers=3, dropout=0.1, learning_rate=1e-3, capacity=5000, seed=0))]
+    #[pyo3(signature = (num_agents, d_model=None, n_heads=None, layers=None, dropout=None, learning_rate=None, capacity=None, seed=0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         num_agents: usize,
-        d_model: usize,
-        n_heads: usize,
-        layers: usize,
-        dropout: f64,
-        learning_rate: f64,
-        capacity: usize,
+        d_model: Option<usize>,
+        n_heads: Option<usize>,
+        layers: Option<usize>,
+        dropout: Option<f64>,
+        learning_rate: Option<f64>,
+        capacity: Option<usize>,
         seed: u64,
     ) -> PyResult<Self> {
+        // Every setting left out is the library's default.
+        let paper = BerteamConfig::new(num_agents);
+        let d_model = d_model.unwrap_or(paper.d_model);
+        let layers = layers.unwrap_or(paper.decoder_layers);
         let config = BerteamConfig {
             d_model,
-            n_heads,
+            n_heads: n_heads.unwrap_or(paper.n_heads),
             encoder_layers: layers,
             decoder_layers: layers,
-            d_ff: 4 * d_model,
-            dropout,
-            ..BerteamConfig::new(num_agents)
+            d_ff: d_model * paper.d_ff / paper.d_model,
+            dropout: dropout.unwrap_or(paper.dropout),
+            ..paper
         };
         let train = TrainConfig {
-            learning_rate,
+            learning_rate: learning_rate.unwrap_or(TrainConfig::default().learning_rate),
             ..TrainConfig::default()
         };
         let buffer = BufferConfig {
-            capacity,
+            capacity: capacity.unwrap_or(BufferConfig::default().capacity),
             ..BufferConfig::default()
         };
         let inner = BerteamSelector::new(config, train, buffer, &Device::flex(), seed)
@@ -491,8 +733,9 @@ impl Berteam {
             .map_err(selector_error)
     }
 
-    /// One training update; its mean loss, or None with nothing to learn from.
-    #[pyo3(signature = (batch=512, minibatch=64))]
+    /// One training update (by default coevolution's: 512 samples in minibatches of 64); its
+    /// mean loss, or None with nothing to learn from.
+    #[pyo3(signature = (batch=TeamTrainingConfig::default().batch_size, minibatch=TeamTrainingConfig::default().minibatch))]
     fn update(&mut self, py: Python<'_>, batch: usize, minibatch: usize) -> PyResult<Option<f32>> {
         let (inner, rng) = (&mut self.inner, &mut self.rng);
         py.detach(|| inner.update(batch, minibatch, rng))
@@ -529,7 +772,7 @@ impl Berteam {
 }
 
 /// MCAA's mainland.
-#[pyclass(module = "berteam._core")]
+#[pyclass(module = "berteam._core", name = "MCAA")]
 struct Mcaa {
     inner: McaaSelector,
     rng: SelectorRng,
@@ -583,10 +826,10 @@ impl Mcaa {
     }
 
     /// One step on the island logits; its loss, or None without wins to learn from.
-    #[pyo3(signature = (batch=0, minibatch=0))]
-    fn update(&mut self, batch: usize, minibatch: usize) -> PyResult<Option<f32>> {
+    fn update(&mut self) -> PyResult<Option<f32>> {
+        // MCAA's step uses every recorded result; the batch sizes do not apply.
         self.inner
-            .update(batch, minibatch, &mut self.rng)
+            .update(0, 0, &mut self.rng)
             .map_err(selector_error)
     }
 
@@ -726,14 +969,42 @@ fn rust_steps_per_s(py: Python<'_>, seconds: f64) -> PyResult<f64> {
 }
 
 /// The extension module.
+/// The selectors' defaults, from the library's own configs, as JSON: BERTeam's network
+/// (`BerteamConfig::new`), training (`TrainConfig`), buffer (`BufferConfig`) and update sizes
+/// (coevolution's `TeamTrainingConfig`).
+#[pyfunction]
+fn selector_defaults() -> String {
+    let (net, train, buffer, team) = (
+        BerteamConfig::new(1),
+        TrainConfig::default(),
+        BufferConfig::default(),
+        TeamTrainingConfig::default(),
+    );
+    serde_json::json!({
+        "berteam": {
+            "d_model": net.d_model,
+            "n_heads": net.n_heads,
+            "layers": net.decoder_layers,
+            "dropout": net.dropout,
+            "learning_rate": train.learning_rate,
+            "capacity": buffer.capacity,
+            "batch": team.batch_size,
+            "minibatch": team.minibatch,
+        }
+    })
+    .to_string()
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Game>()?;
     m.add_class::<VectorGame>()?;
+    m.add_class::<LearnerGames>()?;
     m.add_class::<FixedPlayer>()?;
     m.add_class::<Berteam>()?;
     m.add_class::<Mcaa>()?;
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
+    m.add_function(wrap_pyfunction!(selector_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(rust_steps_per_s, m)?)?;
     m.add("NUM_ACTIONS", NUM_ACTIONS)?;

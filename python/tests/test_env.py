@@ -3,7 +3,7 @@ bad input raising Python exceptions."""
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import berteam
 from berteam import FixedAgent, parallel_env
@@ -143,3 +143,13 @@ def test_games_equal_the_rust_clis(blue, red):
         steps += 1
     assert steps == expected["steps"]
     assert env.score() == expected["score"]
+
+
+def test_aec_env_passes_pettingzoo_api_test():
+    api_test(berteam.env.env(SHORT), num_cycles=200)
+    api_test(berteam.env.env({"team_size": 3, "max_time": 20.0}), num_cycles=60)
+
+
+def test_metadata_has_render_fps():
+    assert parallel_env().metadata["render_fps"] == 30
+    assert berteam.env.env().metadata["render_fps"] == 30

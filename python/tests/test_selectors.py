@@ -82,3 +82,16 @@ def test_absurd_requests_are_refused():
         sel.update(10**9, 1)
     with pytest.raises(ValueError, match="limit"):
         MCAA([0, 1]).sample(10**9, 2)
+
+
+def test_one_name_per_selector_and_defaults_from_the_library():
+    from berteam import _core
+    from berteam.selectors import BERTEAM_DEFAULTS
+
+    assert _core.BERTeam.__name__ == "BERTeam" and _core.MCAA.__name__ == "MCAA"
+    assert not hasattr(_core, "Berteam") and not hasattr(_core, "Mcaa")
+    # The library's documented defaults (the paper's network, coevolution's update sizes).
+    assert BERTEAM_DEFAULTS == {
+        "d_model": 128, "n_heads": 4, "layers": 3, "dropout": 0.1, "learning_rate": 1e-3,
+        "capacity": 5000, "batch": 512, "minibatch": 64,
+    }
