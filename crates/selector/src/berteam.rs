@@ -827,6 +827,14 @@ mod tests {
         BerteamSelector::new(config, train, buffer, &Device::flex(), 3).unwrap()
     }
 
+    /// The largest difference between two distributions.
+    fn max_diff(x: &[f64], y: &[f64]) -> f64 {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// A burn-trained selector of a small random model with dropout.
     fn burn_selector(n: usize, d_ff: usize, seed: u64) -> BerteamSelector {
         let config = BerteamConfig {
@@ -949,12 +957,6 @@ mod tests {
         native.train.backend = TrainBackend::Native;
         native.native = Some(NativeNet::from_burn(&native.config, &native.model).unwrap());
         let dist = |s: &BerteamSelector| s.exact_distribution(k, None, None).unwrap().probs;
-        let max_diff = |x: &[f64], y: &[f64]| {
-            x.iter()
-                .zip(y)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max)
-        };
         assert!(
             max_diff(&dist(&burn), &dist(&native)) < 1e-6,
             "same weights, same distribution"
@@ -1028,12 +1030,6 @@ mod tests {
         assert!((la - lb).abs() < 1e-5, "loss {la} vs {lb}");
         let dist = |s: &BerteamSelector| s.exact_distribution(2, None, None).unwrap().probs;
         let (a, b, c) = (dist(&halves), dist(&whole), dist(&before));
-        let max_diff = |x: &[f64], y: &[f64]| {
-            x.iter()
-                .zip(y)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max)
-        };
         assert!(
             max_diff(&a, &b) < 1e-5,
             "halves vs whole: {}",

@@ -7,6 +7,9 @@
 //! and returns the gradient of the input. Dropout masks are drawn in the order of the burn
 //! model's forward pass (attention weights, then the residual), so the same seed gives the
 //! same masks as [`crate::model`]'s training pass.
+//!
+//! Everything here is `#[inline(always)]`: [`super::pass`] compiles each whole pass for
+//! AVX-512 and AVX2 and picks one at run time, and the pieces are compiled into it.
 
 use super::layout::{Attn, Lin, Norm};
 use crate::model::Masks;
@@ -17,6 +20,7 @@ const LN_EPS: f32 = 1e-5;
 
 /// The mask of one dropout site, or `None` outside training or with `p = 0` (nothing drawn,
 /// as burn's path draws nothing then).
+#[inline(always)]
 pub fn draw(masks: Option<&Masks>, p: f64, len: usize) -> Option<Vec<f32>> {
     let masks = masks.filter(|_| p > 0.0)?;
     let mut m = vec![0.0; len];
@@ -35,6 +39,7 @@ pub fn apply(x: &mut [f32], mask: &Option<Vec<f32>>) {
 }
 
 /// `y[rows][n_out] = x[rows][n_in]·W + b`.
+#[inline(always)]
 pub fn linear(params: &[f32], lin: Lin, x: &[f32], rows: usize) -> Vec<f32> {
     let bias = &params[lin.b..lin.b + lin.n_out];
     let mut y = Vec::with_capacity(rows * lin.n_out);
@@ -55,6 +60,7 @@ pub fn linear(params: &[f32], lin: Lin, x: &[f32], rows: usize) -> Vec<f32> {
 }
 
 /// Backward of [`linear`]: `∂W += xᵀ·dy`, `∂b += Σ dy`; returns `dy·Wᵀ` when `want_dx`.
+#[inline(always)]
 pub fn linear_back(
     params: &[f32],
     lin: Lin,
@@ -89,12 +95,8 @@ pub struct LnCache {
 }
 
 /// Layer norm of each row of `x` (`[rows][d]`), in place.
-pub fn layer_norm(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCache {
-    berteam_kernels::dispatch!(layer_norm_loop(params, norm, x, d))
-}
-
 #[inline(always)]
-fn layer_norm_loop(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCache {
+pub fn layer_norm(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCache {
     let gamma = &params[norm.gamma..norm.gamma + d];
     let beta = &params[norm.beta..norm.beta + d];
     let mut cache = LnCache {
@@ -122,19 +124,8 @@ fn layer_norm_loop(params: &[f32], norm: Norm, x: &mut [f32], d: usize) -> LnCac
 }
 
 /// Backward of [`layer_norm`]: `dy` (`[rows][d]`) becomes the input's gradient, in place.
-pub fn layer_norm_back(
-    params: &[f32],
-    norm: Norm,
-    cache: &LnCache,
-    dy: &mut [f32],
-    d: usize,
-    grad: &mut [f32],
-) {
-    berteam_kernels::dispatch!(layer_norm_back_loop(params, norm, cache, dy, d, grad))
-}
-
 #[inline(always)]
-fn layer_norm_back_loop(
+pub fn layer_norm_back(
     params: &[f32],
     norm: Norm,
     cache: &LnCache,
@@ -171,6 +162,7 @@ fn layer_norm_back_loop(
 }
 
 /// `x + dropout(res)` then the norm, in place in `res`; returns the mask and the norm's cache.
+#[inline(always)]
 fn residual_norm(
     params: &[f32],
     norm: Norm,
@@ -225,19 +217,8 @@ impl Shape {
 
 /// `LayerNorm(x + dropout(SelfAttention(x)))` over `x` `[n][t][d]`, no padding, dropout on
 /// the attention weights (`[n][heads][t][t]`) and on the residual.
-pub fn self_attention(
-    params: &[f32],
-    attn: Attn,
-    norm: Norm,
-    x: Vec<f32>,
-    s: Shape,
-    dropout: (Option<&Masks>, f64),
-) -> (Vec<f32>, AttnCache) {
-    berteam_kernels::dispatch!(self_attention_loop(params, attn, norm, x, s, dropout))
-}
-
 #[inline(always)]
-fn self_attention_loop(
+pub fn self_attention(
     params: &[f32],
     attn: Attn,
     norm: Norm,
@@ -296,20 +277,8 @@ fn self_attention_loop(
 }
 
 /// Backward of [`self_attention`]: `dy` is the output's gradient; returns the input's.
-pub fn self_attention_back(
-    params: &[f32],
-    attn: Attn,
-    norm: Norm,
-    c: &AttnCache,
-    dy: Vec<f32>,
-    s: Shape,
-    grad: &mut [f32],
-) -> Vec<f32> {
-    berteam_kernels::dispatch!(self_attention_back_loop(params, attn, norm, c, dy, s, grad))
-}
-
 #[inline(always)]
-fn self_attention_back_loop(
+pub fn self_attention_back(
     params: &[f32],
     attn: Attn,
     norm: Norm,
@@ -374,6 +343,7 @@ fn self_attention_back_loop(
 }
 
 /// The three projections' weights side by side, `[d][3d]` (row i: `W_q[i] | W_k[i] | W_v[i]`).
+#[inline(always)]
 fn qkv_weights(params: &[f32], attn: Attn) -> Vec<f32> {
     let d = attn.q.n_in;
     let mut w = Vec::with_capacity(3 * d * d);
@@ -386,6 +356,7 @@ fn qkv_weights(params: &[f32], attn: Attn) -> Vec<f32> {
 }
 
 /// `[q | k | v]` for each row of `x` `[rows][d]`: `[rows][3d]`.
+#[inline(always)]
 fn qkv_linear(params: &[f32], attn: Attn, x: &[f32], rows: usize) -> Vec<f32> {
     let d = attn.q.n_in;
     let mut y = Vec::with_capacity(rows * 3 * d);
@@ -400,6 +371,7 @@ fn qkv_linear(params: &[f32], attn: Attn, x: &[f32], rows: usize) -> Vec<f32> {
 }
 
 /// Backward of [`qkv_linear`]: adds the three projections' gradients, returns `∂x`.
+#[inline(always)]
 fn qkv_linear_back(
     params: &[f32],
     attn: Attn,
@@ -445,26 +417,8 @@ pub struct FfCache {
 }
 
 /// `LayerNorm(x + dropout(W₂·dropout(ReLU(W₁·x + b₁)) + b₂))` over `x` `[rows][d]`.
-pub fn feed_forward(
-    params: &[f32],
-    (inner, outer): (Lin, Lin),
-    norm: Norm,
-    x: Vec<f32>,
-    rows: usize,
-    dropout: (Option<&Masks>, f64),
-) -> (Vec<f32>, FfCache) {
-    berteam_kernels::dispatch!(feed_forward_loop(
-        params,
-        (inner, outer),
-        norm,
-        x,
-        rows,
-        dropout
-    ))
-}
-
 #[inline(always)]
-fn feed_forward_loop(
+pub fn feed_forward(
     params: &[f32],
     (inner, outer): (Lin, Lin),
     norm: Norm,
@@ -493,28 +447,8 @@ fn feed_forward_loop(
 }
 
 /// Backward of [`feed_forward`].
-pub fn feed_forward_back(
-    params: &[f32],
-    (inner, outer): (Lin, Lin),
-    norm: Norm,
-    c: &FfCache,
-    dy: Vec<f32>,
-    rows: usize,
-    grad: &mut [f32],
-) -> Vec<f32> {
-    berteam_kernels::dispatch!(feed_forward_back_loop(
-        params,
-        (inner, outer),
-        norm,
-        c,
-        dy,
-        rows,
-        grad
-    ))
-}
-
 #[inline(always)]
-fn feed_forward_back_loop(
+pub fn feed_forward_back(
     params: &[f32],
     (inner, outer): (Lin, Lin),
     norm: Norm,
@@ -549,22 +483,8 @@ pub struct CrossCache {
 /// every row: attention over one key has weight 1, so the sub-layer adds
 /// `Σ_h mask[row][h] · W_o,h(W_v·m + b_v)_h + b_o` — the per-head terms of the output
 /// projection, each kept or dropped with the attention-weight mask `[rows][heads]`.
-pub fn cross_attention(
-    params: &[f32],
-    attn: Attn,
-    norm: Norm,
-    x: Vec<f32>,
-    memory: &[f32],
-    s: Shape,
-    dropout: (Option<&Masks>, f64),
-) -> (Vec<f32>, CrossCache) {
-    berteam_kernels::dispatch!(cross_attention_loop(
-        params, attn, norm, x, memory, s, dropout
-    ))
-}
-
 #[inline(always)]
-fn cross_attention_loop(
+pub fn cross_attention(
     params: &[f32],
     attn: Attn,
     norm: Norm,
@@ -600,6 +520,7 @@ fn cross_attention_loop(
 }
 
 /// `per_head[h][o] = Σ_{i in head h} value[i] · W_o[i][o]`.
+#[inline(always)]
 fn head_terms(params: &[f32], o: Lin, value: &[f32], heads: usize, dk: usize) -> Vec<f32> {
     let d = o.n_out;
     let mut per_head = vec![0.0f32; heads * d];
@@ -617,25 +538,9 @@ fn head_terms(params: &[f32], o: Lin, value: &[f32], heads: usize, dk: usize) ->
 /// Backward of [`cross_attention`]: returns the input's gradient and adds the memory's into
 /// `d_memory`.
 #[allow(clippy::too_many_arguments)]
-pub fn cross_attention_back(
-    params: &[f32],
-    attn: Attn,
-    norm: Norm,
-    c: &CrossCache,
-    memory: &[f32],
-    dy: Vec<f32>,
-    s: Shape,
-    grad: &mut [f32],
-    d_memory: &mut [f32],
-) -> Vec<f32> {
-    berteam_kernels::dispatch!(cross_attention_back_loop(
-        params, attn, norm, c, memory, dy, s, grad, d_memory
-    ))
-}
-
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn cross_attention_back_loop(
+pub fn cross_attention_back(
     params: &[f32],
     attn: Attn,
     norm: Norm,

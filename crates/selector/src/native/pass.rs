@@ -3,6 +3,9 @@
 //! alone, so the context is one vector for the batch and every decoder layer's
 //! cross-attention takes the single-token form ([`super::blocks::cross_attention`]).
 //!
+//! Each pass is compiled for AVX-512 and AVX2 as a whole (with every piece of
+//! [`super::blocks`] inlined) and chosen at run time.
+//!
 //! Dropout sites are drawn in burn's order: the encoder (per layer: attention weights,
 //! residual, feed-forward, residual), the positional appender, then each decoder layer
 //! (self-attention weights, residual, cross-attention weights, residual, feed-forward,
@@ -59,6 +62,7 @@ struct Forward {
 }
 
 /// The forward pass of `tokens` (`[n][k]` ids), with dropout `p` from `masks` when training.
+#[inline(always)]
 fn forward(
     layout: &Layout,
     params: &[f32],
@@ -117,6 +121,7 @@ fn forward(
 /// The positional appender: `[e, pe_j]·W + b`, then dropout. The weight is split into its
 /// token half and its position half, and each half's product is computed once per
 /// vocabulary entry and once per position (`(N + 2)·d²` and `k·d²` instead of `n·k·2d²`).
+#[inline(always)]
 fn appender(
     layout: &Layout,
     params: &[f32],
@@ -139,6 +144,7 @@ fn appender(
 
 /// `E·W_token + b` for every vocabulary entry (`[N + 2][d]`) and `pe·W_position` for every
 /// position (`[k][d]`).
+#[inline(always)]
 fn appender_tables(layout: &Layout, params: &[f32], k: usize) -> (Vec<f32>, Vec<f32>) {
     let (d, lin, vocab) = (layout.d, layout.positions, layout.agents + 2);
     let table = &params[layout.embedding..layout.embedding + vocab * d];
@@ -168,6 +174,11 @@ fn token_half(layout: &Layout) -> Lin {
 
 /// Per-position probabilities over agents, `[n][k][N]`, in evaluation mode (no dropout).
 pub fn probabilities(layout: &Layout, params: &[f32], tokens: &[i64], k: usize) -> Vec<f32> {
+    berteam_kernels::dispatch!(probabilities_pass(layout, params, tokens, k))
+}
+
+#[inline(always)]
+fn probabilities_pass(layout: &Layout, params: &[f32], tokens: &[i64], k: usize) -> Vec<f32> {
     let n = tokens.len() / k;
     let mut probs = forward(layout, params, tokens, (n, k), (None, 0.0)).logits;
     for row in probs.chunks_exact_mut(layout.agents) {
@@ -180,6 +191,25 @@ pub fn probabilities(layout: &Layout, params: &[f32], tokens: &[i64], k: usize) 
 /// times its weight, summed, divided by `denominator`), with dropout `p` from `masks`; adds
 /// the loss's gradient into `grad` (the layout of `params`) and returns the loss.
 pub fn loss_and_gradient(
+    layout: &Layout,
+    params: &[f32],
+    batch: Batch<'_>,
+    denominator: f32,
+    dropout: (&Masks, f64),
+    grad: &mut [f32],
+) -> f32 {
+    berteam_kernels::dispatch!(loss_and_gradient_pass(
+        layout,
+        params,
+        batch,
+        denominator,
+        dropout,
+        grad
+    ))
+}
+
+#[inline(always)]
+fn loss_and_gradient_pass(
     layout: &Layout,
     params: &[f32],
     batch: Batch<'_>,
@@ -220,6 +250,7 @@ pub fn loss_and_gradient(
     loss
 }
 
+#[inline(always)]
 fn backward(
     layout: &Layout,
     params: &[f32],
@@ -292,6 +323,7 @@ fn backward(
 
 /// Backward of [`appender`] and of the token embedding: the gradient is summed per
 /// vocabulary entry and per position first, then goes through each half of the weight.
+#[inline(always)]
 fn appender_back(
     layout: &Layout,
     params: &[f32],
