@@ -537,7 +537,6 @@ fn head_terms(params: &[f32], o: Lin, value: &[f32], heads: usize, dk: usize) ->
 
 /// Backward of [`cross_attention`]: returns the input's gradient and adds the memory's into
 /// `d_memory`.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn cross_attention_back(
