@@ -220,7 +220,8 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     }
     let _lock = berteam_arena::io::lock_folder(&args.out)?;
     let ckpt = checkpoint_path(&args.out);
-    let mut run = if args.resume || args.analyze_only {
+    let resuming = args.analyze_only || crate::resume::from_checkpoint(&ckpt, args.resume)?;
+    let mut run = if resuming {
         let mut c = config.clone();
         if args.analyze_only {
             // Analyse whatever the checkpoint reached, whatever --generations says.
@@ -234,13 +235,6 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
         );
         run
     } else {
-        if ckpt.exists() {
-            anyhow::bail!(
-                "{} already holds a run: pass --resume to continue it, or another --out \
-                 (or delete the folder) to start afresh",
-                ckpt.display()
-            );
-        }
         CoevolutionRun::new(config.clone())?
     };
     if !args.analyze_only {

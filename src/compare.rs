@@ -271,13 +271,8 @@ fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<Com
     // One run per folder at a time; other algorithms may train into the same --out at once.
     let _lock = berteam_arena::io::lock_folder(dir)?;
     let ckpt = dir.join("checkpoint.bin");
-    let mut run = if args.resume && ckpt.exists() {
+    let mut run = if crate::resume::from_checkpoint(&ckpt, args.resume)? {
         load(dir, &config)?
-    } else if ckpt.exists() {
-        bail!(
-            "{} already holds a run: pass --resume to continue it, or another --out",
-            ckpt.display()
-        );
     } else {
         ComparisonRun::new(config.clone())?
     };

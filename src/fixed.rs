@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use berteam_arena::io::write_atomic;
 use berteam_experiments::{
     compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
@@ -12,6 +12,7 @@ use berteam_experiments::{
 use berteam_selector::TrainBackend;
 use mctf::FixedAgent;
 
+use crate::resume;
 use crate::tournament::{progress, set_threads};
 
 /// The library's defaults (one source of truth; clap shows them in `--help`).
@@ -156,10 +157,8 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     let _lock = berteam_arena::io::lock_folder(&args.out)?;
     let started = Instant::now();
     let ckpt = checkpoint_path(&args.out);
-    let mut run = if args.resume {
-        let bytes = std::fs::read(&ckpt)
-            .with_context(|| format!("--resume: cannot read {}", ckpt.display()))?;
-        let run = FixedRun::from_bytes(&bytes, &config)?;
+    let mut run = if resume::from_checkpoint(&ckpt, args.resume)? {
+        let run = FixedRun::from_bytes(&resume::read(&ckpt)?, &config)?;
         eprintln!(
             "resuming from {} ({} games played)",
             ckpt.display(),

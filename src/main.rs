@@ -11,6 +11,7 @@ mod compare;
 mod fixed;
 mod network_args;
 mod play;
+mod resume;
 mod teams;
 mod tournament;
 mod train_ppo;

@@ -168,18 +168,10 @@ pub fn run(args: &TrainPpoArgs) -> Result<()> {
     }
     let ckpt = args.out.join("checkpoint.bin");
     let started = std::time::Instant::now();
-    let mut run = if args.resume {
-        let bytes = std::fs::read(&ckpt)
-            .with_context(|| format!("--resume: cannot read {}", ckpt.display()))?;
-        TrainPpoRun::from_bytes(&bytes, &config)
+    let mut run = if crate::resume::from_checkpoint(&ckpt, args.resume)? {
+        TrainPpoRun::from_bytes(&crate::resume::read(&ckpt)?, &config)
             .with_context(|| format!("in {}", ckpt.display()))?
     } else {
-        if ckpt.exists() {
-            bail!(
-                "{} already holds a run: pass --resume to continue it, or another --out",
-                ckpt.display()
-            );
-        }
         TrainPpoRun::new(config.clone())?
     };
     let bar = progress(config.env_steps, "env steps");

@@ -259,7 +259,6 @@ fn fixed_rejects_bad_settings() {
             vec!["--min-outcome", "1.5"],
             "min_outcome must lie in [0, 1)",
         ),
-        (vec!["--resume"], "--resume: cannot read"),
     ] {
         let out = berteam(&[&["fixed", "--out", dir][..], &args[..]].concat());
         assert!(!out.status.success(), "{args:?} must fail");
@@ -884,4 +883,38 @@ fn compare_reports_mean_and_spread_over_seeds() {
             .exists());
     }
     assert!(String::from_utf8_lossy(&o.stdout).contains(" ± "));
+}
+
+#[test]
+fn resume_without_a_checkpoint_starts_and_a_finished_folder_is_not_overwritten() {
+    let out = tmp("fixed-resume-fresh");
+    let dir = out.to_str().unwrap();
+    let args = [
+        "fixed",
+        "--out",
+        dir,
+        "--games",
+        "50",
+        "--truth-samples",
+        "1",
+        "--d-model",
+        "16",
+        "--heads",
+        "2",
+        "--encoder-layers",
+        "1",
+        "--decoder-layers",
+        "1",
+        "--batch-size",
+        "32",
+        "--minibatch",
+        "16",
+    ];
+    let first = berteam(&[&args[..], &["--resume"]].concat());
+    let stderr = String::from_utf8_lossy(&first.stderr);
+    assert!(first.status.success(), "{stderr}");
+    assert!(stderr.contains("nothing to resume yet"), "{stderr}");
+    let again = berteam(&args);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a run"));
 }
