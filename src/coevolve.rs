@@ -124,6 +124,11 @@ pub struct CoevolveArgs {
     /// PPO entropy coefficient.
     #[arg(long, default_value_t = d().ppo.ent_coef)]
     ent_coef: f32,
+    /// At the 420-step time limit, bootstrap the last reward with `γ·V(final observation)`
+    /// (SB3's time-limit handling); `false` treats the timeout as terminal, as the research's
+    /// runs do (Pyquaticus 847b reports no truncation to SB3).
+    #[arg(long, action = clap::ArgAction::Set, default_value_t = d().ppo.timeout_bootstrap)]
+    timeout_bootstrap: bool,
     /// Hidden layer sizes of the PPO policy and value networks.
     #[arg(long, value_name = "LIST", default_value = "64,64")]
     hidden: String,
@@ -178,6 +183,7 @@ impl CoevolveArgs {
         p.minibatch = self.ppo_minibatch;
         p.n_epochs = self.ppo_epochs;
         p.ent_coef = self.ent_coef;
+        p.timeout_bootstrap = self.timeout_bootstrap;
         p.net.policy_hidden = hidden.clone();
         p.net.value_hidden = hidden;
         c.snapshot_every = self.snapshot_every;

@@ -80,6 +80,11 @@ pub struct TrainPpoArgs {
     /// Entropy coefficient.
     #[arg(long, default_value_t = t().ppo.ent_coef)]
     ent_coef: f32,
+    /// At the 420-step time limit, bootstrap the last reward with `γ·V(final observation)`
+    /// (SB3's time-limit handling); `false` treats the timeout as terminal, as the research's
+    /// runs do (Pyquaticus 847b reports no truncation to SB3).
+    #[arg(long, action = clap::ArgAction::Set, default_value_t = t().ppo.timeout_bootstrap)]
+    timeout_bootstrap: bool,
     /// Value-loss coefficient.
     #[arg(long, default_value_t = t().ppo.vf_coef)]
     vf_coef: f32,
@@ -120,6 +125,7 @@ impl TrainPpoArgs {
         p.gae_lambda = self.gae_lambda;
         p.clip_range = self.clip_range;
         p.ent_coef = self.ent_coef;
+        p.timeout_bootstrap = self.timeout_bootstrap;
         p.vf_coef = self.vf_coef;
         p.max_grad_norm = self.max_grad_norm;
         p.net.policy_hidden = hidden.clone();

@@ -8,6 +8,7 @@
 //! not depend on how many games ran at once.
 //!
 //! Episode ends: a terminated game is not bootstrapped; a game truncated at the time limit adds
+//! (unless `PpoConfig::timeout_bootstrap` is off, the research's behaviour)
 //! `γ·V(final observation)` to the last reward (SB3's time-limit handling). When the buffer fills
 //! in the middle of a game, the update bootstraps from the value of the game's next observation,
 //! recorded when it was seen (the original bootstraps from a stale observation, spec §9.16).
@@ -108,19 +109,23 @@ impl EpisodeRecord {
 #[derive(Debug, Clone)]
 pub struct PpoActor {
     net: Arc<ActorCritic>,
-    gamma: f32,
+    /// The discount of the time-limit bootstrap; `None`: a timeout ends the episode like a
+    /// termination (`PpoConfig::timeout_bootstrap` off).
+    bootstrap_gamma: Option<f32>,
     deterministic: bool,
     record: Option<EpisodeRecord>,
     scratch: Scratch,
 }
 
 impl PpoActor {
-    /// An actor on given weights: stochastic and recording, or deterministic (argmax) and not.
-    pub fn new(net: Arc<ActorCritic>, gamma: f32, deterministic: bool) -> Self {
+    /// An actor on given weights: stochastic and recording, or deterministic (argmax) and not;
+    /// a truncated episode's last reward gets `γ·V(final observation)` with
+    /// `bootstrap_gamma = Some(γ)`, nothing with `None`.
+    pub fn new(net: Arc<ActorCritic>, bootstrap_gamma: Option<f32>, deterministic: bool) -> Self {
         let obs_len = net.policy.sizes[0];
         Self {
             net,
-            gamma,
+            bootstrap_gamma,
             deterministic,
             record: (!deterministic).then(|| EpisodeRecord::with_capacity(RESERVED_STEPS, obs_len)),
             scratch: Scratch::default(),
@@ -167,8 +172,8 @@ impl PpoActor {
         self.net.value.forward(&input, n, &mut cache);
         let values = cache.output();
         rec.values.extend_from_slice(&values[..to - from]);
-        if final_obs.is_some() {
-            let bootstrap = self.gamma * values[n - 1];
+        if let (Some(_), Some(gamma)) = (final_obs, self.bootstrap_gamma) {
+            let bootstrap = gamma * values[n - 1];
             rec.bootstrap = bootstrap;
             if let Some(last) = rec.rewards.last_mut() {
                 *last += bootstrap;
@@ -200,8 +205,8 @@ impl Policy for PpoActor {
         if feedback.terminated || feedback.truncated {
             rec.ended = true;
             rec.truncated = feedback.truncated && !feedback.terminated;
-            let final_obs = rec.truncated.then_some(feedback.next_obs);
-            self.fill_values(final_obs);
+            let bootstrapped = rec.truncated && self.bootstrap_gamma.is_some();
+            self.fill_values(bootstrapped.then_some(feedback.next_obs));
         }
     }
 }
@@ -278,7 +283,7 @@ impl PpoAgent {
         }
         Ok(PpoActor::new(
             Arc::clone(&self.net),
-            self.config.gamma,
+            self.config.timeout_bootstrap.then_some(self.config.gamma),
             deterministic,
         ))
     }

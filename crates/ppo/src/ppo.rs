@@ -43,6 +43,16 @@ pub struct PpoConfig {
     pub vf_coef: f32,
     /// Global gradient-norm bound. Default 0.5.
     pub max_grad_norm: f32,
+    /// At a time-limit truncation, add `γ·V(final observation)` to the last reward (SB3's
+    /// bootstrap, which it applies when the environment reports `TimeLimit.truncated`).
+    /// Default true. The research's runs treat the 420-step timeout as terminal instead
+    /// (Pyquaticus 847b returns empty infos, so SB3 never sees a truncation): `false`.
+    #[serde(default = "bootstrap_timeouts")]
+    pub timeout_bootstrap: bool,
+}
+
+fn bootstrap_timeouts() -> bool {
+    true
 }
 
 impl PpoConfig {
@@ -61,6 +71,7 @@ impl PpoConfig {
             ent_coef: 0.0,
             vf_coef: 0.5,
             max_grad_norm: 0.5,
+            timeout_bootstrap: true,
         }
     }
 

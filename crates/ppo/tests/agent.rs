@@ -98,6 +98,28 @@ fn truncation_adds_the_discounted_final_value() {
         truncated: false,
     });
     assert_eq!(actor.record().unwrap().rewards, vec![1.0]);
+
+    // With the research's handling a timeout is terminal: no bootstrap either.
+    let research = PpoAgent::new(
+        PpoConfig {
+            timeout_bootstrap: false,
+            ..small_config()
+        },
+        2,
+    )
+    .unwrap();
+    let mut actor = research.actor(false).unwrap();
+    actor.act(&decision, &mut rng);
+    actor.observe(&Feedback {
+        next_obs: &next,
+        reward: 0.5,
+        terminated: false,
+        truncated: true,
+    });
+    let rec = actor.record().unwrap();
+    assert!(rec.ended && rec.truncated);
+    assert_eq!(rec.rewards, vec![0.5]);
+    assert_eq!(rec.values.len(), 1, "every recorded step still has its value");
 }
 
 #[test]
