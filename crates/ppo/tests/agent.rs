@@ -119,7 +119,11 @@ fn truncation_adds_the_discounted_final_value() {
     let rec = actor.record().unwrap();
     assert!(rec.ended && rec.truncated);
     assert_eq!(rec.rewards, vec![0.5]);
-    assert_eq!(rec.values.len(), 1, "every recorded step still has its value");
+    assert_eq!(
+        rec.values.len(),
+        1,
+        "every recorded step still has its value"
+    );
 }
 
 #[test]
