@@ -135,6 +135,13 @@ pub struct CoevolveArgs {
     /// Generations between the aggression snapshots of the training curves (0: none).
     #[arg(long, default_value_t = d().snapshot_every)]
     snapshot_every: usize,
+    /// Generations between the probes of BERTeam's teams against the 28 fixed teams (win,
+    /// tie and loss counts in history.json; 0: none).
+    #[arg(long, default_value_t = d().probe_every)]
+    probe_every: usize,
+    /// Teams each probe samples from BERTeam.
+    #[arg(long, default_value_t = d().probe_teams)]
+    probe_teams: usize,
     /// Analysis: games per (team, fixed team) pairing and per aggression opponent.
     #[arg(long, default_value_t = AnalysisConfig::default().trials)]
     trials: usize,
@@ -187,6 +194,8 @@ impl CoevolveArgs {
         p.net.policy_hidden = hidden.clone();
         p.net.value_hidden = hidden;
         c.snapshot_every = self.snapshot_every;
+        c.probe_every = self.probe_every;
+        c.probe_teams = self.probe_teams;
         c.validate()?;
         Ok(c)
     }

@@ -43,6 +43,8 @@ fn small() -> CoevolutionConfig {
         ..BerteamConfig::new(8)
     };
     c.snapshot_every = 3;
+    c.probe_every = 3;
+    c.probe_teams = 2;
     c
 }
 
@@ -206,4 +208,44 @@ fn the_analysis_covers_every_team_and_agent() {
     // in the defensive cluster, the hard attacker in the aggressive one.
     assert!(!a.agents[6].aggressive, "{:?}", a.agents[6]);
     assert!(a.agents[7].aggressive, "{:?}", a.agents[7]);
+}
+
+#[test]
+fn probes_count_every_game_and_leave_the_run_untouched() {
+    let mut with = CoevolutionRun::new(small()).unwrap();
+    let mut without = CoevolutionRun::new(CoevolutionConfig {
+        probe_every: 0,
+        ..small()
+    })
+    .unwrap();
+    for _ in 0..6 {
+        with.step_generation(&|| {}).unwrap();
+        without.step_generation(&|| {}).unwrap();
+    }
+    let probes = &with.history().probes;
+    assert_eq!(
+        probes.iter().map(|p| p.generation).collect::<Vec<_>>(),
+        vec![3, 6]
+    );
+    for p in probes {
+        assert_eq!(p.teams.len(), 2);
+        // Two teams, each against the 28 fixed teams of 2v2.
+        assert_eq!(p.record.iter().sum::<usize>(), 2 * 28);
+        assert!((0.0..=1.0).contains(&p.win_rate()));
+    }
+    assert!(without.history().probes.is_empty());
+    // The probe draws on streams of its own: training is the same with and without it.
+    assert_eq!(member_bytes(&with), member_bytes(&without));
+    assert_eq!(with.agent_elo(), without.agent_elo());
+    assert_eq!(
+        with.selector()
+            .exact_distribution(2, None, None)
+            .unwrap()
+            .probs,
+        without
+            .selector()
+            .exact_distribution(2, None, None)
+            .unwrap()
+            .probs
+    );
 }

@@ -116,7 +116,26 @@ pub struct CoevolutionConfig {
     /// Generations between the aggression snapshots of the training curves (each plays two
     /// copies of every agent against every fixed team). 0 disables them. Default 100.
     pub snapshot_every: usize,
+    /// Generations between the probes against the fixed teams (`History::probes`). 0
+    /// disables them. Default 100.
+    #[serde(default = "probe_every")]
+    pub probe_every: usize,
+    /// Teams a probe samples from BERTeam (without noise), each playing every fixed team once
+    /// on a random side. Default 8 (8 × 28 games in 2v2).
+    #[serde(default = "probe_teams")]
+    pub probe_teams: usize,
 }
+
+fn probe_every() -> usize {
+    100
+}
+
+fn probe_teams() -> usize {
+    8
+}
+
+/// The most teams one probe may sample.
+const MAX_PROBE_TEAMS: usize = 10_000;
 
 /// The game of the recorded coevolution run: the research configuration with keepout 15 and
 /// the untag-radius patch it assumed (spec §5.9).
@@ -151,6 +170,8 @@ impl CoevolutionConfig {
             k_captain: 32.0,
             k_member: 0.0,
             snapshot_every: 100,
+            probe_every: probe_every(),
+            probe_teams: probe_teams(),
         }
     }
 
@@ -168,6 +189,12 @@ impl CoevolutionConfig {
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), CoevolutionError> {
         let bad = |m: String| Err(CoevolutionError::Config(m));
+        if self.probe_every > 0 && !(1..=MAX_PROBE_TEAMS).contains(&self.probe_teams) {
+            return bad(format!(
+                "probe_teams {} must lie in 1..={MAX_PROBE_TEAMS}",
+                self.probe_teams
+            ));
+        }
         self.game
             .validate()
             .map_err(|e| CoevolutionError::Config(e.to_string()))?;

@@ -10,10 +10,10 @@ use berteam_selector::{
 use burn::prelude::Device;
 use mctf::GameResult;
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::analysis::{aggression, team_type_mass};
+use super::analysis::{aggression, fixed_teams, team_type_mass};
 use super::breeding;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
@@ -27,6 +27,7 @@ pub(crate) const AGENT_STREAM: u64 = 12;
 pub(crate) const CLONE_STREAM: u64 = 13;
 pub(crate) const SNAPSHOT_STREAM: u64 = 14;
 const SELECTOR_WEIGHTS_STREAM: u64 = 15;
+const PROBE_STREAM: u64 = 16;
 
 /// A slot of the population: its member and the bookkeeping of breeding.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,6 +82,25 @@ pub struct Snapshot {
     pub type_mass_compensated: Vec<f64>,
 }
 
+/// The population's teams against the fixed teams at one generation: a cheap probe of
+/// whether the population plays better than the scripted agents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Probe {
+    /// Generations completed.
+    pub generation: usize,
+    /// The teams sampled from BERTeam (without noise).
+    pub teams: Vec<Vec<usize>>,
+    /// Games won, tied and lost by the sampled teams, over all of them.
+    pub record: [usize; 3],
+}
+
+impl Probe {
+    /// The share of games won.
+    pub fn win_rate(&self) -> f64 {
+        self.record[0] as f64 / self.record.iter().sum::<usize>().max(1) as f64
+    }
+}
+
 /// The run's record over generations.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct History {
@@ -88,6 +108,9 @@ pub struct History {
     pub generations: Vec<GenerationStats>,
     /// Every `snapshot_every` generations.
     pub snapshots: Vec<Snapshot>,
+    /// Every `probe_every` generations.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
 }
 
 /// A run in progress: everything needed to continue it exactly.
@@ -280,6 +303,10 @@ impl CoevolutionRun {
         if every > 0 && self.generation.is_multiple_of(every) {
             self.snapshot()?;
         }
+        let every = self.config.probe_every;
+        if every > 0 && self.generation.is_multiple_of(every) {
+            self.probe()?;
+        }
         self.history.generations.push(stats.clone());
         Ok(stats)
     }
@@ -393,6 +420,76 @@ impl CoevolutionRun {
     }
 
     /// Measures every agent's aggression and BERTeam's mass per team type now.
+    /// Samples `probe_teams` teams from BERTeam and plays each against every fixed team once,
+    /// on a random side, on streams of its own (the run's own draws are untouched).
+    fn probe(&mut self) -> Result<(), CoevolutionError> {
+        let seed = Seed(self.config.seed)
+            .derive(PROBE_STREAM)
+            .derive(self.generation as u64);
+        let game = &self.config.game;
+        let mut rng = SelectorRng::seed_from_u64(seed.derive(0).0);
+        let teams: Vec<Vec<usize>> = self
+            .selector
+            .sample(
+                self.config.probe_teams,
+                game.team_size,
+                None,
+                None,
+                &mut rng,
+            )?
+            .into_iter()
+            .map(|t| t.members)
+            .collect();
+        let fixed = fixed_teams(game.team_size);
+        let mut side_rng = seed.derive(1).rng(0);
+        let (mut games, mut blue_side) = (Vec::new(), Vec::new());
+        for team in &teams {
+            for opp in &fixed {
+                let ours = team
+                    .iter()
+                    .map(|&m| self.members[m].player(game, false))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let theirs = opp.iter().map(|&f| Player::fixed(f, game));
+                let blue = side_rng.random::<bool>();
+                games.push(if blue {
+                    ours.into_iter().chain(theirs).collect()
+                } else {
+                    theirs.chain(ours).collect()
+                });
+                blue_side.push(blue);
+            }
+        }
+        let played = berteam_arena::play_round(
+            game,
+            mctf::GameOptions::default(),
+            games,
+            seed.derive(2),
+            0,
+            &|| {},
+        )?;
+        let mut record = [0usize; 3];
+        for ((result, _), blue) in played.iter().zip(blue_side) {
+            let s = if blue {
+                result.blue_outcome
+            } else {
+                1.0 - result.blue_outcome
+            };
+            record[if s == 1.0 {
+                0
+            } else if s == 0.5 {
+                1
+            } else {
+                2
+            }] += 1;
+        }
+        self.history.probes.push(Probe {
+            generation: self.generation,
+            teams,
+            record,
+        });
+        Ok(())
+    }
+
     fn snapshot(&mut self) -> Result<(), CoevolutionError> {
         let seed = Seed(self.config.seed)
             .derive(SNAPSHOT_STREAM)
