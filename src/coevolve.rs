@@ -129,6 +129,10 @@ pub struct CoevolveArgs {
     /// runs do (Pyquaticus 847b reports no truncation to SB3).
     #[arg(long, action = clap::ArgAction::Set, default_value_t = d().ppo.timeout_bootstrap)]
     timeout_bootstrap: bool,
+    /// Weight of a potential-based shaping reward (distance to the opponents' flag, then to
+    /// home while carrying; it keeps the optimal policy). 0: off.
+    #[arg(long, default_value_t = d().ppo.potential_shaping)]
+    potential_shaping: f32,
     /// Hidden layer sizes of the PPO policy and value networks.
     #[arg(long, value_name = "LIST", default_value = "64,64")]
     hidden: String,
@@ -191,6 +195,7 @@ impl CoevolveArgs {
         p.n_epochs = self.ppo_epochs;
         p.ent_coef = self.ent_coef;
         p.timeout_bootstrap = self.timeout_bootstrap;
+        p.potential_shaping = self.potential_shaping;
         p.net.policy_hidden = hidden.clone();
         p.net.value_hidden = hidden;
         c.snapshot_every = self.snapshot_every;

@@ -85,6 +85,10 @@ pub struct TrainPpoArgs {
     /// runs do (Pyquaticus 847b reports no truncation to SB3).
     #[arg(long, action = clap::ArgAction::Set, default_value_t = t().ppo.timeout_bootstrap)]
     timeout_bootstrap: bool,
+    /// Weight of a potential-based shaping reward (distance to the opponents' flag, then to
+    /// home while carrying; it keeps the optimal policy). 0: off.
+    #[arg(long, default_value_t = t().ppo.potential_shaping)]
+    potential_shaping: f32,
     /// Value-loss coefficient.
     #[arg(long, default_value_t = t().ppo.vf_coef)]
     vf_coef: f32,
@@ -126,6 +130,7 @@ impl TrainPpoArgs {
         p.clip_range = self.clip_range;
         p.ent_coef = self.ent_coef;
         p.timeout_bootstrap = self.timeout_bootstrap;
+        p.potential_shaping = self.potential_shaping;
         p.vf_coef = self.vf_coef;
         p.max_grad_norm = self.max_grad_norm;
         p.net.policy_hidden = hidden.clone();

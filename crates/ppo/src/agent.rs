@@ -58,6 +58,9 @@ pub struct EpisodeRecord {
     pub truncated: bool,
     /// The `γ·V(final)` term added to the last reward after a truncation.
     pub bootstrap: f32,
+    /// The potential-based shaping added to the rewards, summed.
+    #[serde(default)]
+    pub shaping: f32,
 }
 
 /// Steps a record reserves memory for up front (a full-length research game is 420).
@@ -99,9 +102,12 @@ impl EpisodeRecord {
         }
     }
 
-    /// The undiscounted return (the bootstrap term of a truncation excluded).
+    /// The undiscounted return of the game's own rewards (the bootstrap term of a truncation
+    /// and the shaping excluded).
     pub fn reward_sum(&self) -> f64 {
-        self.rewards.iter().map(|&r| r as f64).sum::<f64>() - self.bootstrap as f64
+        self.rewards.iter().map(|&r| r as f64).sum::<f64>()
+            - self.bootstrap as f64
+            - self.shaping as f64
     }
 }
 
@@ -112,6 +118,8 @@ pub struct PpoActor {
     /// The discount of the time-limit bootstrap; `None`: a timeout ends the episode like a
     /// termination (`PpoConfig::timeout_bootstrap` off).
     bootstrap_gamma: Option<f32>,
+    /// `(w, γ)` of the potential-based shaping, when on.
+    shaping: Option<(f32, f32)>,
     deterministic: bool,
     record: Option<EpisodeRecord>,
     scratch: Scratch,
@@ -119,13 +127,15 @@ pub struct PpoActor {
 
 impl PpoActor {
     /// An actor on given weights: stochastic and recording, or deterministic (argmax) and not;
-    /// a truncated episode's last reward gets `γ·V(final observation)` with
-    /// `bootstrap_gamma = Some(γ)`, nothing with `None`.
-    pub fn new(net: Arc<ActorCritic>, bootstrap_gamma: Option<f32>, deterministic: bool) -> Self {
+    /// `config` says how its records treat a timeout (`timeout_bootstrap`) and whether they
+    /// are shaped (`potential_shaping`).
+    pub fn new(net: Arc<ActorCritic>, config: &PpoConfig, deterministic: bool) -> Self {
         let obs_len = net.policy.sizes[0];
         Self {
             net,
-            bootstrap_gamma,
+            bootstrap_gamma: config.timeout_bootstrap.then_some(config.gamma),
+            shaping: (config.potential_shaping > 0.0)
+                .then_some((config.potential_shaping, config.gamma)),
             deterministic,
             record: (!deterministic).then(|| EpisodeRecord::with_capacity(RESERVED_STEPS, obs_len)),
             scratch: Scratch::default(),
@@ -201,13 +211,38 @@ impl Policy for PpoActor {
         let Some(rec) = self.record.as_mut() else {
             return;
         };
-        rec.rewards.push(feedback.reward as f32);
+        let mut reward = feedback.reward as f32;
+        if let Some((w, gamma)) = self.shaping {
+            let d = rec.obs.len() - feedback.next_obs.len();
+            let now = potential(&rec.obs[d..]);
+            let next = if feedback.terminated {
+                0.0
+            } else {
+                potential(feedback.next_obs)
+            };
+            let f = w * (gamma * next - now);
+            rec.shaping += f;
+            reward += f;
+        }
+        rec.rewards.push(reward);
         if feedback.terminated || feedback.truncated {
             rec.ended = true;
             rec.truncated = feedback.truncated && !feedback.terminated;
             let bootstrapped = rec.truncated && self.bootstrap_gamma.is_some();
             self.fill_values(bootstrapped.then_some(feedback.next_obs));
         }
+    }
+}
+
+/// The shaping potential of a (normalised) Marine CTF observation: minus the distance to
+/// the opponents' flag home while not carrying the flag, one minus the distance to the own
+/// flag home while carrying (`PpoConfig::potential_shaping`).
+fn potential(obs: &[f32]) -> f32 {
+    use mctf::observation::idx;
+    if obs[idx::HAS_FLAG] > 0.0 {
+        1.0 - obs[idx::OWN_HOME_DISTANCE]
+    } else {
+        -obs[idx::OPPONENT_HOME_DISTANCE]
     }
 }
 
@@ -283,7 +318,7 @@ impl PpoAgent {
         }
         Ok(PpoActor::new(
             Arc::clone(&self.net),
-            self.config.timeout_bootstrap.then_some(self.config.gamma),
+            &self.config,
             deterministic,
         ))
     }

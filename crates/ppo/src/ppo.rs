@@ -49,6 +49,13 @@ pub struct PpoConfig {
     /// (Pyquaticus 847b returns empty infos, so SB3 never sees a truncation): `false`.
     #[serde(default = "bootstrap_timeouts")]
     pub timeout_bootstrap: bool,
+    /// Weight `w` of a potential-based shaping reward (Ng, Harada & Russell 1999), added to
+    /// every step's reward: `w·(γ·Φ(s′) − Φ(s))`, with `Φ(s) = −(normalised distance to the
+    /// opponents' flag home)` while not carrying the flag and `1 − (normalised distance to the
+    /// own flag home)` while carrying, and `Φ = 0` after a terminal step, so the optimal
+    /// policy is unchanged. Default 0 (off; the research has none).
+    #[serde(default)]
+    pub potential_shaping: f32,
 }
 
 fn bootstrap_timeouts() -> bool {
@@ -72,6 +79,7 @@ impl PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             timeout_bootstrap: true,
+            potential_shaping: 0.0,
         }
     }
 
@@ -96,6 +104,9 @@ impl PpoConfig {
         }
         if !(self.ent_coef >= 0.0 && self.vf_coef >= 0.0 && self.adam.eps >= 0.0) {
             return Err("ent_coef, vf_coef and eps must not be negative".into());
+        }
+        if !(self.potential_shaping >= 0.0 && self.potential_shaping <= 1e6) {
+            return Err("potential_shaping must lie in [0, 1e6]".into());
         }
         if !(unit(self.adam.beta1) && unit(self.adam.beta2)) {
             return Err("Adam betas must lie in [0, 1]".into());

@@ -195,3 +195,76 @@ fn bad_files_and_settings_are_refused() {
         "a 2-action network cannot play Marine CTF"
     );
 }
+
+#[test]
+fn potential_shaping_adds_the_discounted_difference_and_is_kept_apart() {
+    use mctf::observation::idx;
+    let shaped = PpoAgent::new(
+        PpoConfig {
+            potential_shaping: 2.0,
+            ..small_config()
+        },
+        3,
+    )
+    .unwrap();
+    let env = mctf::CtfEnv::new(CtfConfig::default()).unwrap();
+    let mut obs = vec![0.0f32; 45];
+    obs[idx::HAS_FLAG] = -1.0;
+    obs[idx::OPPONENT_HOME_DISTANCE] = 0.5;
+    let decision = mctf::Decision {
+        obs: &obs,
+        normalizer: env.normalizer(),
+        player: mctf::PlayerId(0),
+        team: Team::Blue,
+    };
+    let mut rng = GameRng::seed_from_u64(0);
+    let mut actor = shaped.actor(false).unwrap();
+    // Closer to the opponents' flag: Φ goes from −0.5 to −0.3.
+    let mut next = obs.clone();
+    next[idx::OPPONENT_HOME_DISTANCE] = 0.3;
+    actor.act(&decision, &mut rng);
+    actor.observe(&Feedback {
+        next_obs: &next,
+        reward: 0.25,
+        terminated: false,
+        truncated: false,
+    });
+    let f = 2.0 * (0.99 * -0.3f32 - -0.5);
+    let rec = actor.record().unwrap();
+    assert!((rec.rewards[0] - (0.25 + f)).abs() < 1e-6);
+    assert!(
+        (rec.reward_sum() - 0.25).abs() < 1e-6,
+        "the game's own return"
+    );
+    // Carrying: Φ = 1 − distance home; a terminal step has Φ(s′) = 0.
+    let mut carrying = obs.clone();
+    carrying[idx::HAS_FLAG] = 1.0;
+    carrying[idx::OWN_HOME_DISTANCE] = 0.2;
+    let decision = mctf::Decision {
+        obs: &carrying,
+        ..decision
+    };
+    actor.act(&decision, &mut rng);
+    actor.observe(&Feedback {
+        next_obs: &next,
+        reward: 1.0,
+        terminated: true,
+        truncated: false,
+    });
+    let rec = actor.record().unwrap();
+    assert!((rec.rewards[1] - (1.0 + 2.0 * (0.0 - 0.8))).abs() < 1e-6);
+    assert!((rec.reward_sum() - 1.25).abs() < 1e-6);
+    // Off by default: the rewards are the game's.
+    let mut plain = PpoAgent::new(small_config(), 3)
+        .unwrap()
+        .actor(false)
+        .unwrap();
+    plain.act(&decision, &mut rng);
+    plain.observe(&Feedback {
+        next_obs: &next,
+        reward: 1.0,
+        terminated: true,
+        truncated: false,
+    });
+    assert_eq!(plain.record().unwrap().rewards, vec![1.0]);
+}
