@@ -11,8 +11,9 @@ use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::{report, AnalysisConfig, CoevolutionConfig, CoevolutionRun};
 use berteam_experiments::plots;
 
-use crate::teams::{load_config, parse_agents, parse_widths};
+use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
+use mctf::CtfConfig;
 
 fn d() -> CoevolutionConfig {
     CoevolutionConfig::default()
@@ -52,16 +53,18 @@ pub struct CoevolveArgs {
     /// Fixed-policy members (agent indices 0-6, e.g. 0,2,5), never cloned or replaced.
     #[arg(long, value_name = "LIST")]
     fixed: Option<String>,
-    /// A JSON file of game settings (keys of `mctf::CtfConfig`); --flag-keepout and
-    /// --untag-patch apply on top of it.
+    /// A JSON file of game settings (keys of `mctf::CtfConfig`): the keys it sets replace the
+    /// command's defaults (the recorded run's game), and --flag-keepout and --untag-patch, when
+    /// given, replace the file's.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Flag keepout radius in metres (the recorded run's 15).
-    #[arg(long, default_value_t = d().game.flag_keepout)]
-    flag_keepout: f64,
-    /// The untag-radius patch the recorded run assumed (catch + keepout).
-    #[arg(long, default_value_t = d().game.untag_radius_patch, action = clap::ArgAction::Set)]
-    untag_patch: bool,
+    /// Flag keepout radius in metres [default: the --config file's, else the recorded run's 15].
+    #[arg(long)]
+    flag_keepout: Option<f64>,
+    /// The untag-radius patch the recorded run assumed (catch + keepout) [default: the
+    /// --config file's, else true].
+    #[arg(long, action = clap::ArgAction::Set)]
+    untag_patch: Option<bool>,
     /// Agents younger than this (generations) are never replaced.
     #[arg(long, default_value_t = d().breeding.protect_new)]
     protect_new: u64,
@@ -158,10 +161,35 @@ pub struct CoevolveArgs {
 }
 
 impl CoevolveArgs {
+    /// The game: the command's defaults (the recorded run's game), the keys of `--config`
+    /// over them, `--flag-keepout` and `--untag-patch` over both.
+    fn game(&self) -> Result<CtfConfig> {
+        let mut game = match &self.config {
+            None => d().game,
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read config {}", path.display()))?;
+                let keys: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text)
+                    .with_context(|| format!("{}: expected a JSON object", path.display()))?;
+                let mut merged = serde_json::to_value(d().game)?;
+                if let Some(defaults) = merged.as_object_mut() {
+                    defaults.extend(keys);
+                }
+                CtfConfig::from_json(&merged.to_string())
+                    .with_context(|| format!("in {}", path.display()))?
+            }
+        };
+        if let Some(keepout) = self.flag_keepout {
+            game.flag_keepout = keepout;
+        }
+        if let Some(patch) = self.untag_patch {
+            game.untag_radius_patch = patch;
+        }
+        Ok(game)
+    }
+
     fn config(&self) -> Result<CoevolutionConfig> {
-        let mut game = load_config(self.config.as_deref())?;
-        game.flag_keepout = self.flag_keepout;
-        game.untag_radius_patch = self.untag_patch;
+        let game = self.game()?;
         let fixed = match &self.fixed {
             Some(list) if !list.trim().is_empty() => parse_agents(list, "--fixed")?,
             _ => Vec::new(),
@@ -352,4 +380,57 @@ fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: CoevolveArgs,
+    }
+
+    fn game(args: &[&str]) -> CtfConfig {
+        let cli = Cli::try_parse_from([&["coevolve"][..], args].concat()).unwrap();
+        cli.args.game().unwrap()
+    }
+
+    #[test]
+    fn a_config_file_sets_what_it_names_and_flags_win_over_it() {
+        let dir = std::env::temp_dir().join(format!("berteam-coevolve-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("game.json");
+        std::fs::write(
+            &file,
+            r#"{"flag_keepout": 5.0, "untag_radius_patch": false}"#,
+        )
+        .unwrap();
+        let path = file.to_str().unwrap();
+        let recorded = d().game;
+        assert_eq!(game(&[]), recorded, "no file: the recorded run's game");
+        let from_file = game(&["--config", path]);
+        assert_eq!(
+            (from_file.flag_keepout, from_file.untag_radius_patch),
+            (5.0, false)
+        );
+        assert_eq!(
+            from_file.max_time, recorded.max_time,
+            "keys it does not set keep the defaults"
+        );
+        let flags = game(&[
+            "--config",
+            path,
+            "--flag-keepout",
+            "10",
+            "--untag-patch",
+            "true",
+        ]);
+        assert_eq!((flags.flag_keepout, flags.untag_radius_patch), (10.0, true));
+        std::fs::write(&file, r#"{"no_such_key": 1}"#).unwrap();
+        let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
+        assert!(format!("{:#}", cli.args.game().unwrap_err()).contains("no_such_key"));
+    }
 }
