@@ -52,6 +52,60 @@ pub fn fixed_teams(team_size: usize) -> Vec<Vec<FixedAgent>> {
 
 /// The game the aggression games are played in: the run's, with wall hits not counted as the
 /// opponent's tags (the research's aggression script requires that local patch).
+/// Every team of `teams` against every fixed team, `trials` games each, the team's side
+/// drawn from `side_rng` per game (team, fixed team, trial order): the games' seats and
+/// whether the team played blue.
+pub(crate) fn games_against_fixed(
+    members: &[Member],
+    game: &CtfConfig,
+    teams: &[Vec<usize>],
+    trials: usize,
+    side_rng: &mut impl Rng,
+) -> Result<(Vec<Vec<Player>>, Vec<bool>), CoevolutionError> {
+    let fixed = fixed_teams(game.team_size);
+    let mut games = Vec::with_capacity(teams.len() * fixed.len() * trials);
+    let mut blue_side = Vec::with_capacity(games.capacity());
+    for team in teams {
+        for opp in &fixed {
+            for _ in 0..trials {
+                let ours = team
+                    .iter()
+                    .map(|&m| members[m].player(game, false))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let theirs = opp.iter().map(|&f| Player::fixed(f, game));
+                let blue = side_rng.random::<bool>();
+                games.push(if blue {
+                    ours.into_iter().chain(theirs).collect()
+                } else {
+                    theirs.chain(ours).collect()
+                });
+                blue_side.push(blue);
+            }
+        }
+    }
+    Ok((games, blue_side))
+}
+
+/// A game's outcome for the team, given the blue side's and whether the team was blue.
+pub(crate) fn own_outcome(blue_outcome: f64, blue: bool) -> f64 {
+    if blue {
+        blue_outcome
+    } else {
+        1.0 - blue_outcome
+    }
+}
+
+/// Where an outcome counts in a (won, tied, lost) record.
+pub(crate) fn record_index(outcome: f64) -> usize {
+    if outcome == 1.0 {
+        0
+    } else if outcome == 0.5 {
+        1
+    } else {
+        2
+    }
+}
+
 pub(crate) fn aggression_game(game: &CtfConfig) -> CtfConfig {
     CtfConfig {
         oob_counts_as_tag: false,
@@ -362,26 +416,8 @@ impl CoevolutionRun {
         let teams = unordered_teams(members.len(), k);
         let per_team = fixed.len() * config.trials;
         let mut side_rng = seed.derive(2).rng(0);
-        let mut games = Vec::with_capacity(teams.len() * per_team);
-        let mut blue_side = Vec::with_capacity(games.capacity());
-        for team in &teams {
-            for opp in &fixed {
-                for _ in 0..config.trials {
-                    let ours = team
-                        .iter()
-                        .map(|&m| members[m].player(game, false))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    let theirs = opp.iter().map(|&f| Player::fixed(f, game));
-                    let blue = side_rng.random::<bool>();
-                    games.push(if blue {
-                        ours.into_iter().chain(theirs).collect()
-                    } else {
-                        theirs.chain(ours).collect()
-                    });
-                    blue_side.push(blue);
-                }
-            }
-        }
+        let (games, blue_side) =
+            games_against_fixed(members, game, &teams, config.trials, &mut side_rng)?;
         let played = play_round(
             game,
             GameOptions::default(),
@@ -401,15 +437,8 @@ impl CoevolutionRun {
                 let scores: Vec<(f64, f64)> = (0..per_team)
                     .map(|j| {
                         let g = i * per_team + j;
-                        let s = played[g].0.blue_outcome;
-                        let s = if blue_side[g] { s } else { 1.0 - s };
-                        record[if s == 1.0 {
-                            0
-                        } else if s == 0.5 {
-                            1
-                        } else {
-                            2
-                        }] += 1;
+                        let s = own_outcome(played[g].0.blue_outcome, blue_side[g]);
+                        record[record_index(s)] += 1;
                         (fixed_elo[j / config.trials], s)
                     })
                     .collect();

@@ -10,10 +10,10 @@ use berteam_selector::{
 use burn::prelude::Device;
 use mctf::GameResult;
 use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::analysis::{aggression, fixed_teams, team_type_mass};
+use super::analysis::{aggression, games_against_fixed, own_outcome, record_index, team_type_mass};
 use super::breeding;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
@@ -440,25 +440,9 @@ impl CoevolutionRun {
             .into_iter()
             .map(|t| t.members)
             .collect();
-        let fixed = fixed_teams(game.team_size);
         let mut side_rng = seed.derive(1).rng(0);
-        let (mut games, mut blue_side) = (Vec::new(), Vec::new());
-        for team in &teams {
-            for opp in &fixed {
-                let ours = team
-                    .iter()
-                    .map(|&m| self.members[m].player(game, false))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let theirs = opp.iter().map(|&f| Player::fixed(f, game));
-                let blue = side_rng.random::<bool>();
-                games.push(if blue {
-                    ours.into_iter().chain(theirs).collect()
-                } else {
-                    theirs.chain(ours).collect()
-                });
-                blue_side.push(blue);
-            }
-        }
+        let (games, blue_side) =
+            games_against_fixed(&self.members, game, &teams, 1, &mut side_rng)?;
         let played = berteam_arena::play_round(
             game,
             mctf::GameOptions::default(),
@@ -469,18 +453,7 @@ impl CoevolutionRun {
         )?;
         let mut record = [0usize; 3];
         for ((result, _), blue) in played.iter().zip(blue_side) {
-            let s = if blue {
-                result.blue_outcome
-            } else {
-                1.0 - result.blue_outcome
-            };
-            record[if s == 1.0 {
-                0
-            } else if s == 0.5 {
-                1
-            } else {
-                2
-            }] += 1;
+            record[record_index(own_outcome(result.blue_outcome, blue))] += 1;
         }
         self.history.probes.push(Probe {
             generation: self.generation,
