@@ -37,7 +37,8 @@
 //! Without observations the encoder output is one vector for the whole batch, so each decoder
 //! layer's cross-attention (weight 1 on the single key) is `W_o(W_v m + b_v) + b_o`: computed
 //! once per batch, attention dropout reproduced per sample and head
-//! (`TrainConfig::single_token_shortcut`, default on; 12 % of an update).
+//! (`TrainConfig::single_token_shortcut`, default on; it saved 12 % of an update on burn, and
+//! the native kernels implement only this form).
 //!
 //! ## The training step ([`BerteamSelector::update`], spec §2.1)
 //!
