@@ -25,8 +25,9 @@ class VectorEnv:
     def __init__(self, num_envs: int, config: Optional[Mapping[str, Any]] = None, reward: str = "custom_rew2"):
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool):
             raise TypeError(f"num_envs must be an integer, not {type(num_envs).__name__}")
-        self._games = _core.VectorGame(int(num_envs), config_json(config), reward)
         probe = _core.Game(config_json(config), reward)
+        seats = list(range(probe.num_players))
+        self._games = _core.LearnerGames(int(num_envs), seats, [], config_json(config), reward, 0, "same_step")
         self.num_envs = int(num_envs)
         self.num_agents = probe.num_players
         self.obs_len = probe.obs_len

@@ -203,130 +203,9 @@ impl Game {
     }
 }
 
-/// Many games stepped together, in parallel, each resetting itself when it ends.
-#[pyclass(module = "berteam._core")]
-struct VectorGame {
-    envs: Vec<CtfEnv>,
-}
-
-/// The most games one `VectorGame` holds.
-const MAX_ENVS: usize = 1 << 16;
-
-#[pymethods]
-impl VectorGame {
-    /// `num_envs` games of `config`, rewarded by `reward`.
-    #[new]
-    #[pyo3(signature = (num_envs, config=None, reward="custom_rew2"))]
-    fn new(num_envs: usize, config: Option<&str>, reward: &str) -> PyResult<Self> {
-        if num_envs == 0 || num_envs > MAX_ENVS {
-            return Err(value_error(format!(
-                "num_envs {num_envs} must be in 1..={MAX_ENVS}"
-            )));
-        }
-        let cfg = config_from(config)?;
-        let reward = reward_from(reward)?;
-        let mut env = CtfEnv::new(cfg).map_err(value_error)?;
-        env.set_rewards(reward);
-        Ok(Self {
-            envs: vec![env; num_envs],
-        })
-    }
-
-    /// Games.
-    #[getter]
-    fn num_envs(&self) -> usize {
-        self.envs.len()
-    }
-
-    /// Resets every game; their observations `(num_envs, players, obs_len)`.
-    fn reset<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        let (e, n, d) = self.shape();
-        let mut obs = vec![0.0; e * n * d];
-        py.detach(|| {
-            self.envs
-                .par_iter_mut()
-                .zip(obs.par_chunks_mut(n * d))
-                .for_each(|(env, out)| {
-                    env.reset();
-                    observations_into(env, out);
-                })
-        });
-        obs.into_pyarray(py).reshape([e, n, d])
-    }
-
-    /// One step of every game with actions `(num_envs, players)`: (observations, rewards,
-    /// terminated, truncated, final observations). A game that ends is reset at once: its
-    /// observations are the new game's, its final observations (zeros elsewhere) the ended one's.
-    #[allow(clippy::type_complexity)]
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: PyReadonlyArray2<'py, i64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray3<f32>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray3<f32>>,
-    )> {
-        let (e, n, d) = self.shape();
-        if actions.shape() != [e, n] {
-            return Err(value_error(format!(
-                "actions of shape {:?}, expected ({e}, {n})",
-                actions.shape()
-            )));
-        }
-        let acts = actions
-            .as_slice()?
-            .chunks(n)
-            .map(|c| actions_from(c, n))
-            .collect::<PyResult<Vec<_>>>()?;
-        let mut obs = vec![0.0f32; e * n * d];
-        let mut fin = vec![0.0f32; e * n * d];
-        let mut rew = vec![0.0f64; e * n];
-        let mut ends = vec![(false, false); e];
-        py.detach(|| {
-            self.envs
-                .par_iter_mut()
-                .zip(acts.par_iter())
-                .zip(obs.par_chunks_mut(n * d))
-                .zip(fin.par_chunks_mut(n * d))
-                .zip(rew.par_chunks_mut(n))
-                .zip(ends.par_iter_mut())
-                .with_min_len(8)
-                .for_each(|(((((env, a), o), f), r), end)| {
-                    // A game here is never over before its step: it was reset when it ended.
-                    env.step(a).expect("a running game steps");
-                    r.copy_from_slice(env.rewards());
-                    *end = (env.terminated(), env.truncated());
-                    if end.0 || end.1 {
-                        observations_into(env, f);
-                        env.reset();
-                    }
-                    observations_into(env, o);
-                })
-        });
-        let (term, trunc): (Vec<bool>, Vec<bool>) = ends.into_iter().unzip();
-        Ok((
-            obs.into_pyarray(py).reshape([e, n, d])?,
-            rew.into_pyarray(py).reshape([e, n])?,
-            term.into_pyarray(py),
-            trunc.into_pyarray(py),
-            fin.into_pyarray(py).reshape([e, n, d])?,
-        ))
-    }
-}
-
-impl VectorGame {
-    fn shape(&self) -> (usize, usize, usize) {
-        let env = &self.envs[0];
-        (self.envs.len(), env.players().len(), env.config().obs_len())
-    }
-}
-
 /// Games in which some seats learn (their actions come from Python) and every other seat is
-/// a fixed agent stepped in Rust: the engine of the Gymnasium and stable-baselines3 training
-/// adapters. Observations, rewards and final observations are the learning seats' only.
+/// a fixed agent stepped in Rust: the engine of `VectorEnv` (every seat learns) and of the
+/// Gymnasium and stable-baselines3 training adapters. Observations, rewards and final observations are the learning seats' only.
 #[pyclass(module = "berteam._core")]
 struct LearnerGames {
     envs: Vec<CtfEnv>,
@@ -339,6 +218,9 @@ struct LearnerGames {
     /// Games that ended at the last step and wait for their reset (`next_step` only).
     pending: Vec<bool>,
 }
+
+/// The most games one `LearnerGames` holds.
+const MAX_ENVS: usize = 1 << 16;
 
 /// One `LearnerGames` step's arrays: observations, rewards, terminated, truncated, final
 /// observations.
@@ -998,7 +880,6 @@ fn selector_defaults() -> String {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Game>()?;
-    m.add_class::<VectorGame>()?;
     m.add_class::<LearnerGames>()?;
     m.add_class::<FixedPlayer>()?;
     m.add_class::<Berteam>()?;
