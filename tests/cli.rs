@@ -173,11 +173,9 @@ fn render_writes_an_svg() {
     assert!(svg.starts_with("<svg") && svg.contains("blue wins after 258 steps"));
 }
 
-#[test]
-fn fixed_writes_every_output_and_resumes() {
-    let out = tmp("fixed");
-    let dir = out.to_str().unwrap();
-    let common = [
+/// `fixed` into `dir` with a tiny network and a one-game-per-pairing tournament.
+fn small_fixed(dir: &str) -> Vec<&str> {
+    vec![
         "fixed",
         "--out",
         dir,
@@ -195,9 +193,14 @@ fn fixed_writes_every_output_and_resumes() {
         "64",
         "--minibatch",
         "32",
-        "--threads",
-        "2",
-    ];
+    ]
+}
+
+#[test]
+fn fixed_writes_every_output_and_resumes() {
+    let out = tmp("fixed");
+    let dir = out.to_str().unwrap();
+    let common = [&small_fixed(dir)[..], &["--threads", "2"]].concat();
     let first = berteam(&[&common[..], &["--games", "100"]].concat());
     assert!(
         first.status.success(),
@@ -889,27 +892,7 @@ fn compare_reports_mean_and_spread_over_seeds() {
 fn resume_without_a_checkpoint_starts_and_a_finished_folder_is_not_overwritten() {
     let out = tmp("fixed-resume-fresh");
     let dir = out.to_str().unwrap();
-    let args = [
-        "fixed",
-        "--out",
-        dir,
-        "--games",
-        "50",
-        "--truth-samples",
-        "1",
-        "--d-model",
-        "16",
-        "--heads",
-        "2",
-        "--encoder-layers",
-        "1",
-        "--decoder-layers",
-        "1",
-        "--batch-size",
-        "32",
-        "--minibatch",
-        "16",
-    ];
+    let args = [&small_fixed(dir)[..], &["--games", "50"]].concat();
     let first = berteam(&[&args[..], &["--resume"]].concat());
     let stderr = String::from_utf8_lossy(&first.stderr);
     assert!(first.status.success(), "{stderr}");
