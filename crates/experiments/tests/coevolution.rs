@@ -129,6 +129,17 @@ fn same_result_for_any_thread_count_and_after_resume() {
         clones > 0 && mutants > 0 && updates > 0,
         "{clones} {mutants} {updates}"
     );
+    // The clone log has one entry per clone, each naming a learning slot and its source.
+    assert_eq!(h.clones.len(), clones);
+    for c in &h.clones {
+        assert!(h.generations[c.generation].clones > 0);
+        assert!(one.members()[c.target].learns() && one.members()[c.source].learns());
+        assert!(c.target_age > 1, "protect_new = 1 spares younger agents");
+    }
+    let last = h.clones.last().unwrap();
+    if one.slots()[last.target].born == last.generation + 1 {
+        assert_eq!(one.slots()[last.target].cloned_from, Some(last.source));
+    }
     assert_eq!(h.snapshots.len(), 2);
     assert!(h.snapshots[1].type_mass.iter().sum::<f64>() > 0.999);
     // The fixed members are never replaced and stay where they were.

@@ -58,6 +58,8 @@ impl CoevolutionRun {
             .generations
             .iter_mut()
             .for_each(|g| g.seconds = [0.0; 3]);
+        // The clone log is derived from the state (it came after the digest was defined).
+        timeless.clones.clear();
         let header = Header {
             config: self.config.clone(),
             slots: self.slots.clone(),

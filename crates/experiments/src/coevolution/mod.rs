@@ -63,7 +63,7 @@ use thiserror::Error;
 pub use crate::member::Member;
 pub use analysis::{aggression, Analysis, AnalysisConfig, OccurrenceStats};
 pub use config::{BreedingConfig, CoevolutionConfig, TeamTrainingConfig};
-pub use run::{CoevolutionRun, GenerationStats, History, Probe, Snapshot};
+pub use run::{CloneEvent, CoevolutionRun, GenerationStats, History, Probe, Snapshot};
 
 /// Why a coevolution run stopped.
 #[derive(Debug, Error)]

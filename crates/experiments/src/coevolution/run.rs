@@ -101,6 +101,21 @@ impl Probe {
     }
 }
 
+/// One clone: which slot was overwritten by a copy of which, and what breeding saw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CloneEvent {
+    /// The generation (0-based) whose breeding made it.
+    pub generation: usize,
+    /// The slot overwritten.
+    pub target: usize,
+    /// The slot copied.
+    pub source: usize,
+    /// Captain Elo (classic points) of the target and the source before the copy.
+    pub elo: [f64; 2],
+    /// Generations the replaced agent had lived.
+    pub target_age: u64,
+}
+
 /// The run's record over generations.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct History {
@@ -111,6 +126,9 @@ pub struct History {
     /// Every `probe_every` generations.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub probes: Vec<Probe>,
+    /// Every clone, in order (a log: the state digest leaves it out).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clones: Vec<CloneEvent>,
 }
 
 /// A run in progress: everything needed to continue it exactly.
@@ -379,6 +397,7 @@ impl CoevolutionRun {
         let cfg = self.config.breeding.clone();
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
         let g = self.generation;
+        let classic = self.elo.classic();
         for r in breeding::clones(&self.elo.ratings, &ages, &pool, &cfg, rng) {
             let seed = Seed(self.config.seed)
                 .derive(CLONE_STREAM)
@@ -391,6 +410,13 @@ impl CoevolutionRun {
                     new.absorb_buffer(old.buffer())?;
                 }
             }
+            self.history.clones.push(CloneEvent {
+                generation: g,
+                target: r.target,
+                source: r.source,
+                elo: [classic[r.target], classic[r.source]],
+                target_age: self.slots[r.target].age,
+            });
             self.members[r.target] = clone;
             self.elo.ratings[r.target] = self.elo.ratings[r.source];
             self.slots[r.target].age = 0;
