@@ -50,6 +50,10 @@ pub struct CoevolveArgs {
     /// PPO agents in the population.
     #[arg(long, default_value_t = d().ppo_agents)]
     ppo_agents: usize,
+    /// DQN agents in the population, after the PPO agents (ε-greedy explorers, as Table 2's
+    /// DQN islands; SB3's DQN with a 10,000-transition replay). Clones stay within a kind.
+    #[arg(long, default_value_t = 0)]
+    dqn_agents: usize,
     /// Fixed-policy members (agent indices 0-6, e.g. 0,2,5), never cloned or replaced.
     #[arg(long, value_name = "LIST")]
     fixed: Option<String>,
@@ -195,6 +199,7 @@ impl CoevolveArgs {
             _ => Vec::new(),
         };
         let mut c = CoevolutionConfig::new(self.ppo_agents, fixed, game);
+        c.dqn_agents = self.dqn_agents;
         c.generations = self.generations;
         c.seed = self.seed;
         let b = &mut c.breeding;
@@ -297,8 +302,13 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
 fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
     let c = run.config().clone();
     eprintln!(
-        "{} PPO agents{}, {} games per generation, generations {}..{}",
+        "{} PPO agents{}{}, {} games per generation, generations {}..{}",
         c.ppo_agents,
+        if c.dqn_agents == 0 {
+            String::new()
+        } else {
+            format!(" + {} DQN", c.dqn_agents)
+        },
         if c.fixed.is_empty() {
             String::new()
         } else {

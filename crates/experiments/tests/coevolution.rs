@@ -260,3 +260,54 @@ fn probes_count_every_game_and_leave_the_run_untouched() {
             .probs
     );
 }
+
+#[test]
+fn dqn_members_learn_clone_within_their_kind_and_resume_exactly() {
+    let mut config = small();
+    config.ppo_agents = 3;
+    config.dqn_agents = 3;
+    let mut dqn = config.dqn_config();
+    dqn.hidden = vec![16];
+    dqn.learning_starts = 50;
+    dqn.batch_size = 16;
+    config.dqn = Some(dqn);
+    config.breeding.mutation_prob = 0.0;
+    let one = in_pool(1, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        run_to_end(&mut run);
+        run
+    });
+    let two = in_pool(2, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        for _ in 0..3 {
+            run.step_generation(&|| {}).unwrap();
+        }
+        let mut resumed = CoevolutionRun::from_bytes(&run.to_bytes().unwrap(), &config).unwrap();
+        run_to_end(&mut resumed);
+        resumed
+    });
+    assert_eq!(fingerprint(&one), fingerprint(&two));
+    let kinds: Vec<String> = one.members().iter().map(Member::label).collect();
+    assert_eq!(&kinds[..6], ["ppo", "ppo", "ppo", "dqn", "dqn", "dqn"]);
+    let h = one.history();
+    assert!(!h.clones.is_empty(), "breeding ran");
+    for c in &h.clones {
+        assert_eq!(
+            c.target < 3,
+            c.source < 3,
+            "a clone stays within its kind: {c:?}"
+        );
+    }
+    let updates: usize = h.generations.iter().map(|g| g.ppo_updates).sum();
+    assert!(
+        updates > 3 * 6,
+        "the DQN agents took gradient steps: {updates}"
+    );
+    // A checkpoint names the kind it expects.
+    let mut other = config.clone();
+    other.dqn.as_mut().unwrap().hidden = vec![8];
+    let err = CoevolutionRun::from_bytes(&one.to_bytes().unwrap(), &other)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("other settings"), "{err}");
+}

@@ -136,17 +136,38 @@ fn without_elite(ratings: &[f64], pool: &[usize], elite: usize) -> Vec<usize> {
 
 /// The clones of one generation among the breedable agents `pool` (spec §5.5 with
 /// `force_replacements = False`): targets drawn from the pool minus its elite, sources from
-/// the whole pool; a drawn target is replaced only if its age exceeds `protect_new` (so the
+/// the pool's agents of the target's kind (`kinds`, per slot: a PPO agent is never copied over
+/// a DQN agent); a drawn target is replaced only if its age exceeds `protect_new` (so the
 /// realised rate is below `clone_replacements` while agents are young, as in the original).
 pub fn clones(
     ratings: &[f64],
     ages: &[u64],
     pool: &[usize],
+    kinds: &[u8],
     config: &BreedingConfig,
     rng: &mut impl Rng,
 ) -> Vec<Replacement> {
     let targets = without_elite(ratings, pool, config.elite_protection);
-    clones_among(&EloSelection(ratings), targets, ages, pool, config, rng)
+    let probs = |left: &[usize]| softmax(ratings, left, -1.0);
+    let targets = draw_without_replacement_by(&probs, targets, config.clone_replacements, rng);
+    // Each target's source comes from its own kind (the target itself is always among them).
+    let drawn: Vec<usize> = targets
+        .iter()
+        .map(|&t| {
+            let sources: Vec<usize> = pool
+                .iter()
+                .copied()
+                .filter(|&s| kinds[s] == kinds[t])
+                .collect();
+            sources[draw(&softmax(ratings, &sources, 1.0), rng)]
+        })
+        .collect();
+    targets
+        .into_iter()
+        .zip(drawn)
+        .filter(|&(target, _)| ages[target] > config.protect_new)
+        .map(|(target, source)| Replacement { target, source })
+        .collect()
 }
 
 /// [`clones`] with targets drawn from `targets` (already without the elite and whatever else
@@ -235,7 +256,14 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let (mut target_counts, mut source_counts) = ([0usize; 5], [0usize; 5]);
         for _ in 0..4000 {
-            for r in clones(&ratings, &[10; 5], &pool, &config(1, 0, 1), &mut rng) {
+            for r in clones(
+                &ratings,
+                &[10; 5],
+                &pool,
+                &[0; 5],
+                &config(1, 0, 1),
+                &mut rng,
+            ) {
                 target_counts[r.target] += 1;
                 source_counts[r.source] += 1;
             }
@@ -251,13 +279,51 @@ mod tests {
     }
 
     #[test]
+    fn a_source_is_always_of_its_targets_kind() {
+        // Agent 0 (kind 0) is by far the strongest, yet never copied over a kind-1 agent.
+        let ratings = [5.0, 0.0, 0.0, -1.0, -1.0];
+        let kinds = [0, 0, 1, 1, 1];
+        let pool: Vec<usize> = (0..5).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut by_kind = [0usize; 2];
+        for _ in 0..2000 {
+            for r in clones(
+                &ratings,
+                &[10; 5],
+                &pool,
+                &kinds,
+                &config(2, 0, 0),
+                &mut rng,
+            ) {
+                assert_eq!(kinds[r.source], kinds[r.target], "{r:?}");
+                by_kind[kinds[r.target] as usize] += 1;
+            }
+        }
+        assert!(by_kind[0] > 0 && by_kind[1] > 0, "{by_kind:?}");
+    }
+
+    #[test]
     fn protected_targets_mean_no_replacement() {
         let ratings = [0.0; 4];
         let pool: Vec<usize> = (0..4).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let young = clones(&ratings, &[5; 4], &pool, &config(2, 5, 0), &mut rng);
+        let young = clones(
+            &ratings,
+            &[5; 4],
+            &pool,
+            &[0; 4],
+            &config(2, 5, 0),
+            &mut rng,
+        );
         assert!(young.is_empty(), "age must exceed protect_new");
-        let old = clones(&ratings, &[6; 4], &pool, &config(2, 5, 0), &mut rng);
+        let old = clones(
+            &ratings,
+            &[6; 4],
+            &pool,
+            &[0; 4],
+            &config(2, 5, 0),
+            &mut rng,
+        );
         assert_eq!(old.len(), 2);
         assert_ne!(
             old[0].target, old[1].target,
@@ -265,7 +331,14 @@ mod tests {
         );
         // Some agents old enough, some not: only old targets are replaced.
         for _ in 0..200 {
-            for r in clones(&ratings, &[9, 0, 9, 0], &pool, &config(2, 5, 0), &mut rng) {
+            for r in clones(
+                &ratings,
+                &[9, 0, 9, 0],
+                &pool,
+                &[0; 4],
+                &config(2, 5, 0),
+                &mut rng,
+            ) {
                 assert!(r.target == 0 || r.target == 2);
             }
         }

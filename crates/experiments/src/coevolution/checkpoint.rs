@@ -1,9 +1,11 @@
 //! Checkpoints of a coevolution run, written at generation boundaries: the settings and
-//! bookkeeping (JSON), every PPO agent (weights, Adam moments, rollout buffer, generator) and
+//! bookkeeping (JSON), every learner (weights, optimiser moments, rollout or replay buffer,
+//! generator) and
 //! BERTeam (network, optimiser, buffer), in one [`berteam_arena::io::frame`].
 
 use berteam_arena::io::{fnv1a, frame, unframe};
 use berteam_arena::CaptainElo;
+use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
 use berteam_selector::BerteamSelector;
 use burn::prelude::Device;
@@ -12,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::config::CoevolutionConfig;
 use super::run::{CoevolutionRun, History, SlotInfo};
 use super::CoevolutionError;
-use crate::member::Member;
+use crate::member::{Member, MemberError};
 
 const MAGIC: &[u8; 8] = b"BTCOEVO\x01";
 
@@ -117,8 +119,14 @@ impl CoevolutionRun {
                     return Err(bad(format!("agent {i} has other PPO settings")));
                 }
                 Member::Ppo(Box::new(agent))
+            } else if i < config.learners() {
+                let agent = DqnAgent::from_bytes(bytes).map_err(MemberError::from)?;
+                if *agent.config() != config.dqn_config() {
+                    return Err(bad(format!("agent {i} has other DQN settings")));
+                }
+                Member::Dqn(Box::new(agent))
             } else {
-                Member::Fixed(config.fixed[i - config.ppo_agents])
+                Member::Fixed(config.fixed[i - config.learners()])
             });
         }
         let (selector, _) =

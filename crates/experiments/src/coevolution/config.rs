@@ -3,6 +3,7 @@
 //! --clone-replacements 1 --elite-protection 3 --flag-keepout 15 --train-freq 5 --batch-size 512
 //! --minibatch-size 64`, everything else at its default).
 
+use berteam_dqn::DqnConfig;
 use berteam_ppo::PpoConfig;
 use berteam_selector::BerteamConfig;
 use mctf::{CtfConfig, FixedAgent};
@@ -96,10 +97,19 @@ pub struct CoevolutionConfig {
     pub seed: u64,
     /// Learning (PPO) agents. Default 50.
     pub ppo_agents: usize,
-    /// Fixed-policy members, after the PPO agents (never cloned or replaced). Default none.
+    /// Learning DQN agents, after the PPO agents: a kind that explores differently
+    /// (ε-greedy), as Table 2's DQN islands. A clone's source is always of its target's
+    /// kind. Default 0 (the recorded run has none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dqn_agents: usize,
+    /// Fixed-policy members, after the learners (never cloned or replaced). Default none.
     pub fixed: Vec<FixedAgent>,
     /// The PPO agents' settings. Default stable-baselines3's, for the game's observation.
     pub ppo: PpoConfig,
+    /// The DQN agents' settings; `None` (the default) is [`DqnConfig::new`] for the game's
+    /// observation, as Table 2's islands ([`CoevolutionConfig::dqn_config`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dqn: Option<DqnConfig>,
     /// The game. Default the research configuration with `flag_keepout` 15 and the untag
     /// patch the recorded run assumed.
     pub game: CtfConfig,
@@ -124,6 +134,10 @@ pub struct CoevolutionConfig {
     /// on a random side. Default 8 (8 × 28 games in 2v2).
     #[serde(default = "probe_teams")]
     pub probe_teams: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 fn probe_every() -> usize {
@@ -163,6 +177,8 @@ impl CoevolutionConfig {
             ppo: PpoConfig::new(game.obs_len(), mctf::NUM_ACTIONS),
             model: BerteamConfig::new(ppo_agents + fixed.len()),
             ppo_agents,
+            dqn_agents: 0,
+            dqn: None,
             fixed,
             game,
             breeding: BreedingConfig::default(),
@@ -177,7 +193,19 @@ impl CoevolutionConfig {
 
     /// Agents in the population.
     pub fn population(&self) -> usize {
-        self.ppo_agents + self.fixed.len()
+        self.learners() + self.fixed.len()
+    }
+
+    /// The learning agents (PPO, then DQN): the first slots of the population.
+    pub fn learners(&self) -> usize {
+        self.ppo_agents + self.dqn_agents
+    }
+
+    /// The DQN agents' settings: `dqn`, or the defaults for the game.
+    pub fn dqn_config(&self) -> DqnConfig {
+        self.dqn
+            .clone()
+            .unwrap_or_else(|| DqnConfig::new(self.game.obs_len(), mctf::NUM_ACTIONS))
     }
 
     /// Games per generation: every agent is captain once, so half the population (an odd
@@ -241,6 +269,19 @@ impl CoevolutionConfig {
                 self.game.obs_len(),
                 mctf::NUM_ACTIONS
             ));
+        }
+        if self.dqn_agents > 0 {
+            let dqn = self.dqn_config();
+            dqn.validate().map_err(CoevolutionError::Config)?;
+            if dqn.obs_len != self.game.obs_len() || dqn.n_actions != mctf::NUM_ACTIONS {
+                return bad(format!(
+                    "the DQN network takes {} observations and {} actions, the game gives {} and {}",
+                    dqn.obs_len,
+                    dqn.n_actions,
+                    self.game.obs_len(),
+                    mctf::NUM_ACTIONS
+                ));
+            }
         }
         let t = &self.team_training;
         if t.train_freq == 0 || t.batch_size == 0 || t.minibatch == 0 || t.capacity == 0 {

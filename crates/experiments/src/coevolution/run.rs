@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use berteam_arena::{CaptainElo, Seed};
+use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
 use berteam_selector::{
     BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng, TrainConfig,
@@ -55,7 +56,7 @@ pub struct GenerationStats {
     pub mean_return: f64,
     /// Mean game length in steps.
     pub mean_steps: f64,
-    /// PPO updates run.
+    /// Learning updates run: PPO updates, plus DQN gradient steps when DQN agents play.
     pub ppo_updates: usize,
     /// Clones made.
     pub clones: usize,
@@ -165,18 +166,30 @@ pub(crate) fn new_selector(
     )?)
 }
 
-fn fresh_agent(config: &CoevolutionConfig, key: u64) -> Result<PpoAgent, CoevolutionError> {
+/// A fresh learner for `slot` (PPO or DQN by the slot's place in the population), seeded
+/// by `key`.
+fn fresh_agent(
+    config: &CoevolutionConfig,
+    slot: usize,
+    key: u64,
+) -> Result<Member, CoevolutionError> {
     let seed = Seed(config.seed).derive(AGENT_STREAM).derive(key).0;
-    Ok(PpoAgent::new(config.ppo.clone(), seed)?)
+    Ok(if slot < config.ppo_agents {
+        Member::Ppo(Box::new(PpoAgent::new(config.ppo.clone(), seed)?))
+    } else {
+        let agent = DqnAgent::new(config.dqn_config(), seed).map_err(MemberError::from)?;
+        Member::Dqn(Box::new(agent))
+    })
 }
 
 impl CoevolutionRun {
-    /// A fresh run: `ppo_agents` new PPO agents, then the fixed members, all at Elo 0.
+    /// A fresh run: `ppo_agents` new PPO agents, `dqn_agents` new DQN agents, then the fixed
+    /// members, all at Elo 0.
     pub fn new(config: CoevolutionConfig) -> Result<Self, CoevolutionError> {
         config.validate()?;
         let mut members = Vec::with_capacity(config.population());
-        for i in 0..config.ppo_agents {
-            members.push(Member::Ppo(Box::new(fresh_agent(&config, i as u64)?)));
+        for i in 0..config.learners() {
+            members.push(fresh_agent(&config, i, i as u64)?);
         }
         members.extend(config.fixed.iter().map(|&f| Member::Fixed(f)));
         let n = members.len();
@@ -398,7 +411,8 @@ impl CoevolutionRun {
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
         let g = self.generation;
         let classic = self.elo.classic();
-        for r in breeding::clones(&self.elo.ratings, &ages, &pool, &cfg, rng) {
+        let kinds: Vec<u8> = self.members.iter().map(Member::kind).collect();
+        for r in breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng) {
             let seed = Seed(self.config.seed)
                 .derive(CLONE_STREAM)
                 .derive(g as u64)
@@ -432,7 +446,7 @@ impl CoevolutionRun {
         let mutation_ages: Vec<u64> = self.slots.iter().map(|s| s.mutation_age).collect();
         for m in breeding::mutants(&self.elo.ratings, &mutation_ages, &pool, &cfg, rng) {
             let key = (1 << 32) + (g as u64) * self.members.len() as u64 + m as u64;
-            self.members[m] = Member::Ppo(Box::new(fresh_agent(&self.config, key)?));
+            self.members[m] = fresh_agent(&self.config, m, key)?;
             self.elo.ratings[m] = self.elo.mean();
             self.slots[m] = SlotInfo {
                 age: 0,
