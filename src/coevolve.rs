@@ -8,27 +8,60 @@ use crate::network_args::NetworkArgs;
 use anyhow::{Context, Result};
 use berteam_arena::io::write_atomic;
 use berteam_experiments::coevolution::analysis::analysis_games;
-use berteam_experiments::coevolution::{report, AnalysisConfig, CoevolutionConfig, CoevolutionRun};
+use berteam_experiments::coevolution::{
+    report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset, Scoring,
+};
 use berteam_experiments::plots;
 
 use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
 use mctf::CtfConfig;
 
-fn d() -> CoevolutionConfig {
-    CoevolutionConfig::default()
+/// The presets of `--preset` (the library's [`Preset`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PresetArg {
+    /// The research's recorded run as always run here (keepout 15, untag patch, timeout
+    /// bootstrapped, no shaping): its digests do not change.
+    Recorded,
+    /// The study's setting (docs/coevolve/study.md): keepout 5, no untag patch, the timeout
+    /// terminal as in the research's rollouts, potential-based shaping of weight 1.
+    Capture,
 }
 
-/// The run's options; every default comes from `CoevolutionConfig::default()` (the recorded
-/// coevolution run of the research).
+/// The rating scales of `--scoring` (the library's [`Scoring`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ScoringArg {
+    /// This project's maximum-likelihood scale.
+    Mle,
+    /// The research's scale.
+    Research,
+}
+
+impl From<PresetArg> for Preset {
+    fn from(p: PresetArg) -> Self {
+        match p {
+            PresetArg::Recorded => Preset::Recorded,
+            PresetArg::Capture => Preset::Capture,
+        }
+    }
+}
+
+/// The run's options. Every setting left out takes the preset's value (`--print-config`
+/// shows them all); the presets live in the library (`coevolution::Preset`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct CoevolveArgs {
+    /// The settings to start from; every option given overrides the preset's value.
+    #[arg(long, value_enum, default_value = "recorded")]
+    preset: PresetArg,
+    /// Print the resolved settings as JSON and exit.
+    #[arg(long)]
+    print_config: bool,
     /// Generations to run (the paper's count; `--resume` may raise it).
-    #[arg(long, default_value_t = d().generations)]
-    generations: usize,
+    #[arg(long)]
+    generations: Option<usize>,
     /// Seed of the run.
-    #[arg(long, default_value_t = d().seed)]
-    seed: u64,
+    #[arg(long)]
+    seed: Option<u64>,
     /// Output folder (checkpoint, history, analysis, plots).
     #[arg(long, default_value = "out/coevolve")]
     out: PathBuf,
@@ -48,57 +81,56 @@ pub struct CoevolveArgs {
     #[arg(long, default_value_t = 100)]
     report_every: usize,
     /// PPO agents in the population.
-    #[arg(long, default_value_t = d().ppo_agents)]
-    ppo_agents: usize,
+    #[arg(long)]
+    ppo_agents: Option<usize>,
     /// DQN agents in the population, after the PPO agents (ε-greedy explorers, as Table 2's
     /// DQN islands; SB3's DQN with a 10,000-transition replay). Clones stay within a kind.
-    #[arg(long, default_value_t = 0)]
-    dqn_agents: usize,
+    #[arg(long)]
+    dqn_agents: Option<usize>,
     /// Fixed-policy members (agent indices 0-6, e.g. 0,2,5), never cloned or replaced.
     #[arg(long, value_name = "LIST")]
     fixed: Option<String>,
     /// A JSON file of game settings (keys of `mctf::CtfConfig`): the keys it sets replace the
-    /// command's defaults (the recorded run's game), and --flag-keepout and --untag-patch, when
-    /// given, replace the file's.
+    /// preset's game, and --flag-keepout and --untag-patch, when given, replace the file's.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Flag keepout radius in metres [default: the --config file's, else the recorded run's 15].
+    /// Flag keepout radius in metres [default: the --config file's, else the preset's].
     #[arg(long)]
     flag_keepout: Option<f64>,
     /// The untag-radius patch the recorded run assumed (catch + keepout) [default: the
-    /// --config file's, else true].
+    /// --config file's, else the preset's].
     #[arg(long, action = clap::ArgAction::Set)]
     untag_patch: Option<bool>,
     /// Agents younger than this (generations) are never replaced.
-    #[arg(long, default_value_t = d().breeding.protect_new)]
-    protect_new: u64,
+    #[arg(long)]
+    protect_new: Option<u64>,
     /// Probability per eligible agent and generation of a fresh replacement.
-    #[arg(long, default_value_t = d().breeding.mutation_prob)]
-    mutation_prob: f64,
+    #[arg(long)]
+    mutation_prob: Option<f64>,
     /// Clones per generation.
-    #[arg(long, default_value_t = d().breeding.clone_replacements)]
-    clone_replacements: usize,
+    #[arg(long)]
+    clone_replacements: Option<usize>,
     /// Top agents by captain Elo never replaced.
-    #[arg(long, default_value_t = d().breeding.elite_protection)]
-    elite_protection: usize,
+    #[arg(long)]
+    elite_protection: Option<usize>,
     /// Push a replaced agent's rollout buffer into its clone (the research's bug, §9.17).
     #[arg(long)]
     push_old_rollout: bool,
     /// Generations between BERTeam updates.
-    #[arg(long, default_value_t = d().team_training.train_freq)]
-    train_freq: usize,
+    #[arg(long)]
+    train_freq: Option<usize>,
     /// Samples per BERTeam update.
-    #[arg(long, default_value_t = d().team_training.batch_size)]
-    batch_size: usize,
+    #[arg(long)]
+    batch_size: Option<usize>,
     /// Minibatch size of a BERTeam update.
-    #[arg(long, default_value_t = d().team_training.minibatch)]
-    minibatch: usize,
+    #[arg(long)]
+    minibatch: Option<usize>,
     /// BERTeam's learning rate.
-    #[arg(long, default_value_t = d().team_training.learning_rate)]
-    lr: f64,
+    #[arg(long)]
+    lr: Option<f64>,
     /// BERTeam's buffer capacity.
-    #[arg(long, default_value_t = d().team_training.capacity)]
-    capacity: usize,
+    #[arg(long)]
+    capacity: Option<usize>,
     /// Inverse-probability weights with this cap (off unless given; v3 used 13).
     #[arg(long)]
     ipw_cap: Option<f64>,
@@ -106,81 +138,87 @@ pub struct CoevolveArgs {
     #[arg(long)]
     buffer_half_life: Option<f64>,
     /// Exploration-noise half-life in generations.
-    #[arg(long, default_value_t = d().team_training.noise_half_life)]
-    noise_half_life: f64,
+    #[arg(long)]
+    noise_half_life: Option<f64>,
     /// Classic Elo step of the captains.
-    #[arg(long, default_value_t = d().k_captain)]
-    k_captain: f64,
+    #[arg(long)]
+    k_captain: Option<f64>,
     /// Classic Elo step of every member.
-    #[arg(long, default_value_t = d().k_member)]
-    k_member: f64,
+    #[arg(long)]
+    k_member: Option<f64>,
     #[command(flatten)]
     network: NetworkArgs,
     /// PPO learning rate.
-    #[arg(long, default_value_t = d().ppo.adam.learning_rate)]
-    ppo_lr: f32,
+    #[arg(long)]
+    ppo_lr: Option<f32>,
     /// PPO transitions per update.
-    #[arg(long, default_value_t = d().ppo.n_steps)]
-    n_steps: usize,
+    #[arg(long)]
+    n_steps: Option<usize>,
     /// PPO minibatch size.
-    #[arg(long, default_value_t = d().ppo.minibatch)]
-    ppo_minibatch: usize,
+    #[arg(long)]
+    ppo_minibatch: Option<usize>,
     /// PPO epochs per update.
-    #[arg(long, default_value_t = d().ppo.n_epochs)]
-    ppo_epochs: usize,
+    #[arg(long)]
+    ppo_epochs: Option<usize>,
     /// PPO entropy coefficient.
-    #[arg(long, default_value_t = d().ppo.ent_coef)]
-    ent_coef: f32,
+    #[arg(long)]
+    ent_coef: Option<f32>,
     /// At the 420-step time limit, bootstrap the last reward with `γ·V(final observation)`
     /// (SB3's time-limit handling); `false` treats the timeout as terminal, as the research's
     /// runs do (Pyquaticus 847b reports no truncation to SB3).
-    #[arg(long, action = clap::ArgAction::Set, default_value_t = d().ppo.timeout_bootstrap)]
-    timeout_bootstrap: bool,
+    #[arg(long, action = clap::ArgAction::Set)]
+    timeout_bootstrap: Option<bool>,
     /// Weight of a potential-based shaping reward (distance to the opponents' flag, then to
     /// home while carrying; it keeps the optimal policy). 0: off.
-    #[arg(long, default_value_t = d().ppo.potential_shaping)]
-    potential_shaping: f32,
-    /// Hidden layer sizes of the PPO policy and value networks.
-    #[arg(long, value_name = "LIST", default_value = "64,64")]
-    hidden: String,
+    #[arg(long)]
+    potential_shaping: Option<f32>,
+    /// Hidden layer sizes of the PPO policy and value networks (the presets': 64,64).
+    #[arg(long, value_name = "LIST")]
+    hidden: Option<String>,
     /// Generations between the aggression snapshots of the training curves (0: none).
-    #[arg(long, default_value_t = d().snapshot_every)]
-    snapshot_every: usize,
+    #[arg(long)]
+    snapshot_every: Option<usize>,
     /// Generations between the probes of BERTeam's teams against the 28 fixed teams (win,
     /// tie and loss counts in history.json; 0: none).
-    #[arg(long, default_value_t = d().probe_every)]
-    probe_every: usize,
+    #[arg(long)]
+    probe_every: Option<usize>,
     /// Teams each probe samples from BERTeam.
-    #[arg(long, default_value_t = d().probe_teams)]
-    probe_teams: usize,
+    #[arg(long)]
+    probe_teams: Option<usize>,
     /// Analysis: games per (team, fixed team) pairing and per aggression opponent.
     #[arg(long, default_value_t = AnalysisConfig::default().trials)]
     trials: usize,
     /// Analysis: games per pairing and side of the fixed teams' tournament.
     #[arg(long, default_value_t = AnalysisConfig::default().fixed_samples)]
     fixed_samples: usize,
+    /// Analysis: the rating scale. `mle` (this project's: fixed teams rated in the run's game,
+    /// maximum-likelihood fits, random sides); `research` (the paper's: fixed teams rated in a
+    /// keepout-5 tournament by the research's fit, the team always blue, online steps of 0.1),
+    /// written to figure2-research.md and results-research.json.
+    #[arg(long, value_enum, default_value = "mle")]
+    scoring: ScoringArg,
     /// Skip the analysis at the end of training.
     #[arg(long)]
     no_analysis: bool,
 }
 
 impl CoevolveArgs {
-    /// The game: the command's defaults (the recorded run's game), the keys of `--config`
-    /// over them, `--flag-keepout` and `--untag-patch` over both.
-    fn game(&self) -> Result<CtfConfig> {
+    /// The game: the preset's, the keys of `--config` over it, `--flag-keepout` and
+    /// `--untag-patch` over both.
+    fn game(&self, preset: CtfConfig) -> Result<CtfConfig> {
         let mut game = match &self.config {
-            None => d().game,
+            None => preset,
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("cannot read config {}", path.display()))?;
                 let keys: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text)
                     .with_context(|| format!("{}: expected a JSON object", path.display()))?;
-                let mut merged = serde_json::to_value(d().game)?;
+                let mut merged = serde_json::to_value(preset)?;
                 if let Some(defaults) = merged.as_object_mut() {
                     defaults.extend(keys);
                 }
-                CtfConfig::from_json(&merged.to_string())
-                    .with_context(|| format!("in {}", path.display()))?
+                serde_json::from_value(merged)
+                    .with_context(|| format!("{}: not a valid game config", path.display()))?
             }
         };
         if let Some(keepout) = self.flag_keepout {
@@ -192,48 +230,69 @@ impl CoevolveArgs {
         Ok(game)
     }
 
+    /// The preset's settings with every option given over them.
     fn config(&self) -> Result<CoevolutionConfig> {
-        let game = self.game()?;
-        let fixed = match &self.fixed {
-            Some(list) if !list.trim().is_empty() => parse_agents(list, "--fixed")?,
-            _ => Vec::new(),
-        };
-        let mut c = CoevolutionConfig::new(self.ppo_agents, fixed, game);
-        c.dqn_agents = self.dqn_agents;
-        c.generations = self.generations;
-        c.seed = self.seed;
-        let b = &mut c.breeding;
-        b.protect_new = self.protect_new;
-        b.mutation_prob = self.mutation_prob;
-        b.clone_replacements = self.clone_replacements;
-        b.elite_protection = self.elite_protection;
-        b.push_old_rollout = self.push_old_rollout;
-        let t = &mut c.team_training;
-        t.train_freq = self.train_freq;
-        t.batch_size = self.batch_size;
-        t.minibatch = self.minibatch;
-        t.learning_rate = self.lr;
-        t.capacity = self.capacity;
-        t.ipw_cap = self.ipw_cap;
-        t.buffer_half_life = self.buffer_half_life;
-        t.noise_half_life = self.noise_half_life;
-        c.k_captain = self.k_captain;
-        c.k_member = self.k_member;
+        let mut c = Preset::from(self.preset).config();
+        c.game = self.game(c.game.clone())?;
+        // The networks' input follows the game (its team size sets the observation).
+        c.ppo.net.obs_len = c.game.obs_len();
+        if let Some(list) = &self.fixed {
+            c.fixed = if list.trim().is_empty() {
+                Vec::new()
+            } else {
+                parse_agents(list, "--fixed")?
+            };
+        }
+        macro_rules! set {
+            ($($field:expr => $arg:expr),* $(,)?) => {
+                $(if let Some(v) = $arg.clone() {
+                    $field = v;
+                })*
+            };
+        }
+        set! {
+            c.generations => self.generations,
+            c.ppo_agents => self.ppo_agents,
+            c.seed => self.seed,
+            c.dqn_agents => self.dqn_agents,
+            c.breeding.protect_new => self.protect_new,
+            c.breeding.mutation_prob => self.mutation_prob,
+            c.breeding.clone_replacements => self.clone_replacements,
+            c.breeding.elite_protection => self.elite_protection,
+            c.team_training.train_freq => self.train_freq,
+            c.team_training.batch_size => self.batch_size,
+            c.team_training.minibatch => self.minibatch,
+            c.team_training.learning_rate => self.lr,
+            c.team_training.capacity => self.capacity,
+            c.team_training.noise_half_life => self.noise_half_life,
+            c.k_captain => self.k_captain,
+            c.k_member => self.k_member,
+            c.ppo.adam.learning_rate => self.ppo_lr,
+            c.ppo.n_steps => self.n_steps,
+            c.ppo.minibatch => self.ppo_minibatch,
+            c.ppo.n_epochs => self.ppo_epochs,
+            c.ppo.ent_coef => self.ent_coef,
+            c.ppo.timeout_bootstrap => self.timeout_bootstrap,
+            c.ppo.potential_shaping => self.potential_shaping,
+            c.snapshot_every => self.snapshot_every,
+            c.probe_every => self.probe_every,
+            c.probe_teams => self.probe_teams,
+        }
+        if self.push_old_rollout {
+            c.breeding.push_old_rollout = true;
+        }
+        if self.ipw_cap.is_some() {
+            c.team_training.ipw_cap = self.ipw_cap;
+        }
+        if self.buffer_half_life.is_some() {
+            c.team_training.buffer_half_life = self.buffer_half_life;
+        }
+        if let Some(list) = &self.hidden {
+            let hidden = parse_widths(list, "--hidden")?;
+            c.ppo.net.policy_hidden = hidden.clone();
+            c.ppo.net.value_hidden = hidden;
+        }
         c.model = self.network.config(c.population());
-        let hidden = parse_widths(&self.hidden, "--hidden")?;
-        let p = &mut c.ppo;
-        p.adam.learning_rate = self.ppo_lr;
-        p.n_steps = self.n_steps;
-        p.minibatch = self.ppo_minibatch;
-        p.n_epochs = self.ppo_epochs;
-        p.ent_coef = self.ent_coef;
-        p.timeout_bootstrap = self.timeout_bootstrap;
-        p.potential_shaping = self.potential_shaping;
-        p.net.policy_hidden = hidden.clone();
-        p.net.value_hidden = hidden;
-        c.snapshot_every = self.snapshot_every;
-        c.probe_every = self.probe_every;
-        c.probe_teams = self.probe_teams;
         c.validate()?;
         Ok(c)
     }
@@ -242,6 +301,10 @@ impl CoevolveArgs {
         AnalysisConfig {
             trials: self.trials,
             fixed_samples: self.fixed_samples,
+            scoring: match self.scoring {
+                ScoringArg::Mle => Scoring::Mle,
+                ScoringArg::Research => Scoring::Research,
+            },
         }
     }
 }
@@ -268,6 +331,10 @@ fn save(run: &CoevolutionRun, out: &Path) -> Result<()> {
 pub fn run(args: &CoevolveArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
+    if args.print_config {
+        println!("{}", serde_json::to_string_pretty(&config)?);
+        return Ok(());
+    }
     if args.checkpoint_every == 0 || args.report_every == 0 {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
@@ -369,11 +436,20 @@ fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
     bar.finish_and_clear();
     let out = &args.out;
     let text = report::markdown(&analysis);
-    write_atomic(&out.join("figure2.md"), text.as_bytes())?;
+    let suffix = match config.scoring {
+        Scoring::Mle => "",
+        Scoring::Research => "-research",
+    };
+    write_atomic(&out.join(format!("figure2{suffix}.md")), text.as_bytes())?;
     write_atomic(
-        &out.join("results.json"),
+        &out.join(format!("results{suffix}.json")),
         serde_json::to_string_pretty(&analysis)?.as_bytes(),
     )?;
+    if config.scoring == Scoring::Research {
+        // The plots and the training curves are the maximum-likelihood run's.
+        println!("{text}");
+        return Ok(());
+    }
     plots::coevolution_aggression(&out.join("aggression_vs_elo.png"), &analysis)?;
     plots::coevolution_type_mass(&out.join("team_types.png"), &analysis)?;
     plots::coevolution_occurrence(&out.join("occurrence_vs_elo.png"), &analysis)?;
@@ -403,9 +479,56 @@ mod tests {
         args: CoevolveArgs,
     }
 
-    fn game(args: &[&str]) -> CtfConfig {
+    fn config(args: &[&str]) -> CoevolutionConfig {
         let cli = Cli::try_parse_from([&["coevolve"][..], args].concat()).unwrap();
-        cli.args.game().unwrap()
+        cli.args.config().unwrap()
+    }
+
+    fn game(args: &[&str]) -> CtfConfig {
+        config(args).game
+    }
+
+    #[test]
+    fn a_preset_gives_every_default_and_options_override_it() {
+        assert_eq!(
+            config(&[]),
+            Preset::Recorded.config(),
+            "the recorded run by default"
+        );
+        let capture = config(&["--preset", "capture"]);
+        assert_eq!(capture, Preset::Capture.config());
+        assert_ne!(capture, Preset::Recorded.config());
+        let c = config(&[
+            "--preset",
+            "capture",
+            "--potential-shaping",
+            "0",
+            "--ppo-agents",
+            "10",
+            "--dqn-agents",
+            "4",
+            "--fixed",
+            "0,2",
+        ]);
+        assert_eq!(
+            c.ppo.potential_shaping, 0.0,
+            "an option overrides the preset"
+        );
+        assert!(
+            !c.ppo.timeout_bootstrap,
+            "what is not given stays the preset's"
+        );
+        assert_eq!(c.game.flag_keepout, 5.0);
+        assert_eq!((c.ppo_agents, c.dqn_agents, c.fixed.len()), (10, 4, 2));
+        assert_eq!(c.model.num_agents, 16, "BERTeam covers every member");
+        // A 3v3 game from a file: the networks' input follows it.
+        let dir = std::env::temp_dir().join(format!("berteam-coevolve-3v3-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("game.json");
+        std::fs::write(&file, r#"{"team_size": 3}"#).unwrap();
+        let c = config(&["--preset", "capture", "--config", file.to_str().unwrap()]);
+        assert_eq!(c.ppo.net.obs_len, c.game.obs_len());
+        assert_eq!(c.game.team_size, 3);
     }
 
     #[test]
@@ -419,7 +542,7 @@ mod tests {
         )
         .unwrap();
         let path = file.to_str().unwrap();
-        let recorded = d().game;
+        let recorded = Preset::Recorded.config().game;
         assert_eq!(game(&[]), recorded, "no file: the recorded run's game");
         let from_file = game(&["--config", path]);
         assert_eq!(
@@ -441,6 +564,6 @@ mod tests {
         assert_eq!((flags.flag_keepout, flags.untag_radius_patch), (10.0, true));
         std::fs::write(&file, r#"{"no_such_key": 1}"#).unwrap();
         let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
-        assert!(format!("{:#}", cli.args.game().unwrap_err()).contains("no_such_key"));
+        assert!(format!("{:#}", cli.args.config().unwrap_err()).contains("no_such_key"));
     }
 }

@@ -3,7 +3,7 @@
 //! diverging network stops the run with a clear error, and the analysis is consistent.
 
 use berteam_experiments::coevolution::{
-    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member,
+    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member, Scoring,
 };
 use berteam_selector::BerteamConfig;
 use mctf::{CtfConfig, FixedAgent};
@@ -200,6 +200,7 @@ fn the_analysis_covers_every_team_and_agent() {
             &AnalysisConfig {
                 trials: 1,
                 fixed_samples: 1,
+                scoring: Scoring::Mle,
             },
             &|| {},
         )
@@ -219,6 +220,32 @@ fn the_analysis_covers_every_team_and_agent() {
     // in the defensive cluster, the hard attacker in the aggressive one.
     assert!(!a.agents[6].aggressive, "{:?}", a.agents[6]);
     assert!(a.agents[7].aggressive, "{:?}", a.agents[7]);
+
+    // The research's scale: the same teams and games, other ratings.
+    let r = run
+        .analyze(
+            &AnalysisConfig {
+                trials: 1,
+                fixed_samples: 1,
+                scoring: Scoring::Research,
+            },
+            &|| {},
+        )
+        .unwrap();
+    assert_eq!(r.teams.len(), 36);
+    assert!(r.teams.iter().all(|t| t.elo.is_finite()));
+    let mean = r.fixed_teams.iter().map(|t| t.1).sum::<f64>() / 28.0;
+    // Near 1000 but not on it: Adam scales each team's step on its own, so the zero-sum
+    // gradient does not keep the mean (the research's ratings are "centred near 0" too).
+    assert!((mean - 1000.0).abs() < 50.0, "{mean}");
+    assert_ne!(
+        r.fixed_teams, a.fixed_teams,
+        "a keepout-5 tournament, another fit"
+    );
+    // A team that never loses rates at least at the fixed teams' centre.
+    for t in r.teams.iter().filter(|t| t.record[2] == 0) {
+        assert!(t.elo > 950.0, "{t:?}");
+    }
 }
 
 #[test]

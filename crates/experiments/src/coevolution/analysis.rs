@@ -14,6 +14,8 @@
 //! * The expected Elo and the most probable team use BERTeam's **unordered** distribution (the
 //!   research indexed the ordered one with sorted teams, losing half of every mixed team's
 //!   mass, §9.23); every statistic is also given order-compensated.
+//! * `AnalysisConfig::scoring = Scoring::Research` puts the teams on the research's scale
+//!   instead (`research_scoring`: keepout-5 fixed ratings, always blue, online steps).
 //! * Aggression games count wall hits as nothing (`oob_counts_as_tag = false`), the local patch
 //!   the research's aggression script requires; PPO agents sample their actions in every
 //!   evaluation game, as in the research's trials.
@@ -24,6 +26,7 @@ use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::research_scoring::{fit_fixed_teams, online_rating, MatchUp, Scoring};
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
 use crate::member::{Member, Player};
@@ -53,14 +56,14 @@ pub fn fixed_teams(team_size: usize) -> Vec<Vec<FixedAgent>> {
 /// The game the aggression games are played in: the run's, with wall hits not counted as the
 /// opponent's tags (the research's aggression script requires that local patch).
 /// Every team of `teams` against every fixed team, `trials` games each, the team's side
-/// drawn from `side_rng` per game (team, fixed team, trial order): the games' seats and
-/// whether the team played blue.
-pub(crate) fn games_against_fixed(
+/// drawn from `side_rng` per game (team, fixed team, trial order), or always blue without
+/// one: the games' seats and whether the team played blue.
+pub(crate) fn games_against_fixed<R: Rng>(
     members: &[Member],
     game: &CtfConfig,
     teams: &[Vec<usize>],
     trials: usize,
-    side_rng: &mut impl Rng,
+    mut side_rng: Option<&mut R>,
 ) -> Result<(Vec<Vec<Player>>, Vec<bool>), CoevolutionError> {
     let fixed = fixed_teams(game.team_size);
     let mut games = Vec::with_capacity(teams.len() * fixed.len() * trials);
@@ -73,7 +76,7 @@ pub(crate) fn games_against_fixed(
                     .map(|&m| members[m].player(game, false))
                     .collect::<Result<Vec<_>, _>>()?;
                 let theirs = opp.iter().map(|&f| Player::fixed(f, game));
-                let blue = side_rng.random::<bool>();
+                let blue = side_rng.as_mut().is_none_or(|r| r.random::<bool>());
                 games.push(if blue {
                     ours.into_iter().chain(theirs).collect()
                 } else {
@@ -194,6 +197,10 @@ pub struct AnalysisConfig {
     /// Games per pairing and side of the fixed teams' own tournament, which sets the ratings
     /// the population's teams are measured against. Default 5.
     pub fixed_samples: usize,
+    /// The rating scale: this project's maximum-likelihood fit (default) or the research's
+    /// (`research_scoring`).
+    #[serde(default)]
+    pub scoring: Scoring,
 }
 
 impl Default for AnalysisConfig {
@@ -201,6 +208,7 @@ impl Default for AnalysisConfig {
         Self {
             trials: 1,
             fixed_samples: 5,
+            scoring: Scoring::Mle,
         }
     }
 }
@@ -365,16 +373,50 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
     }
 }
 
-/// The ratings of the fixed teams from their own round robin in `game`.
+/// The ratings of the fixed teams from their own round robin: in `game` fitted by
+/// Bradley–Terry MLE, or (research scoring) in the keepout-5 game fitted as the research.
 pub(crate) fn fixed_team_elo(
     game: &CtfConfig,
     samples: usize,
+    scoring: Scoring,
     seed: Seed,
     on_game: &(dyn Fn() + Sync),
 ) -> Result<Vec<f64>, CoevolutionError> {
     let roster = FixedRoster(FixedAgent::ALL.to_vec());
-    let t = Tournament::round_robin(roster.0.len(), samples, seed, game.clone());
+    let game = match scoring {
+        Scoring::Mle => game.clone(),
+        Scoring::Research => CtfConfig {
+            flag_keepout: 5.0,
+            untag_radius_patch: false,
+            ..game.clone()
+        },
+    };
+    let t = Tournament::round_robin(roster.0.len(), samples, seed, game);
     let records = t.run(&roster, on_game)?;
+    if scoring == Scoring::Research {
+        let n = t.teams.len();
+        let (mut sum, mut count) = (vec![vec![0.0; n]; n], vec![vec![0usize; n]; n]);
+        for (g, r) in records.iter().enumerate() {
+            let (b, rd) = t.pairing(g);
+            let (lo, hi, s) = if b < rd {
+                (b, rd, r.blue_outcome)
+            } else {
+                (rd, b, 1.0 - r.blue_outcome)
+            };
+            sum[lo][hi] += s;
+            count[lo][hi] += 1;
+        }
+        let matchups: Vec<MatchUp> = (0..n)
+            .flat_map(|a| ((a + 1)..n).map(move |b| (a, b)))
+            .filter(|&(a, b)| count[a][b] > 0)
+            .map(|(a, b)| MatchUp {
+                a,
+                b,
+                score: sum[a][b] / count[a][b] as f64,
+            })
+            .collect();
+        return Ok(fit_fixed_teams(n, &matchups));
+    }
     let summary = berteam_arena::summarize(&t, &roster, &records)
         .map_err(|e| CoevolutionError::Config(e.to_string()))?;
     Ok(summary.iter().map(|s| s.elo).collect())
@@ -410,14 +452,21 @@ impl CoevolutionRun {
         let members = self.members();
         let agg = aggression(members, game, config.trials, seed.derive(0), on_game)?;
         let fixed = fixed_teams(k);
-        let fixed_elo = fixed_team_elo(game, config.fixed_samples, seed.derive(1), on_game)?;
+        let fixed_elo = fixed_team_elo(
+            game,
+            config.fixed_samples,
+            config.scoring,
+            seed.derive(1),
+            on_game,
+        )?;
 
-        // Every unordered team against every fixed team, on a random side.
+        // Every unordered team against every fixed team, on a random side (research scoring:
+        // always blue).
         let teams = unordered_teams(members.len(), k);
         let per_team = fixed.len() * config.trials;
         let mut side_rng = seed.derive(2).rng(0);
-        let (games, blue_side) =
-            games_against_fixed(members, game, &teams, config.trials, &mut side_rng)?;
+        let sides = (config.scoring == Scoring::Mle).then_some(&mut side_rng);
+        let (games, blue_side) = games_against_fixed(members, game, &teams, config.trials, sides)?;
         let played = play_round(
             game,
             GameOptions::default(),
@@ -444,7 +493,10 @@ impl CoevolutionRun {
                     .collect();
                 TeamRow {
                     team: team.clone(),
-                    elo: fit_against_known(&scores),
+                    elo: match config.scoring {
+                        Scoring::Mle => fit_against_known(&scores),
+                        Scoring::Research => online_rating(&scores),
+                    },
                     occurrence: occurrence[i],
                     compensated: compensated[i],
                     team_type: team_type(team, &agg),

@@ -161,9 +161,51 @@ pub fn recorded_run_game() -> CtfConfig {
     }
 }
 
+/// A named starting point for a run's settings (`berteam coevolve --preset`); every option
+/// given beside it overrides the preset's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// The research's recorded coevolution run as this project has always run it (spec §8):
+    /// keepout 15 with the untag patch, SB3's timeout bootstrap, no shaping. Its state
+    /// digests are kept from one version to the next.
+    Recorded,
+    /// The study's setting (`docs/coevolve/study.md`): the recorded run with the research
+    /// tournament's game (keepout 5, no untag patch), the 420-step timeout terminal (as the
+    /// research's rollouts saw it) and potential-based shaping of weight 1.
+    Capture,
+}
+
+impl Preset {
+    /// Every preset, for listings.
+    pub const ALL: [Preset; 2] = [Preset::Recorded, Preset::Capture];
+
+    /// The name the command line uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Recorded => "recorded",
+            Preset::Capture => "capture",
+        }
+    }
+
+    /// The preset's settings.
+    pub fn config(self) -> CoevolutionConfig {
+        match self {
+            Preset::Recorded => CoevolutionConfig::new(50, Vec::new(), recorded_run_game()),
+            Preset::Capture => {
+                let mut c = CoevolutionConfig::new(50, Vec::new(), CtfConfig::default());
+                c.ppo.timeout_bootstrap = false;
+                c.ppo.potential_shaping = 1.0;
+                c
+            }
+        }
+    }
+}
+
 impl Default for CoevolutionConfig {
+    /// The recorded run's settings ([`Preset::Recorded`]).
     fn default() -> Self {
-        Self::new(50, Vec::new(), recorded_run_game())
+        Preset::Recorded.config()
     }
 }
 

@@ -56,13 +56,15 @@ pub mod breeding;
 pub mod checkpoint;
 pub mod config;
 pub mod report;
+pub mod research_scoring;
 pub mod run;
 
 use thiserror::Error;
 
 pub use crate::member::Member;
 pub use analysis::{aggression, Analysis, AnalysisConfig, OccurrenceStats};
-pub use config::{BreedingConfig, CoevolutionConfig, TeamTrainingConfig};
+pub use config::{BreedingConfig, CoevolutionConfig, Preset, TeamTrainingConfig};
+pub use research_scoring::Scoring;
 pub use run::{CloneEvent, CoevolutionRun, GenerationStats, History, Probe, Snapshot};
 
 /// Why a coevolution run stopped.

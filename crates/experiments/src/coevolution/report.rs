@@ -5,6 +5,7 @@ use std::fmt::Write;
 use mctf::FixedAgent;
 
 use super::analysis::{Analysis, OccurrenceStats};
+use super::research_scoring::Scoring;
 
 fn team(t: &[usize]) -> String {
     let names: Vec<String> = t.iter().map(|a| a.to_string()).collect();
@@ -38,6 +39,17 @@ pub fn markdown(a: &Analysis) -> String {
     let mut o = String::new();
     let aggressive = a.agents.iter().filter(|r| r.aggressive).count();
     let _ = writeln!(o, "## Figure 2 analysis, generation {}\n", a.generation);
+    let scale = match a.config.scoring {
+        Scoring::Mle => {
+            "this project's: fixed teams rated in the run's game by maximum likelihood, each \
+             team's maximum-likelihood rating, its side drawn per game"
+        }
+        Scoring::Research => {
+            "the research's: fixed teams rated in a keepout-5 tournament by its Adam fit, each \
+             team always blue, rated by online steps of 0.1"
+        }
+    };
+    let _ = writeln!(o, "Rating scale: {scale}.\n");
     let _ = writeln!(
         o,
         "Clusters (aggression > 1 is aggressive): {aggressive} aggressive, {} defensive of {} agents.\n",

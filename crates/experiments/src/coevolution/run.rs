@@ -482,7 +482,7 @@ impl CoevolutionRun {
             .collect();
         let mut side_rng = seed.derive(1).rng(0);
         let (games, blue_side) =
-            games_against_fixed(&self.members, game, &teams, 1, &mut side_rng)?;
+            games_against_fixed(&self.members, game, &teams, 1, Some(&mut side_rng))?;
         let played = berteam_arena::play_round(
             game,
             mctf::GameOptions::default(),

@@ -117,7 +117,13 @@ pub fn evaluate(
     }
     let k = game.team_size;
     let fixed = fixed_teams(k);
-    let fixed_elo = fixed_team_elo(game, config.fixed_samples, seed.derive(0), on_game)?;
+    let fixed_elo = fixed_team_elo(
+        game,
+        config.fixed_samples,
+        crate::coevolution::Scoring::Mle,
+        seed.derive(0),
+        on_game,
+    )?;
     let cdfs = runs
         .iter()
         .map(|r| {
