@@ -43,6 +43,12 @@ pub enum Target {
         /// Generations run first (the rollout buffers fill, the PPO updates reach their rate).
         #[arg(long, default_value_t = 5)]
         warmup: usize,
+        /// The coevolution preset measured.
+        #[arg(long, value_enum, default_value = "recorded")]
+        preset: crate::coevolve::PresetArg,
+        /// DQN agents among the 50 (the rest PPO).
+        #[arg(long, default_value_t = 0)]
+        dqn_agents: usize,
     },
     /// A generation of Table 2's setup (coevolution and MAP-Elites) and the selectors' updates.
     Compare {
@@ -143,7 +149,9 @@ fn run_at(target: &Target) -> Result<()> {
             json,
             generations,
             warmup,
-        } => crate::bench_coevolve::run(json, generations, warmup)?,
+            preset,
+            dqn_agents,
+        } => crate::bench_coevolve::run(json, generations, warmup, preset.into(), dqn_agents)?,
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {

@@ -2,7 +2,7 @@
 //! games, every PPO update, Elo, buffer pushes, breeding) and BERTeam's update, separately.
 
 use anyhow::Result;
-use berteam_experiments::coevolution::{CoevolutionConfig, CoevolutionRun};
+use berteam_experiments::coevolution::{CoevolutionRun, Preset};
 use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, SelectorRng, TrainConfig};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
@@ -19,7 +19,7 @@ pub struct CoevolveFigures {
     games_ms: f64,
     /// Its PPO updates, Elo, buffer pushes and breeding.
     agents_ms: f64,
-    /// PPO updates per generation (median).
+    /// Learning updates per generation (median): PPO updates and DQN gradient steps.
     ppo_updates: f64,
     /// One BERTeam update: 512 samples in minibatches of 64, N = 50.
     berteam_update_ms: f64,
@@ -31,6 +31,10 @@ pub struct CoevolveFigures {
     peak_rss_mb: f64,
     /// Worker threads.
     threads: usize,
+    /// The preset measured.
+    preset: &'static str,
+    /// DQN agents among the 50.
+    dqn_agents: usize,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -75,9 +79,22 @@ pub fn berteam_update_ms(model: &BerteamConfig, batch: usize, minibatch: usize) 
     })
 }
 
-/// Measures and prints.
-pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
-    let mut config = CoevolutionConfig::default();
+/// Measures and prints: a generation of `preset` with `dqn_agents` of its 50 learners DQN.
+pub fn run(
+    json: bool,
+    generations: usize,
+    warmup: usize,
+    preset: Preset,
+    dqn_agents: usize,
+) -> Result<()> {
+    let mut config = preset.config();
+    anyhow::ensure!(
+        dqn_agents < config.ppo_agents,
+        "--dqn-agents must be below {}",
+        config.ppo_agents
+    );
+    config.ppo_agents -= dqn_agents;
+    config.dqn_agents = dqn_agents;
     // BERTeam's update is measured on its own below.
     config.team_training.train_freq = usize::MAX;
     config.snapshot_every = 0;
@@ -105,13 +122,17 @@ pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
         warmup,
         peak_rss_mb: peak_rss_mb(),
         threads: rayon::current_num_threads(),
+        preset: preset.name(),
+        dqn_agents,
     };
     if json {
         println!("{}", serde_json::to_string(&f)?);
         return Ok(());
     }
     println!(
-        "coevolution, 50 PPO agents, 25 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
+        "coevolution ({} preset), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
+        f.preset,
+        run.config().ppo_agents,
         f.threads
     );
     println!(
@@ -123,7 +144,7 @@ pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
         f.games_ms
     );
     println!(
-        "    PPO updates ({:.0} per generation), Elo, breeding:       {:8.1} ms",
+        "    learning updates ({:.0} per generation), Elo, breeding:  {:8.1} ms",
         f.ppo_updates, f.agents_ms
     );
     println!(

@@ -19,7 +19,7 @@ use mctf::CtfConfig;
 
 /// The presets of `--preset` (the library's [`Preset`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum PresetArg {
+pub(crate) enum PresetArg {
     /// The research's recorded run as always run here (keepout 15, untag patch, timeout
     /// bootstrapped, no shaping): its digests do not change.
     Recorded,

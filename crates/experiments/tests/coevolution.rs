@@ -338,3 +338,24 @@ fn dqn_members_learn_clone_within_their_kind_and_resume_exactly() {
         .unwrap();
     assert!(err.to_string().contains("other settings"), "{err}");
 }
+
+#[test]
+fn a_resume_may_change_the_measurements_cadence_and_trains_the_same() {
+    let config = small();
+    let mut run = CoevolutionRun::new(config.clone()).unwrap();
+    for _ in 0..2 {
+        run.step_generation(&|| {}).unwrap();
+    }
+    let bytes = run.to_bytes().unwrap();
+    let quiet = CoevolutionConfig {
+        snapshot_every: 0,
+        probe_every: 0,
+        ..config.clone()
+    };
+    let mut resumed = CoevolutionRun::from_bytes(&bytes, &quiet).unwrap();
+    run_to_end(&mut run);
+    run_to_end(&mut resumed);
+    assert_eq!(member_bytes(&resumed), member_bytes(&run));
+    assert_eq!(resumed.agent_elo(), run.agent_elo());
+    assert!(resumed.history().probes.len() < run.history().probes.len());
+}

@@ -84,19 +84,26 @@ impl CoevolutionRun {
     }
 
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
-    /// except for `generations`, which may grow to extend the run.
+    /// except for `generations` (which may grow to extend the run) and the cadence of the
+    /// snapshots and probes (which do not touch the training).
     pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
         let sections =
             unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
         let header: Header =
             serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
+        // The length and the measurements' cadence may change: the measurements draw from
+        // streams of their own, so the training is the same either way.
         let saved = CoevolutionConfig {
             generations: config.generations,
+            snapshot_every: config.snapshot_every,
+            probe_every: config.probe_every,
+            probe_teams: config.probe_teams,
             ..header.config.clone()
         };
         if saved != *config {
             return Err(bad(
-                "the checkpoint was made with other settings (only --generations may change on --resume)",
+                "the checkpoint was made with other settings (only --generations, \
+                 --snapshot-every, --probe-every and --probe-teams may change on --resume)",
             ));
         }
         if config.generations < header.generation {
