@@ -44,7 +44,7 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         warmup: usize,
         /// The coevolution preset measured.
-        #[arg(long, value_enum, default_value = "recorded")]
+        #[arg(long, value_enum, default_value = "capture")]
         preset: crate::coevolve::PresetArg,
         /// DQN agents among the 50 (the rest PPO).
         #[arg(long, default_value_t = 0)]

@@ -51,7 +51,7 @@ impl From<PresetArg> for Preset {
 #[derive(Debug, Clone, clap::Args)]
 pub struct CoevolveArgs {
     /// The settings to start from; every option given overrides the preset's value.
-    #[arg(long, value_enum, default_value = "recorded")]
+    #[arg(long, value_enum, default_value = "capture")]
     preset: PresetArg,
     /// Print the resolved settings as JSON and exit.
     #[arg(long)]
@@ -490,11 +490,8 @@ mod tests {
 
     #[test]
     fn a_preset_gives_every_default_and_options_override_it() {
-        assert_eq!(
-            config(&[]),
-            Preset::Recorded.config(),
-            "the recorded run by default"
-        );
+        assert_eq!(config(&[]), Preset::Capture.config(), "the study's setting by default");
+        assert_eq!(config(&["--preset", "recorded"]), Preset::Recorded.config());
         let capture = config(&["--preset", "capture"]);
         assert_eq!(capture, Preset::Capture.config());
         assert_ne!(capture, Preset::Recorded.config());
@@ -538,30 +535,30 @@ mod tests {
         let file = dir.join("game.json");
         std::fs::write(
             &file,
-            r#"{"flag_keepout": 5.0, "untag_radius_patch": false}"#,
+            r#"{"flag_keepout": 10.0, "untag_radius_patch": true}"#,
         )
         .unwrap();
         let path = file.to_str().unwrap();
-        let recorded = Preset::Recorded.config().game;
-        assert_eq!(game(&[]), recorded, "no file: the recorded run's game");
+        let preset = Preset::default().config().game;
+        assert_eq!(game(&[]), preset, "no file: the preset's game");
         let from_file = game(&["--config", path]);
         assert_eq!(
             (from_file.flag_keepout, from_file.untag_radius_patch),
-            (5.0, false)
+            (10.0, true)
         );
         assert_eq!(
-            from_file.max_time, recorded.max_time,
+            from_file.max_time, preset.max_time,
             "keys it does not set keep the defaults"
         );
         let flags = game(&[
             "--config",
             path,
             "--flag-keepout",
-            "10",
+            "12",
             "--untag-patch",
-            "true",
+            "false",
         ]);
-        assert_eq!((flags.flag_keepout, flags.untag_radius_patch), (10.0, true));
+        assert_eq!((flags.flag_keepout, flags.untag_radius_patch), (12.0, false));
         std::fs::write(&file, r#"{"no_such_key": 1}"#).unwrap();
         let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
         assert!(format!("{:#}", cli.args.config().unwrap_err()).contains("no_such_key"));

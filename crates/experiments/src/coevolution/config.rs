@@ -163,7 +163,7 @@ pub fn recorded_run_game() -> CtfConfig {
 
 /// A named starting point for a run's settings (`berteam coevolve --preset`); every option
 /// given beside it overrides the preset's value.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
     /// The research's recorded coevolution run as this project has always run it (spec §8):
@@ -172,7 +172,9 @@ pub enum Preset {
     Recorded,
     /// The study's setting (`docs/coevolve/study.md`): the recorded run with the research
     /// tournament's game (keepout 5, no untag patch), the 420-step timeout terminal (as the
-    /// research's rollouts saw it) and potential-based shaping of weight 1.
+    /// research's rollouts saw it) and potential-based shaping of weight 1. The default: the
+    /// only setting of the study whose populations kept capturing (two seeds of two).
+    #[default]
     Capture,
 }
 
@@ -203,9 +205,9 @@ impl Preset {
 }
 
 impl Default for CoevolutionConfig {
-    /// The recorded run's settings ([`Preset::Recorded`]).
+    /// The default preset's settings ([`Preset::Capture`]).
     fn default() -> Self {
-        Preset::Recorded.config()
+        Preset::default().config()
     }
 }
 
