@@ -490,7 +490,11 @@ mod tests {
 
     #[test]
     fn a_preset_gives_every_default_and_options_override_it() {
-        assert_eq!(config(&[]), Preset::Capture.config(), "the study's setting by default");
+        assert_eq!(
+            config(&[]),
+            Preset::Capture.config(),
+            "the study's setting by default"
+        );
         assert_eq!(config(&["--preset", "recorded"]), Preset::Recorded.config());
         let capture = config(&["--preset", "capture"]);
         assert_eq!(capture, Preset::Capture.config());
@@ -558,7 +562,10 @@ mod tests {
             "--untag-patch",
             "false",
         ]);
-        assert_eq!((flags.flag_keepout, flags.untag_radius_patch), (12.0, false));
+        assert_eq!(
+            (flags.flag_keepout, flags.untag_radius_patch),
+            (12.0, false)
+        );
         std::fs::write(&file, r#"{"no_such_key": 1}"#).unwrap();
         let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
         assert!(format!("{:#}", cli.args.config().unwrap_err()).contains("no_such_key"));
