@@ -8,6 +8,7 @@ use crate::network_args::NetworkArgs;
 use anyhow::{Context, Result};
 use berteam_arena::io::write_atomic;
 use berteam_experiments::coevolution::analysis::analysis_games;
+use berteam_experiments::coevolution::summary::{self, SeedTargets};
 use berteam_experiments::coevolution::{
     report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset, Scoring,
 };
@@ -465,6 +466,37 @@ fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
         analysis.seconds,
         out.display()
     );
+    Ok(())
+}
+
+/// Reads a JSON file, naming it in the error.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a coevolution output", path.display()))
+}
+
+/// `berteam coevolve-summary`: the Figure 2 targets of every run folder, and their spread.
+pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    let mut targets = Vec::with_capacity(runs.len());
+    for dir in runs {
+        let analysis = read_json(&dir.join("results.json"))?;
+        let history = read_json(&dir.join("history.json"))?;
+        let label = dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
+        targets.push(SeedTargets::of(&label, &analysis, &history));
+    }
+    let text = summary::markdown(&targets);
+    if let Some(path) = out {
+        write_atomic(path, text.as_bytes())?;
+        write_atomic(
+            &path.with_extension("json"),
+            serde_json::to_string_pretty(&targets)?.as_bytes(),
+        )?;
+    }
+    print!("{text}");
     Ok(())
 }
 

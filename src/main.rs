@@ -50,6 +50,16 @@ enum Command {
     /// PPO agents coevolving with BERTeam (paper Figure 2): train, checkpoint, resume and
     /// analyse.
     Coevolve(Box<coevolve::CoevolveArgs>),
+    /// Figure 2 over several analysed coevolution runs (seeds): each run's targets, their
+    /// mean ± standard deviation, and the paper's figures.
+    CoevolveSummary {
+        /// Run folders, each holding the results.json and history.json of `coevolve`.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Also write the table here (Markdown), and the targets beside it (same name, .json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The paper's Table 2: BERTeam or MCAA with coevolution or MAP-Elites on islands of PPO
     /// and DQN agents, rated by algorithm Elo.
     Compare(Box<compare::CompareArgs>),
@@ -117,6 +127,7 @@ fn main() -> ExitCode {
         Command::Fixed(args) => fixed::run(&args),
         Command::TrainPpo(args) => train_ppo::run(&args),
         Command::Coevolve(args) => coevolve::run(&args),
+        Command::CoevolveSummary { runs, out } => coevolve::summary(&runs, out.as_deref()),
         Command::Compare(args) => compare::run(&args),
         Command::Play {
             blue,

@@ -901,3 +901,62 @@ fn resume_without_a_checkpoint_starts_and_a_finished_folder_is_not_overwritten()
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a run"));
 }
+
+#[test]
+fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
+    let config = tmp("coevolve-summary-game.json");
+    std::fs::write(&config, r#"{"max_time": 150}"#).unwrap();
+    let dir = tmp("coevolve-summary");
+    let mut args = coevolve_args(&dir, &config);
+    args.retain(|a| a != "--no-analysis");
+    args.extend(["--fixed-samples".into(), "1".into()]);
+    let run = |args: &[String]| {
+        let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    run(&args);
+    assert!(dir.join("results.json").exists() && !dir.join("results-research.json").exists());
+    args.extend([
+        "--analyze-only".into(),
+        "--scoring".into(),
+        "research".into(),
+    ]);
+    let text = run(&args);
+    assert!(text.contains("Rating scale: the research's"), "{text}");
+    let research: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("results-research.json")).unwrap()).unwrap();
+    assert_eq!(research["config"]["scoring"], "research");
+    assert_eq!(
+        research["teams"].as_array().unwrap().len(),
+        15,
+        "5·6/2 teams"
+    );
+
+    let table = tmp("coevolve-summary.md");
+    let dir_s = dir.display().to_string();
+    let text = run(&[
+        "coevolve-summary".into(),
+        dir_s.clone(),
+        dir_s,
+        "--out".into(),
+        table.display().to_string(),
+    ]);
+    assert!(
+        text.contains("best team's true Elo") && text.contains("mean ± sd"),
+        "{text}"
+    );
+    let targets: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(table.with_extension("json")).unwrap()).unwrap();
+    assert_eq!(targets.as_array().unwrap().len(), 2);
+    let share = targets[0]["decisive_share"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&share));
+    // A folder without a run is named in the error.
+    let out = berteam(&["coevolve-summary", "/no/such/run"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/run/results.json"));
+}

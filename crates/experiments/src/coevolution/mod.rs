@@ -58,6 +58,7 @@ pub mod config;
 pub mod report;
 pub mod research_scoring;
 pub mod run;
+pub mod summary;
 
 use thiserror::Error;
 

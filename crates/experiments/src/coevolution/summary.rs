@@ -1,0 +1,171 @@
+//! Figure 2 over several seeds: each run's targets and their mean ± spread, beside the paper.
+//!
+//! A run is its analysis (`results.json`) and its history (`history.json`). The targets are
+//! those of the project's study (`docs/coevolve/study.md`): decisive training games in the
+//! last 1,000 generations, the best team against the fixed teams, the rank of BERTeam's most
+//! probable team by true Elo, the occurrence–Elo correlation and the Balanced share.
+
+use std::fmt::Write;
+
+use serde::{Deserialize, Serialize};
+
+use super::analysis::Analysis;
+use super::run::History;
+use crate::stats::std_dev;
+
+/// The generations the decisive-game share is measured over (the last ones of a run).
+pub const LAST_GENERATIONS: usize = 1000;
+
+/// The research's agent index of the hard attacker, the fixed agent the paper's best team
+/// could not beat the teams of.
+const HARD_ATTACKER: usize = 2;
+
+/// One run's Figure 2 targets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedTargets {
+    /// The run's label (its folder).
+    pub label: String,
+    /// Generations trained.
+    pub generation: usize,
+    /// Share of decisive training games in the last [`LAST_GENERATIONS`] generations.
+    pub decisive_share: f64,
+    /// The best team's true Elo.
+    pub best_elo: f64,
+    /// Fixed teams rated at or above the best team.
+    pub fixed_not_beaten: usize,
+    /// Whether every fixed team without the hard attacker is rated below the best team.
+    pub beats_all_without_hard_attacker: bool,
+    /// Rank (1 = best) of BERTeam's most probable team among all teams by true Elo.
+    pub most_probable_rank: usize,
+    /// Spearman correlation of BERTeam's occurrence with true Elo.
+    pub spearman: f64,
+    /// BERTeam's mass on Balanced teams (one aggressive member; 2v2 only, else `None`).
+    pub balanced_share: Option<f64>,
+}
+
+impl SeedTargets {
+    /// The targets of one analysed run.
+    pub fn of(label: &str, analysis: &Analysis, history: &History) -> Self {
+        let g = &history.generations;
+        let last = &g[g.len().saturating_sub(LAST_GENERATIONS)..];
+        let games: usize = last.iter().map(|s| s.games).sum();
+        let decisive: usize = last.iter().map(|s| s.games - s.ties).sum();
+        let mp = &analysis.plain.most_probable;
+        let mp_elo = analysis
+            .teams
+            .iter()
+            .find(|t| &t.team == mp)
+            .map_or(analysis.plain.most_probable_elo, |t| t.elo);
+        Self {
+            label: label.to_string(),
+            generation: analysis.generation,
+            decisive_share: decisive as f64 / games.max(1) as f64,
+            best_elo: analysis.best_elo,
+            fixed_not_beaten: analysis.best_trails.len(),
+            beats_all_without_hard_attacker: analysis
+                .best_trails
+                .iter()
+                .all(|t| t.contains(&HARD_ATTACKER)),
+            most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
+            spearman: analysis.plain.spearman,
+            balanced_share: (analysis.type_names.len() == 3).then(|| analysis.plain.type_mass[1]),
+        }
+    }
+}
+
+/// `mean ± standard deviation` with `digits` decimals.
+fn mean_spread(values: &[f64], digits: usize) -> String {
+    let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+    format!("{mean:.digits$} ± {:.digits$}", std_dev(values))
+}
+
+fn yes(b: bool) -> &'static str {
+    if b {
+        "yes"
+    } else {
+        "no"
+    }
+}
+
+/// The Markdown table: one column per run, then mean ± standard deviation, and the paper.
+pub fn markdown(runs: &[SeedTargets]) -> String {
+    let mut o = String::new();
+    let _ = write!(o, "| target | paper |");
+    for r in runs {
+        let _ = write!(o, " {} (gen {}) |", r.label, r.generation);
+    }
+    let _ = writeln!(o, " mean ± sd |");
+    let _ = writeln!(o, "|---|---|{}---|", "---|".repeat(runs.len()));
+    let mut row = |name: &str, paper: &str, cells: Vec<String>, summary: String| {
+        let _ = writeln!(
+            o,
+            "| {name} | {paper} | {} | {summary} |",
+            cells.join(" | ")
+        );
+    };
+    let col = |f: &dyn Fn(&SeedTargets) -> f64| runs.iter().map(f).collect::<Vec<f64>>();
+    let decisive = col(&|r| r.decisive_share);
+    row(
+        &format!("decisive training games, last {LAST_GENERATIONS} generations (≥ 0.20)"),
+        "—",
+        decisive.iter().map(|v| format!("{v:.3}")).collect(),
+        mean_spread(&decisive, 3),
+    );
+    let best = col(&|r| r.best_elo);
+    row(
+        "best team's true Elo",
+        "≈ 1017",
+        best.iter().map(|v| format!("{v:.0}")).collect(),
+        mean_spread(&best, 0),
+    );
+    let count = |f: &dyn Fn(&SeedTargets) -> bool| runs.iter().filter(|r| f(r)).count();
+    row(
+        "above every fixed team without agent 2",
+        "yes",
+        runs.iter()
+            .map(|r| yes(r.beats_all_without_hard_attacker).to_string())
+            .collect(),
+        format!(
+            "{} of {}",
+            count(&|r| r.beats_all_without_hard_attacker),
+            runs.len()
+        ),
+    );
+    row(
+        "above every fixed team (stretch)",
+        "no",
+        runs.iter()
+            .map(|r| yes(r.fixed_not_beaten == 0).to_string())
+            .collect(),
+        format!("{} of {}", count(&|r| r.fixed_not_beaten == 0), runs.len()),
+    );
+    row(
+        "rank of BERTeam's most probable team by true Elo (≤ 5)",
+        "1",
+        runs.iter()
+            .map(|r| r.most_probable_rank.to_string())
+            .collect(),
+        format!(
+            "{} of {} within 5",
+            count(&|r| r.most_probable_rank <= 5),
+            runs.len()
+        ),
+    );
+    let spearman = col(&|r| r.spearman);
+    row(
+        "Spearman, occurrence against true Elo (≥ 0.5)",
+        "correlated",
+        spearman.iter().map(|v| format!("{v:.3}")).collect(),
+        mean_spread(&spearman, 3),
+    );
+    let balanced: Vec<f64> = runs.iter().filter_map(|r| r.balanced_share).collect();
+    row(
+        "BERTeam's mass on Balanced teams (≥ 0.73)",
+        "0.73",
+        runs.iter()
+            .map(|r| r.balanced_share.map_or("—".into(), |v| format!("{v:.3}")))
+            .collect(),
+        mean_spread(&balanced, 3),
+    );
+    o
+}
