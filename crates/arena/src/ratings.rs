@@ -1,5 +1,8 @@
-//! Ratings from game results: a maximum-likelihood Bradley–Terry fit reported on the classic
-//! Elo scale, and the online Elo update.
+//! Ratings from game results, every fit of the project in one place, all on the classic Elo
+//! scale: the maximum-likelihood Bradley–Terry fit of a field ([`bradley_terry`]), one team's
+//! maximum-likelihood rating against opponents of known rating ([`fit_against_known`]), the
+//! research's own fits for the paper's scale ([`research_fit`], [`online_rating`]) and the
+//! online Elo update ([`elo_update`]).
 
 use thiserror::Error;
 
@@ -114,9 +117,115 @@ pub fn elo_update(rating: f64, expected: f64, score: f64, k: f64) -> f64 {
     rating + k * (score - expected)
 }
 
+/// Classic points per scaled unit (`P(a beats b) = σ(e_a − e_b)`): `400 / ln 10`.
+const CLASSIC: f64 = 400.0 / std::f64::consts::LN_10;
+
+/// Maximum-likelihood classic Elo of one team from its scores against opponents of known
+/// rating, with one virtual tie against a 1000-rated team (keeps all-win or all-loss records
+/// finite). Newton's method on the concave log-likelihood.
+pub fn fit_against_known(games: &[(f64, f64)]) -> f64 {
+    let c = std::f64::consts::LN_10 / 400.0;
+    let prior = (1000.0, 0.5);
+    let mut r: f64 = 1000.0;
+    for _ in 0..200 {
+        let (mut grad, mut hess) = (0.0, 0.0);
+        for &(opp, s) in games.iter().chain(std::iter::once(&prior)) {
+            let p = 1.0 / (1.0 + (c * (opp - r)).exp());
+            grad += c * (s - p);
+            hess += c * c * p * (1.0 - p);
+        }
+        let step = (grad / hess).clamp(-400.0, 400.0);
+        r += step;
+        if step.abs() < 1e-9 {
+            break;
+        }
+    }
+    r
+}
+
+/// The logistic function.
+fn sigmoid(x: f64) -> f64 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// The research's fit of `n` teams (BERTeam's `pyquaticus_n_member_fixed_tournament.py`):
+/// Adam (lr 10⁻², one step per sweep) on the squared error between `σ(e_a − e_b)` and each
+/// match-up's mean score (`Pairing::score`, a tie ½), from 0, at most 1000 sweeps, stopping
+/// once the mean change is below 10⁻³ classic points after 10 sweeps. Classic ratings
+/// (1000 = scaled 0); Adam's per-entity scaling does not keep the mean at 1000.
+pub fn research_fit(n: usize, matchups: &[Pairing]) -> Vec<f64> {
+    let (lr, b1, b2, eps) = (1e-2, 0.9, 0.999, 1e-8);
+    let mut e = vec![0.0f64; n];
+    let (mut m, mut v) = (vec![0.0f64; n], vec![0.0f64; n]);
+    for sweep in 1..=1000 {
+        let mut grad = vec![0.0f64; n];
+        for u in matchups {
+            let p = sigmoid(e[u.a] - e[u.b]);
+            let g = 2.0 * (p - u.score) * p * (1.0 - p);
+            grad[u.a] += g;
+            grad[u.b] -= g;
+        }
+        let mut change = 0.0;
+        for i in 0..n {
+            m[i] = b1 * m[i] + (1.0 - b1) * grad[i];
+            v[i] = b2 * v[i] + (1.0 - b2) * grad[i] * grad[i];
+            let m_hat = m[i] / (1.0 - b1.powi(sweep));
+            let v_hat = v[i] / (1.0 - b2.powi(sweep));
+            let step = lr * m_hat / (v_hat.sqrt() + eps);
+            e[i] -= step;
+            change += step.abs();
+        }
+        if sweep > 10 && CLASSIC * change / (n.max(1) as f64) < 1e-3 {
+            break;
+        }
+    }
+    e.iter().map(|x| CLASSIC * x + 1000.0).collect()
+}
+
+/// The research's online rating of one team from its games `(opponent's classic rating,
+/// score)` (BERTeam's `find_true_elos.py`): from 0, steps `e += 0.1 · (S − σ(e − e_opp))` on
+/// the scaled scale, swept over the games in order until a pass changes nothing (at most
+/// 1000 passes). Classic points.
+pub fn online_rating(games: &[(f64, f64)]) -> f64 {
+    let mut e = 0.0f64;
+    for _ in 0..1000 {
+        let before = e;
+        for &(opp, s) in games {
+            e += 0.1 * (s - sigmoid(e - (opp - 1000.0) / CLASSIC));
+        }
+        if e == before {
+            break;
+        }
+    }
+    CLASSIC * e + 1000.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_one_team_fit_recovers_a_known_rating() {
+        // 3 wins in 4 against a 1000 team (plus the virtual tie): the MLE of 3.5/5 is
+        // 1000 + 400·log10(3.5/1.5).
+        let games = [(1000.0, 1.0), (1000.0, 1.0), (1000.0, 1.0), (1000.0, 0.0)];
+        let r = fit_against_known(&games);
+        assert!(
+            (r - (1000.0 + 400.0 * (3.5f64 / 1.5).log10())).abs() < 1e-6,
+            "{r}"
+        );
+        // Against opponents of different ratings, the likelihood's gradient is zero there.
+        let games = [(900.0, 1.0), (1100.0, 0.5), (1200.0, 0.0), (800.0, 1.0)];
+        let r = fit_against_known(&games);
+        let c = std::f64::consts::LN_10 / 400.0;
+        let grad: f64 = games
+            .iter()
+            .chain(std::iter::once(&(1000.0, 0.5)))
+            .map(|&(o, s)| s - 1.0 / (1.0 + (c * (o - r)).exp()))
+            .sum();
+        assert!(grad.abs() < 1e-9, "{grad}");
+        assert!(fit_against_known(&[(1000.0, 1.0); 50]).is_finite());
+    }
 
     #[test]
     fn equal_records_give_equal_ratings() {
@@ -212,5 +321,32 @@ mod tests {
         let e = elo_expected(1000.0, 1000.0);
         assert_eq!(e, 0.5);
         assert_eq!(elo_update(1000.0, e, 1.0, 32.0), 1016.0);
+    }
+
+    #[test]
+    fn the_research_fit_orders_teams_by_their_scores() {
+        // Team 0 beats 1 three games in four, 1 beats 2 likewise, 0 beats 2 nine in ten.
+        let m = |a, b, score| Pairing { a, b, score };
+        let r = research_fit(3, &[m(0, 1, 0.75), m(1, 2, 0.75), m(0, 2, 0.9)]);
+        assert!(r[0] > r[1] && r[1] > r[2], "{r:?}");
+        let mean = r.iter().sum::<f64>() / 3.0;
+        assert!((mean - 1000.0).abs() < 20.0, "near the start: {mean}");
+        // An even record leaves everyone where they started.
+        let even = research_fit(2, &[m(0, 1, 0.5)]);
+        assert_eq!(even, vec![1000.0, 1000.0]);
+    }
+
+    #[test]
+    fn ties_against_a_field_rate_near_its_centre_and_wins_above() {
+        let field = [900.0, 950.0, 1000.0, 1050.0, 1100.0];
+        let ties: Vec<(f64, f64)> = field.iter().map(|&o| (o, 0.5)).collect();
+        let r = online_rating(&ties);
+        assert!(
+            (r - 1000.0).abs() < 5.0,
+            "all ties sit at the field's centre: {r}"
+        );
+        let mut one_win = ties.clone();
+        one_win[0].1 = 1.0;
+        assert!(online_rating(&one_win) > r + 10.0);
     }
 }

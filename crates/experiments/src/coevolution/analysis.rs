@@ -20,13 +20,14 @@
 //!   the research's aggression script requires; PPO agents sample their actions in every
 //!   evaluation game, as in the research's trials.
 
+use berteam_arena::ratings::{fit_against_known, online_rating, research_fit, Pairing};
 use berteam_arena::{play_round, unordered_teams, FixedRoster, Seed, Tournament};
 use berteam_selector::TeamDistribution;
 use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::research_scoring::{fit_fixed_teams, online_rating, MatchUp, Scoring};
+use super::research_scoring::Scoring;
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
 use crate::member::{Member, Player};
@@ -307,29 +308,6 @@ pub struct Analysis {
     pub seconds: f64,
 }
 
-/// Maximum-likelihood classic Elo of one team from its scores against opponents of known
-/// rating, with one virtual tie against a 1000-rated team (keeps all-win or all-loss records
-/// finite). Newton's method on the concave log-likelihood.
-pub fn fit_against_known(games: &[(f64, f64)]) -> f64 {
-    let c = std::f64::consts::LN_10 / 400.0;
-    let prior = (1000.0, 0.5);
-    let mut r: f64 = 1000.0;
-    for _ in 0..200 {
-        let (mut grad, mut hess) = (0.0, 0.0);
-        for &(opp, s) in games.iter().chain(std::iter::once(&prior)) {
-            let p = 1.0 / (1.0 + (c * (opp - r)).exp());
-            grad += c * (s - p);
-            hess += c * c * p * (1.0 - p);
-        }
-        let step = (grad / hess).clamp(-400.0, 400.0);
-        r += step;
-        if step.abs() < 1e-9 {
-            break;
-        }
-    }
-    r
-}
-
 fn linear_fit(x: &[f64], y: &[f64]) -> ([f64; 2], f64) {
     let n = x.len() as f64;
     let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
@@ -406,16 +384,16 @@ pub(crate) fn fixed_team_elo(
             sum[lo][hi] += s;
             count[lo][hi] += 1;
         }
-        let matchups: Vec<MatchUp> = (0..n)
+        let matchups: Vec<Pairing> = (0..n)
             .flat_map(|a| ((a + 1)..n).map(move |b| (a, b)))
             .filter(|&(a, b)| count[a][b] > 0)
-            .map(|(a, b)| MatchUp {
+            .map(|(a, b)| Pairing {
                 a,
                 b,
                 score: sum[a][b] / count[a][b] as f64,
             })
             .collect();
-        return Ok(fit_fixed_teams(n, &matchups));
+        return Ok(research_fit(n, &matchups));
     }
     let summary = berteam_arena::summarize(&t, &roster, &records)
         .map_err(|e| CoevolutionError::Config(e.to_string()))?;
@@ -570,29 +548,6 @@ mod tests {
         };
         assert_eq!(aggression_metric(&s), (1.0 + 3.0 + 2.0 + 3.0) / 2.0);
         assert_eq!(aggression_metric(&Score::default()), 1.0);
-    }
-
-    #[test]
-    fn the_fit_recovers_a_known_rating() {
-        // 3 wins in 4 against a 1000 team (plus the virtual tie): the MLE of 3.5/5 is
-        // 1000 + 400·log10(3.5/1.5).
-        let games = [(1000.0, 1.0), (1000.0, 1.0), (1000.0, 1.0), (1000.0, 0.0)];
-        let r = fit_against_known(&games);
-        assert!(
-            (r - (1000.0 + 400.0 * (3.5f64 / 1.5).log10())).abs() < 1e-6,
-            "{r}"
-        );
-        // Against opponents of different ratings, the likelihood's gradient is zero there.
-        let games = [(900.0, 1.0), (1100.0, 0.5), (1200.0, 0.0), (800.0, 1.0)];
-        let r = fit_against_known(&games);
-        let c = std::f64::consts::LN_10 / 400.0;
-        let grad: f64 = games
-            .iter()
-            .chain(std::iter::once(&(1000.0, 0.5)))
-            .map(|&(o, s)| s - 1.0 / (1.0 + (c * (o - r)).exp()))
-            .sum();
-        assert!(grad.abs() < 1e-9, "{grad}");
-        assert!(fit_against_known(&[(1000.0, 1.0); 50]).is_finite());
     }
 
     #[test]
