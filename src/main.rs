@@ -1,11 +1,6 @@
 //! `berteam`: the command-line front end. It parses and reports; the library crates do the work.
 
 mod bench;
-mod bench_berteam;
-mod bench_coevolve;
-mod bench_compare;
-mod bench_dqn;
-mod bench_ppo;
 mod coevolve;
 mod compare;
 mod fixed;

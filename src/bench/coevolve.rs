@@ -8,7 +8,7 @@ use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use crate::bench::median_ms;
+use super::median_ms;
 
 /// The figures, in milliseconds (medians).
 #[derive(Debug, Serialize)]

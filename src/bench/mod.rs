@@ -1,5 +1,11 @@
 //! `berteam bench`: performance figures a user can reproduce on their machine.
 
+mod berteam;
+mod coevolve;
+mod compare;
+mod dqn;
+mod ppo;
+
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
@@ -137,21 +143,21 @@ pub fn run(target: &Target, threads: Option<&str>) -> Result<()> {
 /// Runs a benchmark target on the current rayon pool.
 fn run_at(target: &Target) -> Result<()> {
     match *target {
-        Target::Berteam { json, reps } => crate::bench_berteam::run(json, reps)?,
-        Target::Ppo { json, reps } => crate::bench_ppo::run(json, reps)?,
-        Target::Dqn { json, reps } => crate::bench_dqn::run(json, reps)?,
+        Target::Berteam { json, reps } => berteam::run(json, reps)?,
+        Target::Ppo { json, reps } => ppo::run(json, reps)?,
+        Target::Dqn { json, reps } => dqn::run(json, reps)?,
         Target::Compare {
             json,
             generations,
             warmup,
-        } => crate::bench_compare::run(json, generations, warmup)?,
+        } => compare::run(json, generations, warmup)?,
         Target::Coevolve {
             json,
             generations,
             warmup,
             preset,
             dqn_agents,
-        } => crate::bench_coevolve::run(json, generations, warmup, preset.into(), dqn_agents)?,
+        } => coevolve::run(json, generations, warmup, preset.into(), dqn_agents)?,
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {

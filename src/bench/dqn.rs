@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::bench::median_ms;
+use super::median_ms;
 
 /// The figures of one network size (medians over the repetitions).
 #[derive(Debug, Serialize)]

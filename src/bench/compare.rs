@@ -8,7 +8,7 @@ use berteam_experiments::comparison::{
 };
 use serde::Serialize;
 
-use crate::bench_coevolve::{berteam_update_ms, peak_rss_mb};
+use super::coevolve::{berteam_update_ms, peak_rss_mb};
 
 /// The figures, in milliseconds (medians).
 #[derive(Debug, Serialize)]
