@@ -716,7 +716,7 @@ impl BerteamSelector {
 }
 
 fn check_size(n: usize, k: usize) -> Result<(), SelectorError> {
-    if k == 0 || (n as f64).powi(k as i32) > 1e7 {
+    if k == 0 || (n as f64).powi(k as i32) > crate::selector::MAX_ENUMERATED_TEAMS {
         return Err(SelectorError::TooManyTeams {
             num_agents: n,
             team_size: k,

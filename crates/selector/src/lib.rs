@@ -122,4 +122,5 @@ pub use mcaa::McaaSelector;
 pub use model::{Berteam, BerteamConfig, ObservationConfig};
 pub use selector::{
     validate_record, SampledTeam, SelectorError, SelectorRng, TeamSelector, UniformSelector,
+    MAX_ENUMERATED_TEAMS,
 };

@@ -191,7 +191,7 @@ impl TeamSelector for McaaSelector {
     ) -> Result<TeamDistribution, SelectorError> {
         let n = self.num_agents();
         let total = (n as f64).powi(k as i32);
-        if k == 0 || total > 1e7 {
+        if k == 0 || total > crate::selector::MAX_ENUMERATED_TEAMS {
             return Err(SelectorError::TooManyTeams {
                 num_agents: n,
                 team_size: k,

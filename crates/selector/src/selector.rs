@@ -9,6 +9,9 @@ use crate::distribution::{NoiseModel, TeamDistribution};
 /// The generator every random draw of a selector comes from (the run's, split per use).
 pub type SelectorRng = rand_chacha::ChaCha8Rng;
 
+/// The most ordered teams (`N^k`) an exact distribution or an analysis enumerates.
+pub const MAX_ENUMERATED_TEAMS: f64 = 1e7;
+
 /// Why a selector refused a request.
 #[derive(Debug, Error, PartialEq)]
 pub enum SelectorError {
@@ -21,8 +24,8 @@ pub enum SelectorError {
     /// An empty minibatch.
     #[error("cannot train on an empty minibatch")]
     EmptyBatch,
-    /// The number of teams `N^k` is too large to enumerate (or `k` is 0).
-    #[error("{num_agents}^{team_size} teams are too many to enumerate (limit 1e7; team size must be >= 1)")]
+    /// The number of teams `N^k` is above [`MAX_ENUMERATED_TEAMS`] (or `k` is 0).
+    #[error("{num_agents}^{team_size} teams are too many to enumerate (limit {MAX_ENUMERATED_TEAMS:e}; team size must be >= 1)")]
     TooManyTeams {
         /// Agents.
         num_agents: usize,

@@ -34,6 +34,10 @@ use crate::member::{Member, Player};
 use crate::report::{compensate, occurrence_of};
 use crate::stats::spearman;
 
+/// The research's bar for a strong team (classic Elo), counted in `count_above_950` and
+/// `mass_above_950`.
+pub const STRONG_TEAM_ELO: f64 = 950.0;
+
 /// Aggressive if the metric exceeds this (the research's `divisions = [1.0]`).
 pub const AGGRESSION_THRESHOLD: f64 = 1.0;
 
@@ -341,7 +345,7 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
         mass_above_950: teams
             .iter()
             .zip(p)
-            .filter(|(t, _)| t.elo > 950.0)
+            .filter(|(t, _)| t.elo > STRONG_TEAM_ELO)
             .map(|(_, q)| q)
             .sum(),
         spearman: spearman(&elo, p),
@@ -520,7 +524,7 @@ impl CoevolutionRun {
             mean_elo: elo.iter().sum::<f64>() / elo.len() as f64,
             best_team: rows[best].team.clone(),
             best_elo,
-            count_above_950: elo.iter().filter(|&&e| e > 950.0).count(),
+            count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
             plain: occurrence_stats(&rows, &occurrence, k + 1),
             compensated: occurrence_stats(&rows, &compensated, k + 1),
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),

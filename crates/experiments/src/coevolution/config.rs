@@ -5,7 +5,7 @@
 
 use berteam_dqn::DqnConfig;
 use berteam_ppo::PpoConfig;
-use berteam_selector::BerteamConfig;
+use berteam_selector::{BerteamConfig, MAX_ENUMERATED_TEAMS};
 use mctf::{CtfConfig, FixedAgent};
 use serde::{Deserialize, Serialize};
 
@@ -289,9 +289,9 @@ impl CoevolutionConfig {
         }
         // The snapshots and the analysis enumerate every ordered team.
         let teams = (self.population() as f64).powi(self.game.team_size as i32);
-        if teams > 1e7 {
+        if teams > MAX_ENUMERATED_TEAMS {
             return bad(format!(
-                "{}^{} ordered teams are too many to enumerate for the analysis (limit 1e7)",
+                "{}^{} ordered teams are too many to enumerate for the analysis (limit {MAX_ENUMERATED_TEAMS:e})",
                 self.population(),
                 self.game.team_size
             ));
