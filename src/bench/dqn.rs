@@ -5,7 +5,7 @@ use anyhow::Result;
 use berteam_arena::{play_round, Seed};
 use berteam_dqn::update::{gradient_step, StepScratch};
 use berteam_dqn::{DqnAgent, DqnConfig, DqnRecord};
-use berteam_ppo::AdamState;
+use berteam_kernels::AdamState;
 use mctf::{CtfConfig, GameOptions, GameRng, RewardFn};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

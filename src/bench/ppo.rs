@@ -102,7 +102,7 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         }
     }
     let act_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
-    let mut cache = berteam_ppo::mlp::ForwardCache::default();
+    let mut cache = berteam_kernels::mlp::ForwardCache::default();
     let t = Instant::now();
     for _ in 0..rounds {
         // One episode's worth of observations at a time.

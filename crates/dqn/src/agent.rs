@@ -8,8 +8,8 @@
 
 use std::sync::Arc;
 
-use berteam_ppo::mlp::{Activation, Mlp};
-use berteam_ppo::AdamState;
+use berteam_kernels::mlp::{Activation, Mlp};
+use berteam_kernels::AdamState;
 use mctf::{Action, Decision, Feedback, GameRng, Policy};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -453,7 +453,7 @@ mod tests {
     fn corridor_config() -> DqnConfig {
         DqnConfig {
             hidden: vec![16],
-            adam: berteam_ppo::AdamConfig {
+            adam: berteam_kernels::AdamConfig {
                 learning_rate: 1e-3,
                 ..DqnConfig::new(LEN, 2).adam
             },

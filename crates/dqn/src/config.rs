@@ -1,6 +1,6 @@
 //! DQN's settings: stable-baselines3's `DQN` defaults, every one named once here.
 
-use berteam_ppo::AdamConfig;
+use berteam_kernels::AdamConfig;
 use serde::{Deserialize, Serialize};
 
 /// How the agent learns from the games it is given.

@@ -3,9 +3,9 @@
 //! `Q(s, a)` against `y` averaged over the minibatch, the gradient clipped to a global norm of
 //! `max_grad_norm`, one Adam step.
 
-use berteam_ppo::mlp::{ForwardCache, Mlp};
-use berteam_ppo::ppo::clip_grad_norm;
-use berteam_ppo::AdamState;
+use berteam_kernels::grad::clip_grad_norm;
+use berteam_kernels::mlp::{ForwardCache, Mlp};
+use berteam_kernels::AdamState;
 use rand::Rng;
 
 use crate::config::DqnConfig;
@@ -104,7 +104,7 @@ pub fn polyak_update(q: &Mlp, target: &mut Mlp, tau: f32) {
 mod tests {
     use super::*;
     use crate::replay::Transition;
-    use berteam_ppo::mlp::Activation;
+    use berteam_kernels::mlp::Activation;
     use rand::SeedableRng;
 
     #[test]

@@ -9,9 +9,17 @@
 //!   bit-identical results.
 //! * [`matmul`] is a row-major single-precision matrix product on `matrixmultiply`'s SGEMM
 //!   (its own runtime-selected AVX-512 / AVX2 kernels), one thread per call.
+//! * [`mlp`]: the learners' multi-layer perceptron (forward and backward on flat parameters),
+//!   [`adam`]: Adam on flat vectors, [`grad`]: gradient-norm clipping, [`tanh`]: a vectorisable
+//!   `tanh` and softmax exponentials. PPO and DQN both build on them.
 
+pub mod adam;
+pub mod grad;
 pub mod matmul;
+pub mod mlp;
+pub mod tanh;
 
+pub use adam::{AdamConfig, AdamState};
 pub use matmul::{matmul, Op};
 
 /// Calls `$f($args)` (and returns its value) through an AVX-512F-enabled copy when the CPU supports it, else an

@@ -5,7 +5,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::init::sb3_init;
-use crate::mlp::Mlp;
+use berteam_kernels::mlp::Mlp;
 
 /// Network sizes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -113,7 +113,7 @@ impl ActorCritic {
         let logits = &scratch.out[..];
         let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let exps = &mut scratch.tmp;
-        let sum = crate::tanh::exp_shifted(logits, max, exps);
+        let sum = berteam_kernels::tanh::exp_shifted(logits, max, exps);
         let action = if deterministic {
             // First maximum, as `argmax`.
             logits

@@ -24,9 +24,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::actor_critic::{ActorCritic, Scratch};
-use crate::mlp::{ForwardCache, Mlp};
 use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
 use crate::rollout::{BufferEnd, RolloutBuffer, Step};
+use berteam_kernels::mlp::{ForwardCache, Mlp};
 
 /// Why an agent could not be built or loaded.
 #[derive(Debug, Error)]

@@ -3,7 +3,7 @@
 
 use rand::Rng;
 
-use crate::mlp::Mlp;
+use berteam_kernels::mlp::Mlp;
 
 /// A standard normal draw (Box–Muller).
 fn normal(rng: &mut impl Rng) -> f64 {

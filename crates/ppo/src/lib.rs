@@ -17,20 +17,17 @@
 #![warn(missing_docs)]
 
 pub mod actor_critic;
-pub mod adam;
 pub mod agent;
 pub mod game;
 pub mod init;
-pub mod mlp;
 pub mod ppo;
 pub mod reference;
 pub mod rollout;
-mod simd;
-pub mod tanh;
 
 pub use actor_critic::{ActOutput, ActorCritic, NetConfig, Scratch};
-pub use adam::{AdamConfig, AdamState};
 pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
+pub use berteam_kernels::adam::{AdamConfig, AdamState};
+pub use berteam_kernels::{mlp, tanh};
 pub use game::{play_with_records, Seat};
 pub use ppo::{update, PpoConfig, UpdateStats};
 pub use rollout::{BufferEnd, RolloutBuffer, Step};

@@ -12,9 +12,10 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::actor_critic::{ActorCritic, NetConfig};
-use crate::adam::{AdamConfig, AdamState};
-use crate::mlp::{ForwardCache, Mlp};
 use crate::rollout::{BufferEnd, RolloutBuffer};
+use berteam_kernels::adam::{AdamConfig, AdamState};
+use berteam_kernels::grad::clip_grad_norm;
+use berteam_kernels::mlp::{ForwardCache, Mlp};
 
 /// Every PPO setting, with stable-baselines3's defaults (which the research uses unchanged).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -308,42 +309,6 @@ impl ValuePass {
         self.loss = loss / n as f32;
         self.grad.resize(net.params.len(), 0.0);
         net.backward(&self.cache, &mut self.d_values, &mut self.grad);
-    }
-}
-
-/// Scales both gradients so their joint norm is at most `max_norm` (PyTorch
-/// `clip_grad_norm_`: factor `max_norm / (norm + 1e-6)` when below 1). Returns the norm.
-pub fn clip_grad_norm(a: &mut [f32], b: &mut [f32], max_norm: f32) -> f32 {
-    let norm = (crate::simd::dispatch!(sum_of_squares(a))
-        + crate::simd::dispatch!(sum_of_squares(b)))
-    .sqrt();
-    let coef = max_norm / (norm + 1e-6);
-    if coef < 1.0 {
-        crate::simd::dispatch!(scale(a, coef));
-        crate::simd::dispatch!(scale(b, coef));
-    }
-    norm
-}
-
-/// `Σ x²` in sixteen interleaved partial sums (a vectorisable order; one sequential sum is
-/// latency-bound).
-#[inline(always)]
-fn sum_of_squares(x: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 16];
-    let chunks = x.chunks_exact(16);
-    let tail: f32 = chunks.remainder().iter().map(|v| v * v).sum();
-    for c in chunks {
-        for l in 0..16 {
-            acc[l] += c[l] * c[l];
-        }
-    }
-    acc.iter().sum::<f32>() + tail
-}
-
-#[inline(always)]
-fn scale(x: &mut [f32], coef: f32) {
-    for v in x {
-        *v *= coef;
     }
 }
 

@@ -16,9 +16,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 
 use crate::actor_critic::ActorCritic;
-use crate::mlp::Mlp;
 use crate::ppo::{Minibatch, PpoConfig};
 use crate::rollout::{BufferEnd, RolloutBuffer};
+use berteam_kernels::mlp::Mlp;
 
 /// An MLP of burn `Linear` layers, `tanh` between them.
 #[derive(Module, Debug)]

@@ -1,7 +1,8 @@
 //! The hand-written kernels against burn: same network, same minibatch, same loss and
 //! gradients.
 
-use berteam_ppo::ppo::{clip_grad_norm, Minibatch, PolicyPass, ValuePass};
+use berteam_kernels::grad::clip_grad_norm;
+use berteam_ppo::ppo::{Minibatch, PolicyPass, ValuePass};
 use berteam_ppo::reference::BurnActorCritic;
 use berteam_ppo::{ActorCritic, PpoConfig, RolloutBuffer, Step};
 use burn::prelude::Device;

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::simd::dispatch;
+use crate::dispatch;
 use crate::tanh::tanh_in_place;
 
 /// Offsets of one layer's parameters in the flat vector.

@@ -44,10 +44,10 @@ pub fn tanh(x: f32) -> f32 {
 
 /// Applies [`tanh`] in place.
 pub fn tanh_in_place(v: &mut [f32]) {
-    crate::simd::dispatch!(tanh_loop(v))
+    crate::dispatch!(tanh_loop(v))
 }
 
-/// [`tanh`] over a slice, for kernels already inside a [`crate::simd`] dispatch.
+/// [`tanh`] over a slice, for kernels already inside a [`crate::dispatch!`] call.
 #[inline(always)]
 pub(crate) fn tanh_loop(v: &mut [f32]) {
     for x in v {
@@ -59,7 +59,7 @@ pub(crate) fn tanh_loop(v: &mut [f32]) {
 pub fn exp_shifted(x: &[f32], max: f32, out: &mut Vec<f32>) -> f32 {
     out.clear();
     out.resize(x.len(), 0.0);
-    crate::simd::dispatch!(exp_shifted_loop(x, max, out));
+    crate::dispatch!(exp_shifted_loop(x, max, out));
     out.iter().sum()
 }
 

@@ -58,7 +58,7 @@ impl AdamState {
         let step_size = (config.learning_rate as f64 / bias1) as f32;
         let (b1, b2, eps) = (config.beta1, config.beta2, config.eps);
         let (m, v) = (&mut self.m, &mut self.v);
-        crate::simd::dispatch!(adam_loop(
+        crate::dispatch!(adam_loop(
             params,
             grad,
             (m, v),
