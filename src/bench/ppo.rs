@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use berteam_ppo::reference::{self, BurnActorCritic};
-use berteam_ppo::{play_with_records, ppo, BufferEnd, PpoAgent, PpoConfig, RolloutBuffer, Seat};
+use berteam_ppo::{ppo, BufferEnd, EpisodeRecord, PpoActor, PpoAgent, PpoConfig, RolloutBuffer};
 use burn::prelude::Device;
-use mctf::{CtfConfig, GameRng};
+use mctf::{play_game, CtfConfig, GameOptions, GameResult, GameRng, Policy, RewardFn};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -33,22 +33,36 @@ const END: BufferEnd = BufferEnd {
     done: true,
 };
 
+/// One training game of four recording actors of `agent`, rewarded by `custom_rew2`: the
+/// result and the four records.
+fn game_of_four(agent: &PpoAgent, rng: &mut GameRng) -> Result<(GameResult, Vec<EpisodeRecord>)> {
+    let mut actors = (0..4)
+        .map(|_| agent.actor(false))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut refs: Vec<&mut dyn Policy> = actors.iter_mut().map(|a| a as &mut dyn Policy).collect();
+    let options = GameOptions {
+        reward: RewardFn::CustomRew2,
+        ..GameOptions::default()
+    };
+    let result = play_game(&CtfConfig::default(), &mut refs, rng, options)?;
+    Ok((
+        result,
+        actors
+            .into_iter()
+            .filter_map(PpoActor::into_record)
+            .collect(),
+    ))
+}
+
 /// A full buffer of real game transitions (four fresh agents' games).
 fn full_buffer(config: &PpoConfig) -> Result<(PpoAgent, RolloutBuffer)> {
     let agent = PpoAgent::new(config.clone(), 7)?;
     let mut buf = RolloutBuffer::new(config.n_steps, config.net.obs_len);
     let mut game = 0;
     while !buf.is_full() {
-        let seats = (0..4)
-            .map(|_| agent.actor(false).map(Seat::Ppo))
-            .collect::<Result<_, _>>()?;
-        let (_, records) = play_with_records(
-            &CtfConfig::default(),
-            seats,
-            &mut GameRng::seed_from_u64(game),
-        )?;
+        let (_, records) = game_of_four(&agent, &mut GameRng::seed_from_u64(game))?;
         game += 1;
-        for r in records.into_iter().flatten() {
+        for r in records {
             for t in 0..r.len() {
                 if !buf.is_full() {
                     buf.push(r.step(t));
@@ -117,11 +131,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
 
     let (mut game, mut steps) = (0u64, Vec::new());
     let game_4ppo_ms = median_ms(20 * reps, || {
-        let seats = (0..4)
-            .map(|_| agent.actor(false).map(Seat::Ppo))
-            .collect::<Result<_, _>>()?;
         let mut rng = GameRng::seed_from_u64(1000 + game);
-        let (result, _) = play_with_records(&CtfConfig::default(), seats, &mut rng)?;
+        let (result, _) = game_of_four(&agent, &mut rng)?;
         game += 1;
         steps.push(result.steps as f64);
         Ok(())

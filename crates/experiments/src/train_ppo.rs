@@ -8,10 +8,12 @@
 //! weights (stochastic actions, as in training) measure the untrained and trained agent.
 
 use berteam_arena::{play_round, Seed};
-use berteam_ppo::{PpoAgent, PpoConfig, PpoError, Seat};
+use berteam_ppo::{PpoAgent, PpoConfig, PpoError};
 use mctf::{CtfConfig, FixedAgent, GameError, GameOptions, RewardFn};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+use crate::member::{Player, Record};
 
 /// Why training stopped.
 #[derive(Debug, Error)]
@@ -181,13 +183,16 @@ fn play_games(
     let mut games = Vec::with_capacity(count as usize);
     for g in first..first + count {
         let own = vec![
-            Seat::Ppo(agent.actor(false)?),
+            Player::Ppo(agent.actor(false)?),
             match config.teammate {
-                Teammate::Itself => Seat::Ppo(agent.actor(false)?),
-                Teammate::Fixed(a) => Seat::fixed(a, &game_cfg),
+                Teammate::Itself => Player::Ppo(agent.actor(false)?),
+                Teammate::Fixed(a) => Player::fixed(a, &game_cfg),
             },
         ];
-        let theirs = config.opponents.iter().map(|&a| Seat::fixed(a, &game_cfg));
+        let theirs = config
+            .opponents
+            .iter()
+            .map(|&a| Player::fixed(a, &game_cfg));
         games.push(if g % 2 == 0 {
             own.into_iter().chain(theirs).collect()
         } else {
@@ -203,7 +208,13 @@ fn play_games(
         .into_iter()
         .enumerate()
         .map(|(i, (result, seats))| {
-            let records: Vec<_> = seats.into_iter().filter_map(Seat::into_record).collect();
+            let records: Vec<_> = seats
+                .into_iter()
+                .filter_map(|p| match p.into_record() {
+                    Some(Record::Ppo(r)) => Some(r),
+                    _ => None,
+                })
+                .collect();
             let ret =
                 records.iter().map(|r| r.reward_sum()).sum::<f64>() / records.len().max(1) as f64;
             let blue = (first + i as u64).is_multiple_of(2);

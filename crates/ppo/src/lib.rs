@@ -2,9 +2,10 @@
 //! defaults as the BERTeam research uses them (spec `docs/spec/algorithms.md` §5.6), fast enough for a
 //! population of 50.
 //!
-//! * [`mlp`]: the networks' forward and backward passes, hand-written in `f32` on
-//!   `matrixmultiply`'s SGEMM (batched) and a vectorised matrix–vector loop (one sample);
-//! * [`init`]: SB3's orthogonal initialisation; [`adam`]: PyTorch's Adam;
+//! * [`mlp`] (from `berteam-kernels`, shared with DQN): the networks' forward and backward
+//!   passes, hand-written in `f32` on `matrixmultiply`'s SGEMM (batched) and a vectorised
+//!   matrix–vector loop (one sample); Adam (`AdamState`) and gradient clipping live there too;
+//! * [`init`]: SB3's orthogonal initialisation;
 //! * [`rollout`]: the rollout buffer and GAE; [`ppo`]: the update;
 //! * [`agent`]: the learner and the [`mctf::Policy`] actors it hands to games;
 //! * [`reference`]: the same network and loss in `burn`, to test the kernels against and to
@@ -18,7 +19,6 @@
 
 pub mod actor_critic;
 pub mod agent;
-pub mod game;
 pub mod init;
 pub mod ppo;
 pub mod reference;
@@ -28,6 +28,5 @@ pub use actor_critic::{ActOutput, ActorCritic, NetConfig, Scratch};
 pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
 pub use berteam_kernels::adam::{AdamConfig, AdamState};
 pub use berteam_kernels::{mlp, tanh};
-pub use game::{play_with_records, Seat};
 pub use ppo::{update, PpoConfig, UpdateStats};
 pub use rollout::{BufferEnd, RolloutBuffer, Step};

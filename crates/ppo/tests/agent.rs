@@ -1,7 +1,9 @@
 //! The agent in Marine CTF games: records, episode ends, buffer boundaries, save/load.
 
-use berteam_ppo::{play_with_records, EpisodeRecord, PpoAgent, PpoConfig, Seat};
-use mctf::{CtfConfig, Feedback, FixedAgent, GameRng, Policy, Team};
+use berteam_ppo::{EpisodeRecord, PpoAgent, PpoConfig};
+use mctf::{
+    play_game, CtfConfig, Feedback, FixedAgent, GameOptions, GameRng, Policy, RewardFn, Team,
+};
 use rand::SeedableRng;
 
 fn small_config() -> PpoConfig {
@@ -10,19 +12,28 @@ fn small_config() -> PpoConfig {
     c
 }
 
+/// Two recording actors of `agent` (blue) against a fixed attacker and defender, rewarded by
+/// `custom_rew2`: the result and a record per seat (`None` for the fixed ones).
 fn game(agent: &PpoAgent, seed: u64) -> (mctf::GameResult, Vec<Option<EpisodeRecord>>) {
-    let seats = vec![
-        Seat::Ppo(agent.actor(false).unwrap()),
-        Seat::Ppo(agent.actor(false).unwrap()),
-        Seat::fixed(FixedAgent::ALL[0], &CtfConfig::default()),
-        Seat::fixed(FixedAgent::ALL[3], &CtfConfig::default()),
-    ];
-    play_with_records(
-        &CtfConfig::default(),
-        seats,
+    let config = CtfConfig::default();
+    let mut actors = [agent.actor(false).unwrap(), agent.actor(false).unwrap()];
+    let mut fixed = [FixedAgent::ALL[0], FixedAgent::ALL[3]].map(|f| f.policy(&config));
+    let mut refs: Vec<&mut dyn Policy> = actors.iter_mut().map(|a| a as &mut dyn Policy).collect();
+    refs.extend(fixed.iter_mut().map(|f| f as &mut dyn Policy));
+    let options = GameOptions {
+        reward: RewardFn::CustomRew2,
+        ..GameOptions::default()
+    };
+    let result = play_game(
+        &config,
+        &mut refs,
         &mut GameRng::seed_from_u64(seed),
+        options,
     )
-    .unwrap()
+    .unwrap();
+    let mut records: Vec<_> = actors.into_iter().map(|a| a.into_record()).collect();
+    records.extend([None, None]);
+    (result, records)
 }
 
 #[test]
