@@ -115,7 +115,7 @@ impl FixedArgs {
             train_freq: self.train_freq,
             capacity: self.capacity,
             min_outcome: self.min_outcome,
-            buffer_half_life: self.buffer_half_life.unwrap_or(self.capacity as f64 / 8.0),
+            buffer_half_life: self.buffer_half_life,
             noise_half_life: self.noise_half_life,
             ipw_cap: self.ipw_cap,
             ipw_team: match self.ipw_team {

@@ -97,8 +97,9 @@ pub struct FixedConfig {
     /// original; below 0.5 keeps ties too.
     #[serde(default = "wins_only")]
     pub min_outcome: f64,
-    /// Age-decay half-life of buffer items, in pushes. Default capacity / 8 = 625.
-    pub buffer_half_life: f64,
+    /// Age-decay half-life of buffer items, in pushes; `None` (the default) is capacity / 8
+    /// (625 at the default capacity), whatever the capacity ([`Self::buffer_half_life`]).
+    pub buffer_half_life: Option<f64>,
     /// Exploration-noise half-life in epochs. Default 400.
     pub noise_half_life: f64,
     /// Upper bound of the inverse-probability weights. Default 13.
@@ -133,7 +134,7 @@ impl Default for FixedConfig {
             train_freq: 10,
             capacity: 5000,
             min_outcome: 0.5,
-            buffer_half_life: 625.0,
+            buffer_half_life: None,
             noise_half_life: 400.0,
             ipw_cap: 13.0,
             ipw_team: IpwTeam::Ordered,
@@ -148,6 +149,11 @@ impl Default for FixedConfig {
 }
 
 impl FixedConfig {
+    /// The buffer's age-decay half-life: the one set, else capacity / 8.
+    pub fn buffer_half_life(&self) -> f64 {
+        self.buffer_half_life.unwrap_or(self.capacity as f64 / 8.0)
+    }
+
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), FixedError> {
         let bad = |m: &str| Err(FixedError::Config(m.to_string()));
@@ -164,7 +170,7 @@ impl FixedConfig {
         if !(0.0..1.0).contains(&self.min_outcome) {
             return bad("min_outcome must lie in [0, 1)");
         }
-        if !(self.buffer_half_life > 0.0
+        if !(self.buffer_half_life() > 0.0
             && self.noise_half_life > 0.0
             && self.ipw_cap > 0.0
             && self.learning_rate > 0.0)
@@ -233,7 +239,7 @@ impl FixedRun {
         let buffer = BufferConfig {
             capacity: config.capacity,
             min_outcome: config.min_outcome,
-            half_life: Some(config.buffer_half_life),
+            half_life: Some(config.buffer_half_life()),
             ..BufferConfig::default()
         };
         let weights_seed = Seed(config.seed).derive(SELECTOR_STREAM).derive(0).0;

@@ -114,3 +114,18 @@ fn resume_equals_an_uninterrupted_run() {
         "truncated files are refused"
     );
 }
+
+#[test]
+fn the_buffer_half_life_follows_the_capacity_unless_set() {
+    let mut c = FixedConfig::default();
+    assert_eq!(c.buffer_half_life(), 625.0, "capacity 5000 / 8");
+    c.capacity = 10_000;
+    assert_eq!(c.buffer_half_life(), 1250.0, "the library, not the CLI, derives it");
+    c.buffer_half_life = Some(100.0);
+    assert_eq!(c.buffer_half_life(), 100.0);
+    // A settings file that leaves it out (a Python sweep) gets the same rule.
+    let mut json = serde_json::to_value(FixedConfig::default()).unwrap();
+    json["capacity"] = 800.into();
+    let from_file: FixedConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(from_file.buffer_half_life(), 100.0);
+}
