@@ -404,9 +404,19 @@ fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
                 / recent.iter().map(|s| s.games).sum::<usize>().max(1) as f64;
             let ret = recent.iter().map(|s| s.mean_return).sum::<f64>() / recent.len() as f64;
             let per_gen = started.elapsed().as_secs_f64() / (g - first) as f64;
+            // The latest probe, if one ran in this report's window.
+            let probe = run
+                .history()
+                .probes
+                .last()
+                .filter(|p| p.generation + args.report_every > g)
+                .map_or(String::new(), |p| {
+                    let [w, t, l] = p.record;
+                    format!(", probe won/tied/lost {w}/{t}/{l}")
+                });
             let line = format!(
                 "generation {g}: tie rate {ties:.2}, mean return {ret:.2}, captain-Elo spread {:.0}, \
-                 clones so far {}, {:.2} s/generation",
+                 clones so far {}{probe}, {:.2} s/generation",
                 s.elo_spread,
                 run.history().generations.iter().map(|s| s.clones).sum::<usize>(),
                 per_gen

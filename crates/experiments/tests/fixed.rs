@@ -120,7 +120,11 @@ fn the_buffer_half_life_follows_the_capacity_unless_set() {
     let mut c = FixedConfig::default();
     assert_eq!(c.buffer_half_life(), 625.0, "capacity 5000 / 8");
     c.capacity = 10_000;
-    assert_eq!(c.buffer_half_life(), 1250.0, "the library, not the CLI, derives it");
+    assert_eq!(
+        c.buffer_half_life(),
+        1250.0,
+        "the library, not the CLI, derives it"
+    );
     c.buffer_half_life = Some(100.0);
     assert_eq!(c.buffer_half_life(), 100.0);
     // A settings file that leaves it out (a Python sweep) gets the same rule.
