@@ -39,9 +39,15 @@
 //! * Duplicates are allowed within and across teams; every copy's experience trains the same
 //!   agent (§5.3, §9.19). With an odd population one agent, drawn at random, is not captain
 //!   that generation.
-//! * The game defaults to keepout 15 with the untag-radius patch the recorded run assumed
-//!   (`CtfConfig::untag_radius_patch`); fixed defenders take the keepout and catch radius of
-//!   the game, as the research constructs them.
+//! * Two presets ([`Preset`]): `capture`, the default, plays the research tournament's game
+//!   (keepout 5, no untag patch) with the timeout terminal and potential-based shaping (the
+//!   study in `docs/coevolve/study.md`: the only setting whose populations kept capturing);
+//!   `recorded` plays keepout 15 with the untag-radius patch the recorded run assumed
+//!   (`CtfConfig::untag_radius_patch`), timeout bootstrapped, no shaping, as this project ran
+//!   it before. Fixed defenders take the keepout and catch radius of the game, as the research
+//!   constructs them.
+//! * DQN members (`dqn_agents`) follow the PPO agents; a clone's source is of its target's
+//!   kind. Every clone is logged in `History::clones`.
 //! * Fixed-policy members age like everyone (as the original) but are never cloned, cloned
 //!   over or mutated.
 //!
