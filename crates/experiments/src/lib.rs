@@ -6,7 +6,7 @@
 //! * [`fixed`] — the fixed-policy experiment (Table 1): BERTeam trained from games among the
 //!   seven fixed agents, compared with the teams' true strength ([`report`]), with plots
 //!   ([`plots`]) and exact resume from checkpoints;
-//! * [`train_ppo`] — one PPO agent trained against a fixed team, with a learning curve;
+//! * [`train_ppo`](mod@train_ppo) — one PPO agent trained against a fixed team, with a learning curve;
 //! * [`coevolution`] — a population of PPO agents trained from the games BERTeam schedules
 //!   (Figure 2), with its analysis;
 //! * [`comparison`] — the four hybrids of BERTeam or MCAA with coevolution or MAP-Elites on

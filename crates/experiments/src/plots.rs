@@ -522,7 +522,7 @@ pub fn coevolution_training(
 }
 
 /// The range of `v` with 5 % padding on both sides (a unit range around a constant).
-/// Table 2: each algorithm's A[Elo] per seed with its bootstrap interval, and the paper's
+/// Table 2: each algorithm's `A[Elo]` per seed with its bootstrap interval, and the paper's
 /// value as a black bar.
 pub fn table2(path: &Path, t: &Table2) -> Result<(), PlotError> {
     let title = format!("Algorithm Elo after {} generations", t.generations);

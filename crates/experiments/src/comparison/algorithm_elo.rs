@@ -1,4 +1,4 @@
-//! The algorithm Elo A[Elo] of Table 2 (spec §7.3): teams sampled from each algorithm's final
+//! The algorithm Elo `A[Elo]` of Table 2 (spec §7.3): teams sampled from each algorithm's final
 //! distribution play each other and the 28 fixed teams; one Elo per algorithm is fitted with
 //! the fixed teams held at their own tournament Elo (classic scale, 1000 = the average fixed
 //! team), with bootstrap confidence intervals.

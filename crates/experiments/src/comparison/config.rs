@@ -42,7 +42,7 @@ impl IslandConfig {
     }
 }
 
-/// The research's four islands of 15: PPO [64,64], PPO [96,96], DQN [64,64], DQN [96,96].
+/// The research's four islands of 15: PPO `[64,64]`, PPO `[96,96]`, DQN `[64,64]`, DQN `[96,96]`.
 pub fn research_islands() -> Vec<IslandConfig> {
     let island = |kind, w: usize| IslandConfig {
         kind,
@@ -150,7 +150,7 @@ impl Algorithm {
             .find(|a| a.slug() == s)
     }
 
-    /// The paper's Table 2 figures for this algorithm, if it is one of the four: A[Elo],
+    /// The paper's Table 2 figures for this algorithm, if it is one of the four: `A[Elo]`,
     /// seconds per generation, seconds per team-selector update.
     pub fn paper(&self) -> Option<(f64, f64, f64)> {
         let i = Self::TABLE2.iter().position(|a| a == self)?;

@@ -1,8 +1,8 @@
 //! The paper's Table 2 (the research's `comparison_experiment.py` and
 //! `comparision_pair_tests.py`, spec `docs/spec/algorithms.md` §6, §7.3): four hybrids of a team
 //! selector (BERTeam or MCAA's mainland) and a breeder (coevolution's fitness rule or the
-//! research's "MAP-Elites"), each evolving 4 islands × 15 learners (PPO [64,64], PPO [96,96],
-//! DQN [64,64], DQN [96,96]), then rated against each other and the fixed teams.
+//! research's "MAP-Elites"), each evolving 4 islands × 15 learners (PPO `[64,64]`, PPO `[96,96]`,
+//! DQN `[64,64]`, DQN `[96,96]`), then rated against each other and the fixed teams.
 //!
 //! One generation ([`ComparisonRun::step_generation`]):
 //!

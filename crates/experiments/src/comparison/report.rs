@@ -33,11 +33,11 @@ pub struct Row {
     pub algorithm: Algorithm,
     /// Its name.
     pub name: String,
-    /// A[Elo] per seed.
+    /// `A[Elo]` per seed.
     pub elo: Vec<f64>,
     /// The 95 % bootstrap interval per seed.
     pub interval: Vec<[f64; 2]>,
-    /// Mean A[Elo] over seeds.
+    /// Mean `A[Elo]` over seeds.
     pub elo_mean: f64,
     /// Standard deviation over seeds (0 for one seed).
     pub elo_sd: f64,
@@ -45,7 +45,7 @@ pub struct Row {
     pub seconds_per_generation: f64,
     /// Mean seconds per team-selector update, over seeds.
     pub seconds_per_update: f64,
-    /// The paper's A[Elo], seconds per epoch and per update, if it reports this algorithm.
+    /// The paper's `A[Elo]`, seconds per epoch and per update, if it reports this algorithm.
     pub paper: Option<(f64, f64, f64)>,
 }
 
