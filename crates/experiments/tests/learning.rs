@@ -1,7 +1,7 @@
 //! Does offence get learned? A small population (8 PPO agents, 4 games a generation, seed 0)
 //! of each preset for 300 generations, counting decisive games (a capture ended them) in
 //! generations 200–299. Measured when this test was written (docs/coevolve/study.md): the
-//! `capture` preset 38 of 400 with seed 0 (64 and 44 with seeds 1 and 2), the `recorded`
+//! `capture` preset 54 of 400 with seed 0 (64 and 44 with seeds 1 and 2), the `recorded`
 //! preset 0 of 400 (every game of its 400 generations a tie). The thresholds leave room for
 //! last-bit changes of the kernels: a capture preset that no longer attacks fails here.
 
