@@ -93,9 +93,9 @@ fn run_to_end(run: &mut CoevolutionRun) {
     }
 }
 
-#[test]
-fn same_result_for_any_thread_count_and_after_resume() {
-    let config = small();
+/// Runs `config` to the end on one thread, and on two threads stopped after 3 generations,
+/// saved, restored and finished; checks both end in the same state and returns the first.
+fn uninterrupted_and_resumed(config: &CoevolutionConfig) -> CoevolutionRun {
     let one = in_pool(1, || {
         let mut run = CoevolutionRun::new(config.clone()).unwrap();
         run_to_end(&mut run);
@@ -103,17 +103,23 @@ fn same_result_for_any_thread_count_and_after_resume() {
     });
     let two = in_pool(2, || {
         let mut run = CoevolutionRun::new(config.clone()).unwrap();
-        // Stop after 3 generations, save, restore and finish.
         for _ in 0..3 {
             run.step_generation(&|| {}).unwrap();
         }
         let bytes = run.to_bytes().unwrap();
-        let mut resumed = CoevolutionRun::from_bytes(&bytes, &config).unwrap();
+        let mut resumed = CoevolutionRun::from_bytes(&bytes, config).unwrap();
         assert_eq!(fingerprint(&resumed), fingerprint(&run));
         run_to_end(&mut resumed);
         resumed
     });
     assert_eq!(fingerprint(&one), fingerprint(&two));
+    one
+}
+
+#[test]
+fn same_result_for_any_thread_count_and_after_resume() {
+    let config = small();
+    let one = uninterrupted_and_resumed(&config);
 
     let h = one.history();
     assert_eq!(h.generations.len(), 6);
@@ -299,21 +305,7 @@ fn dqn_members_learn_clone_within_their_kind_and_resume_exactly() {
     dqn.batch_size = 16;
     config.dqn = Some(dqn);
     config.breeding.mutation_prob = 0.0;
-    let one = in_pool(1, || {
-        let mut run = CoevolutionRun::new(config.clone()).unwrap();
-        run_to_end(&mut run);
-        run
-    });
-    let two = in_pool(2, || {
-        let mut run = CoevolutionRun::new(config.clone()).unwrap();
-        for _ in 0..3 {
-            run.step_generation(&|| {}).unwrap();
-        }
-        let mut resumed = CoevolutionRun::from_bytes(&run.to_bytes().unwrap(), &config).unwrap();
-        run_to_end(&mut resumed);
-        resumed
-    });
-    assert_eq!(fingerprint(&one), fingerprint(&two));
+    let one = uninterrupted_and_resumed(&config);
     let kinds: Vec<String> = one.members().iter().map(Member::label).collect();
     assert_eq!(&kinds[..6], ["ppo", "ppo", "ppo", "dqn", "dqn", "dqn"]);
     let h = one.history();

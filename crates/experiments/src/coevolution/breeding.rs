@@ -134,6 +134,22 @@ fn without_elite(ratings: &[f64], pool: &[usize], elite: usize) -> Vec<usize> {
         .collect()
 }
 
+/// The drawn (target, source) pairs whose target is old enough to be replaced: protection is
+/// checked after the draws, as in the original.
+fn replacements(
+    targets: Vec<usize>,
+    sources: Vec<usize>,
+    ages: &[u64],
+    config: &BreedingConfig,
+) -> Vec<Replacement> {
+    targets
+        .into_iter()
+        .zip(sources)
+        .filter(|&(target, _)| ages[target] > config.protect_new)
+        .map(|(target, source)| Replacement { target, source })
+        .collect()
+}
+
 /// The clones of one generation among the breedable agents `pool` (spec §5.5 with
 /// `force_replacements = False`): targets drawn from the pool minus its elite, sources from
 /// the pool's agents of the target's kind (`kinds`, per slot: a PPO agent is never copied over
@@ -162,12 +178,7 @@ pub fn clones(
             sources[draw(&softmax(ratings, &sources, 1.0), rng)]
         })
         .collect();
-    targets
-        .into_iter()
-        .zip(drawn)
-        .filter(|&(target, _)| ages[target] > config.protect_new)
-        .map(|(target, source)| Replacement { target, source })
-        .collect()
+    replacements(targets, drawn, ages, config)
 }
 
 /// [`clones`] with targets drawn from `targets` (already without the elite and whatever else
@@ -191,12 +202,7 @@ pub fn clones_among(
         .iter()
         .map(|_| sources[draw(&source_p, rng)])
         .collect();
-    targets
-        .into_iter()
-        .zip(drawn)
-        .filter(|&(target, _)| ages[target] > config.protect_new)
-        .map(|(target, source)| Replacement { target, source })
-        .collect()
+    replacements(targets, drawn, ages, config)
 }
 
 /// `pool` without its `elite` best members by `selection`'s score.
