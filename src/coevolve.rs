@@ -13,6 +13,7 @@ use berteam_experiments::coevolution::{
     report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset, Scoring,
 };
 use berteam_experiments::plots;
+use berteam_ppo::Potential;
 
 use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
@@ -27,6 +28,15 @@ pub(crate) enum PresetArg {
     /// The study's setting (docs/coevolve/study.md): keepout 5, no untag patch, the timeout
     /// terminal as in the research's rollouts, potential-based shaping of weight 1.
     Capture,
+}
+
+/// The potentials of `--shaping-potential` (the library's [`Potential`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PotentialArg {
+    /// The player's own distances.
+    Own,
+    /// The team's: its member nearest the opponents' flag, or its carrier.
+    Team,
 }
 
 /// The rating scales of `--scoring` (the library's [`Scoring`]).
@@ -173,6 +183,11 @@ pub struct CoevolveArgs {
     /// home while carrying; it keeps the optimal policy). 0: off.
     #[arg(long)]
     potential_shaping: Option<f32>,
+    /// Whose distances the shaping potential measures: `own` (the player's) or `team` (the
+    /// team member nearest the opponents' flag, or the carrier: one attacker earns it for
+    /// the team, so a teammate may defend) [default: the preset's, own].
+    #[arg(long, value_enum)]
+    shaping_potential: Option<PotentialArg>,
     /// Hidden layer sizes of the PPO policy and value networks (the presets': 64,64).
     #[arg(long, value_name = "LIST")]
     hidden: Option<String>,
@@ -278,6 +293,12 @@ impl CoevolveArgs {
             c.snapshot_every => self.snapshot_every,
             c.probe_every => self.probe_every,
             c.probe_teams => self.probe_teams,
+        }
+        if let Some(p) = self.shaping_potential {
+            c.ppo.shaping_potential = match p {
+                PotentialArg::Own => Potential::Own,
+                PotentialArg::Team => Potential::Team,
+            };
         }
         if self.push_old_rollout {
             c.breeding.push_old_rollout = true;

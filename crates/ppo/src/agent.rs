@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::actor_critic::{ActorCritic, Scratch};
-use crate::ppo::{update, Optimizer, PpoConfig, UpdateStats};
+use crate::ppo::{update, Optimizer, Potential, PpoConfig, UpdateStats};
 use crate::rollout::{BufferEnd, RolloutBuffer, Step};
 use berteam_kernels::mlp::{ForwardCache, Mlp};
 
@@ -118,8 +118,8 @@ pub struct PpoActor {
     /// The discount of the time-limit bootstrap; `None`: a timeout ends the episode like a
     /// termination (`PpoConfig::timeout_bootstrap` off).
     bootstrap_gamma: Option<f32>,
-    /// `(w, γ)` of the potential-based shaping, when on.
-    shaping: Option<(f32, f32)>,
+    /// `(w, γ, Φ)` of the potential-based shaping, when on.
+    shaping: Option<(f32, f32, Potential)>,
     deterministic: bool,
     record: Option<EpisodeRecord>,
     scratch: Scratch,
@@ -134,8 +134,11 @@ impl PpoActor {
         Self {
             net,
             bootstrap_gamma: config.timeout_bootstrap.then_some(config.gamma),
-            shaping: (config.potential_shaping > 0.0)
-                .then_some((config.potential_shaping, config.gamma)),
+            shaping: (config.potential_shaping > 0.0).then_some((
+                config.potential_shaping,
+                config.gamma,
+                config.shaping_potential,
+            )),
             deterministic,
             record: (!deterministic).then(|| EpisodeRecord::with_capacity(RESERVED_STEPS, obs_len)),
             scratch: Scratch::default(),
@@ -212,13 +215,13 @@ impl Policy for PpoActor {
             return;
         };
         let mut reward = feedback.reward as f32;
-        if let Some((w, gamma)) = self.shaping {
+        if let Some((w, gamma, kind)) = self.shaping {
             let d = rec.obs.len() - feedback.next_obs.len();
-            let now = potential(&rec.obs[d..]);
+            let now = potential(&rec.obs[d..], kind);
             let next = if feedback.terminated {
                 0.0
             } else {
-                potential(feedback.next_obs)
+                potential(feedback.next_obs, kind)
             };
             let f = w * (gamma * next - now);
             rec.shaping += f;
@@ -234,16 +237,40 @@ impl Policy for PpoActor {
     }
 }
 
-/// The shaping potential of a (normalised) Marine CTF observation: minus the distance to
-/// the opponents' flag home while not carrying the flag, one minus the distance to the own
-/// flag home while carrying (`PpoConfig::potential_shaping`).
-fn potential(obs: &[f32]) -> f32 {
+/// The shaping potential of a (normalised) Marine CTF observation (`PpoConfig::
+/// potential_shaping`, `shaping_potential`).
+fn potential(obs: &[f32], kind: Potential) -> f32 {
     use mctf::observation::idx;
-    if obs[idx::HAS_FLAG] > 0.0 {
-        1.0 - obs[idx::OWN_HOME_DISTANCE]
-    } else {
-        -obs[idx::OPPONENT_HOME_DISTANCE]
+    match kind {
+        Potential::Own if obs[idx::HAS_FLAG] > 0.0 => 1.0 - obs[idx::OWN_HOME_DISTANCE],
+        Potential::Own => -obs[idx::OPPONENT_HOME_DISTANCE],
+        Potential::Team => team_potential(obs),
     }
+}
+
+/// [`Potential::Team`]: the teammates' blocks come first among the other players.
+fn team_potential(obs: &[f32]) -> f32 {
+    use mctf::observation::idx::{self, other};
+    let others = (obs.len() - idx::OTHERS) / idx::OTHER_LEN;
+    let teammates = (others + 1) / 2 - 1;
+    let block = |j: usize| idx::OTHERS + j * idx::OTHER_LEN;
+    // A normalised distance `n` is `d / H − 1` and a bearing `b / 180°`, the same `H` for
+    // every distance, so distances in units of `H` are `n + 1`.
+    let from_teammate = |j: usize, dist: usize, bearing: usize| -> f32 {
+        let (a, c) = (obs[dist] + 1.0, obs[block(j) + other::DISTANCE] + 1.0);
+        let angle = (obs[bearing] - obs[block(j) + other::BEARING]) * std::f32::consts::PI;
+        (a * a + c * c - 2.0 * a * c * angle.cos()).max(0.0).sqrt() - 1.0
+    };
+    if obs[idx::HAS_FLAG] > 0.0 {
+        return 1.0 - obs[idx::OWN_HOME_DISTANCE];
+    }
+    if let Some(j) = (0..teammates).find(|&j| obs[block(j) + other::HAS_FLAG] > 0.0) {
+        return 1.0 - from_teammate(j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
+    }
+    let nearest = (0..teammates)
+        .map(|j| from_teammate(j, idx::OPPONENT_HOME_DISTANCE, idx::OPPONENT_HOME_BEARING))
+        .fold(obs[idx::OPPONENT_HOME_DISTANCE], f32::min);
+    -nearest
 }
 
 /// Magic string and format version of a saved agent.
@@ -458,5 +485,42 @@ impl PpoAgent {
             ));
         }
         Ok(agent)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mctf::observation::idx::{self, other};
+
+    /// A 2v2 observation: the opponents' flag home at normalised distance 0 and bearing
+    /// 0.25 (45°) from me, the teammate at `teammate` (distance, bearing).
+    fn observation(teammate: (f32, f32)) -> Vec<f32> {
+        let mut obs = vec![-1.0; mctf::CtfConfig::default().obs_len()];
+        obs[idx::OPPONENT_HOME_DISTANCE] = 0.0;
+        obs[idx::OPPONENT_HOME_BEARING] = 0.25;
+        obs[idx::OTHERS + other::DISTANCE] = teammate.0;
+        obs[idx::OTHERS + other::BEARING] = teammate.1;
+        obs
+    }
+
+    #[test]
+    fn the_team_potential_counts_the_member_nearest_the_flag() {
+        // The teammate stands on the flag home: the team's potential is the best possible.
+        let on_flag = observation((0.0, 0.25));
+        assert_eq!(potential(&on_flag, Potential::Own), 0.0);
+        assert!((potential(&on_flag, Potential::Team) - 1.0).abs() < 1e-5);
+        // The teammate right beside me: the team is as far as I am.
+        let beside = observation((-1.0, 0.0));
+        assert!((potential(&beside, Potential::Team) - 0.0).abs() < 1e-5);
+        // The teammate behind me (opposite bearing, distance H): farther, so mine counts.
+        let behind = observation((0.0, -0.75));
+        assert_eq!(potential(&behind, Potential::Team), 0.0);
+        // A carrying teammate: 1 − its distance to the own flag home.
+        let mut carrying = observation((0.0, 0.25));
+        carrying[idx::OTHERS + other::HAS_FLAG] = 1.0;
+        carrying[idx::OWN_HOME_DISTANCE] = 0.0;
+        carrying[idx::OWN_HOME_BEARING] = 0.25;
+        assert!((potential(&carrying, Potential::Team) - 2.0).abs() < 1e-5);
     }
 }

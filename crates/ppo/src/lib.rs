@@ -28,5 +28,5 @@ pub use actor_critic::{ActOutput, ActorCritic, NetConfig, Scratch};
 pub use agent::{EpisodeRecord, PpoActor, PpoAgent, PpoError};
 pub use berteam_kernels::adam::{AdamConfig, AdamState};
 pub use berteam_kernels::{mlp, tanh};
-pub use ppo::{update, PpoConfig, UpdateStats};
+pub use ppo::{update, Potential, PpoConfig, UpdateStats};
 pub use rollout::{BufferEnd, RolloutBuffer, Step};

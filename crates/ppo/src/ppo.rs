@@ -57,6 +57,31 @@ pub struct PpoConfig {
     /// policy is unchanged. Default 0 (off; the research has none).
     #[serde(default)]
     pub potential_shaping: f32,
+    /// Whose distances the shaping potential measures. Default [`Potential::Own`].
+    #[serde(default, skip_serializing_if = "Potential::is_own")]
+    pub shaping_potential: Potential,
+}
+
+/// The potential `Φ` of `PpoConfig::potential_shaping`, from the player's (normalised)
+/// observation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Potential {
+    /// The player's own: `−d(me, opponents' flag home)`, `1 − d(me, own flag home)` while
+    /// carrying.
+    #[default]
+    Own,
+    /// The team's: `−min over the team of d(member, opponents' flag home)`, and while a
+    /// member carries `1 − d(carrier, own flag home)`. One attacker earns the whole team's
+    /// potential, so a teammate may defend. The teammates' distances are computed from the
+    /// observation's bearings and distances (law of cosines).
+    Team,
+}
+
+impl Potential {
+    fn is_own(&self) -> bool {
+        *self == Potential::Own
+    }
 }
 
 fn bootstrap_timeouts() -> bool {
@@ -81,6 +106,7 @@ impl PpoConfig {
             max_grad_norm: 0.5,
             timeout_bootstrap: true,
             potential_shaping: 0.0,
+            shaping_potential: Potential::Own,
         }
     }
 
