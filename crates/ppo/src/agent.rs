@@ -252,7 +252,8 @@ fn potential(obs: &[f32], kind: Potential) -> f32 {
 fn team_potential(obs: &[f32]) -> f32 {
     use mctf::observation::idx::{self, other};
     let others = (obs.len() - idx::OTHERS) / idx::OTHER_LEN;
-    let teammates = (others + 1) / 2 - 1;
+    // `2k − 1` other players, `k − 1` of them teammates.
+    let teammates = others.div_ceil(2) - 1;
     let block = |j: usize| idx::OTHERS + j * idx::OTHER_LEN;
     // A normalised distance `n` is `d / H − 1` and a bearing `b / 180°`, the same `H` for
     // every distance, so distances in units of `H` are `n + 1`.
