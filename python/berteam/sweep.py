@@ -23,9 +23,10 @@ from berteam import _core
 KINDS = ("fixed", "coevolve", "compare")
 
 
-def defaults(kind: str) -> Dict[str, Any]:
-    """The library defaults of an experiment's settings."""
-    return json.loads(_core.default_config(kind))
+def defaults(kind: str, preset: Optional[str] = None) -> Dict[str, Any]:
+    """The library defaults of an experiment's settings; for `coevolve`, of `preset`
+    (`"capture"`, the default, or `"recorded"`, the research's recorded run)."""
+    return json.loads(_core.default_config(kind, preset))
 
 
 def _merge(base: Any, override: Any) -> Any:
@@ -37,11 +38,14 @@ def _merge(base: Any, override: Any) -> Any:
     return copy.deepcopy(override)
 
 
-def settings_for(kind: str, overrides: Mapping[str, Any], seed: int) -> Dict[str, Any]:
-    """The full settings of one task: the defaults, then `overrides`, then the seed."""
+def settings_for(
+    kind: str, overrides: Mapping[str, Any], seed: int, preset: Optional[str] = None
+) -> Dict[str, Any]:
+    """The full settings of one task: the defaults (of `preset`, for `coevolve`), then
+    `overrides`, then the seed."""
     if kind not in KINDS:
         raise ValueError(f"unknown experiment {kind!r}: one of {KINDS}")
-    base = defaults(kind)
+    base = defaults(kind, preset)
     if kind == "fixed":
         return _merge(base, {**overrides, "seed": seed})
     if kind == "coevolve":
@@ -62,13 +66,15 @@ def sweep(
     settings: Iterable[Mapping[str, Any]] = ({},),
     seeds: Iterable[int] = (0,),
     num_cpus: Optional[float] = 1,
+    preset: Optional[str] = None,
 ) -> List[Dict[str, Any]]:
     """Runs every (setting, seed) pair as a Ray task (`ray.init` first, or Ray starts a local
-    cluster); returns `[{"settings": ..., "seed": ..., "results": ...}]` in order."""
+    cluster), each from the defaults of `preset` for `coevolve`; returns `[{"settings": ...,
+    "seed": ..., "results": ...}]` in order."""
     import ray
 
     task = ray.remote(num_cpus=num_cpus)(run)
-    jobs = [(s, seed, settings_for(kind, s, seed)) for s in settings for seed in seeds]
+    jobs = [(s, seed, settings_for(kind, s, seed, preset)) for s in settings for seed in seeds]
     refs = [task.remote(kind, full) for _, _, full in jobs]
     return [
         {"settings": dict(s), "seed": seed, "results": result}

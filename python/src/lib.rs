@@ -738,16 +738,30 @@ impl Mcaa {
 }
 
 /// The library defaults of an experiment's settings, as JSON: `"fixed"` (a `FixedConfig`),
-/// `"coevolve"` (`{"config": CoevolutionConfig, "analysis": AnalysisConfig}`) or `"compare"`
-/// (`{"configs": [ComparisonConfig; 4], "eval": EvalConfig, "seed": 0}`, Table 2's four).
+/// `"coevolve"` (`{"config": CoevolutionConfig, "analysis": AnalysisConfig}`, from `preset`:
+/// `"capture"`, the default, or `"recorded"`) or `"compare"` (`{"configs":
+/// [ComparisonConfig; 4], "eval": EvalConfig, "seed": 0}`, Table 2's four).
 #[pyfunction]
-fn default_config(kind: &str) -> PyResult<String> {
-    use berteam_experiments::coevolution::{AnalysisConfig, CoevolutionConfig};
+#[pyo3(signature = (kind, preset=None))]
+fn default_config(kind: &str, preset: Option<&str>) -> PyResult<String> {
+    use berteam_experiments::coevolution::{AnalysisConfig, Preset};
     use berteam_experiments::comparison::{Algorithm, ComparisonConfig, EvalConfig};
+    let preset = match (kind, preset) {
+        (_, None) => Preset::default(),
+        ("coevolve", Some(name)) => *Preset::ALL
+            .iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| value_error(format!("unknown preset {name:?}: capture or recorded")))?,
+        (other, Some(_)) => {
+            return Err(value_error(format!(
+                "presets are coevolve's, not {other:?}'s"
+            )))
+        }
+    };
     let value = match kind {
         "fixed" => serde_json::to_value(berteam_experiments::FixedConfig::default()),
         "coevolve" => serde_json::to_value(Coevolve {
-            config: CoevolutionConfig::default(),
+            config: preset.config(),
             analysis: AnalysisConfig::default(),
         }),
         "compare" => serde_json::to_value(Compare {

@@ -31,3 +31,4 @@ def test_a_sweep_on_a_local_cluster_equals_running_in_process():
     local = sw.run("fixed", sw.settings_for("fixed", TINY_FIXED, 1))
     # Same seed, same games: the same table (timings aside).
     assert [t["occurrence"] for t in local["teams"]] == [t["occurrence"] for t in results[1]["results"]["teams"]]
+
