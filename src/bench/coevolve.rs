@@ -2,7 +2,7 @@
 //! games, every PPO update, Elo, buffer pushes, breeding) and BERTeam's update, separately.
 
 use anyhow::Result;
-use berteam_experiments::coevolution::{CoevolutionRun, Preset};
+use berteam_experiments::coevolution::{CoevolutionConfig, CoevolutionRun};
 use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, SelectorRng, TrainConfig};
 use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
@@ -31,8 +31,10 @@ pub struct CoevolveFigures {
     peak_rss_mb: f64,
     /// Worker threads.
     threads: usize,
-    /// The preset measured.
-    preset: &'static str,
+    /// The game's flag keepout (5: capture, 15: recorded).
+    flag_keepout: f64,
+    /// The shaping weight (1: capture, 0: recorded) and its potential (`own` or `team`).
+    shaping: (f32, String),
     /// DQN agents among the 50.
     dqn_agents: usize,
 }
@@ -79,15 +81,15 @@ pub fn berteam_update_ms(model: &BerteamConfig, batch: usize, minibatch: usize) 
     })
 }
 
-/// Measures and prints: a generation of `preset` with `dqn_agents` of its 50 learners DQN.
+/// Measures and prints: a generation of `config` (a preset's) with `dqn_agents` of its
+/// learners DQN.
 pub fn run(
     json: bool,
     generations: usize,
     warmup: usize,
-    preset: Preset,
+    mut config: CoevolutionConfig,
     dqn_agents: usize,
 ) -> Result<()> {
-    let mut config = preset.config();
     anyhow::ensure!(
         dqn_agents < config.ppo_agents,
         "--dqn-agents must be below {}",
@@ -122,7 +124,11 @@ pub fn run(
         warmup,
         peak_rss_mb: peak_rss_mb(),
         threads: rayon::current_num_threads(),
-        preset: preset.name(),
+        flag_keepout: run.config().game.flag_keepout,
+        shaping: (
+            run.config().ppo.potential_shaping,
+            format!("{:?}", run.config().ppo.shaping_potential).to_lowercase(),
+        ),
         dqn_agents,
     };
     if json {
@@ -130,8 +136,10 @@ pub fn run(
         return Ok(());
     }
     println!(
-        "coevolution ({} preset), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
-        f.preset,
+        "coevolution (keepout {}, shaping {} {}), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
+        f.flag_keepout,
+        f.shaping.0,
+        f.shaping.1,
         run.config().ppo_agents,
         f.threads
     );

@@ -55,6 +55,9 @@ pub enum Target {
         /// DQN agents among the 50 (the rest PPO).
         #[arg(long, default_value_t = 0)]
         dqn_agents: usize,
+        /// Shape with the team potential (`coevolve --shaping-potential team`).
+        #[arg(long)]
+        team_potential: bool,
     },
     /// A generation of Table 2's setup (coevolution and MAP-Elites) and the selectors' updates.
     Compare {
@@ -157,7 +160,14 @@ fn run_at(target: &Target) -> Result<()> {
             warmup,
             preset,
             dqn_agents,
-        } => coevolve::run(json, generations, warmup, preset.into(), dqn_agents)?,
+            team_potential,
+        } => {
+            let mut config = berteam_experiments::coevolution::Preset::from(preset).config();
+            if team_potential {
+                config.ppo.shaping_potential = berteam_ppo::Potential::Team;
+            }
+            coevolve::run(json, generations, warmup, config, dqn_agents)?
+        }
         Target::Sim { json, seconds } => {
             let duration = Duration::from_secs_f64(seconds.max(0.1));
             let figures = SimFigures {
