@@ -212,8 +212,9 @@ impl Default for CoevolutionConfig {
 }
 
 impl CoevolutionConfig {
-    /// The defaults for a population of `ppo_agents` learners plus `fixed` members playing
-    /// `game`.
+    /// The recorded run's settings (SB3's PPO: timeout bootstrapped, no shaping) for a
+    /// population of `ppo_agents` learners plus `fixed` members playing `game`; the presets
+    /// ([`Preset::config`]) start from it.
     pub fn new(ppo_agents: usize, fixed: Vec<FixedAgent>, game: CtfConfig) -> Self {
         Self {
             generations: 8000,
