@@ -1,6 +1,6 @@
 //! The agent in Marine CTF games: records, episode ends, buffer boundaries, save/load.
 
-use berteam_ppo::{EpisodeRecord, PpoAgent, PpoConfig};
+use berteam_ppo::{EpisodeRecord, PpoActor, PpoAgent, PpoConfig};
 use mctf::{
     play_game, CtfConfig, Feedback, FixedAgent, GameOptions, GameRng, Policy, RewardFn, Team,
 };
@@ -70,27 +70,32 @@ fn games_record_every_step_and_are_reproducible() {
     assert_ne!(records, other, "another seed, another game");
 }
 
+/// One step of `actor`: it acts on `obs`, then sees `next` with `reward` and the ending
+/// `(terminated, truncated)`.
+fn step(actor: &mut PpoActor, obs: &[f32], next: &[f32], reward: f64, end: (bool, bool)) {
+    let env = mctf::CtfEnv::new(CtfConfig::default()).unwrap();
+    let decision = mctf::Decision {
+        obs,
+        normalizer: env.normalizer(),
+        player: mctf::PlayerId(0),
+        team: Team::Blue,
+    };
+    actor.act(&decision, &mut GameRng::seed_from_u64(0));
+    actor.observe(&Feedback {
+        next_obs: next,
+        reward,
+        terminated: end.0,
+        truncated: end.1,
+    });
+}
+
 #[test]
 fn truncation_adds_the_discounted_final_value() {
     let agent = PpoAgent::new(small_config(), 2).unwrap();
     let mut actor = agent.actor(false).unwrap();
     let obs = vec![0.1f32; 45];
-    let normalizer = mctf::CtfEnv::new(CtfConfig::default()).unwrap();
-    let decision = mctf::Decision {
-        obs: &obs,
-        normalizer: normalizer.normalizer(),
-        player: mctf::PlayerId(0),
-        team: Team::Blue,
-    };
-    let mut rng = GameRng::seed_from_u64(0);
-    actor.act(&decision, &mut rng);
     let next = vec![-0.2f32; 45];
-    actor.observe(&Feedback {
-        next_obs: &next,
-        reward: 0.5,
-        terminated: false,
-        truncated: true,
-    });
+    step(&mut actor, &obs, &next, 0.5, (false, true));
     let rec = actor.record().unwrap();
     let v = agent
         .net()
@@ -101,13 +106,7 @@ fn truncation_adds_the_discounted_final_value() {
 
     // A terminated step is not bootstrapped.
     let mut actor = agent.actor(false).unwrap();
-    actor.act(&decision, &mut rng);
-    actor.observe(&Feedback {
-        next_obs: &next,
-        reward: 1.0,
-        terminated: true,
-        truncated: false,
-    });
+    step(&mut actor, &obs, &next, 1.0, (true, false));
     assert_eq!(actor.record().unwrap().rewards, vec![1.0]);
 
     // With the research's handling a timeout is terminal: no bootstrap either.
@@ -120,13 +119,7 @@ fn truncation_adds_the_discounted_final_value() {
     )
     .unwrap();
     let mut actor = research.actor(false).unwrap();
-    actor.act(&decision, &mut rng);
-    actor.observe(&Feedback {
-        next_obs: &next,
-        reward: 0.5,
-        terminated: false,
-        truncated: true,
-    });
+    step(&mut actor, &obs, &next, 0.5, (false, true));
     let rec = actor.record().unwrap();
     assert!(rec.ended && rec.truncated);
     assert_eq!(rec.rewards, vec![0.5]);
@@ -218,28 +211,14 @@ fn potential_shaping_adds_the_discounted_difference_and_is_kept_apart() {
         3,
     )
     .unwrap();
-    let env = mctf::CtfEnv::new(CtfConfig::default()).unwrap();
     let mut obs = vec![0.0f32; 45];
     obs[idx::HAS_FLAG] = -1.0;
     obs[idx::OPPONENT_HOME_DISTANCE] = 0.5;
-    let decision = mctf::Decision {
-        obs: &obs,
-        normalizer: env.normalizer(),
-        player: mctf::PlayerId(0),
-        team: Team::Blue,
-    };
-    let mut rng = GameRng::seed_from_u64(0);
     let mut actor = shaped.actor(false).unwrap();
     // Closer to the opponents' flag: Φ goes from −0.5 to −0.3.
     let mut next = obs.clone();
     next[idx::OPPONENT_HOME_DISTANCE] = 0.3;
-    actor.act(&decision, &mut rng);
-    actor.observe(&Feedback {
-        next_obs: &next,
-        reward: 0.25,
-        terminated: false,
-        truncated: false,
-    });
+    step(&mut actor, &obs, &next, 0.25, (false, false));
     let f = 2.0 * (0.99 * -0.3f32 - -0.5);
     let rec = actor.record().unwrap();
     assert!((rec.rewards[0] - (0.25 + f)).abs() < 1e-6);
@@ -251,17 +230,7 @@ fn potential_shaping_adds_the_discounted_difference_and_is_kept_apart() {
     let mut carrying = obs.clone();
     carrying[idx::HAS_FLAG] = 1.0;
     carrying[idx::OWN_HOME_DISTANCE] = 0.2;
-    let decision = mctf::Decision {
-        obs: &carrying,
-        ..decision
-    };
-    actor.act(&decision, &mut rng);
-    actor.observe(&Feedback {
-        next_obs: &next,
-        reward: 1.0,
-        terminated: true,
-        truncated: false,
-    });
+    step(&mut actor, &carrying, &next, 1.0, (true, false));
     let rec = actor.record().unwrap();
     assert!((rec.rewards[1] - (1.0 + 2.0 * (0.0 - 0.8))).abs() < 1e-6);
     assert!((rec.reward_sum() - 1.25).abs() < 1e-6);
@@ -270,12 +239,6 @@ fn potential_shaping_adds_the_discounted_difference_and_is_kept_apart() {
         .unwrap()
         .actor(false)
         .unwrap();
-    plain.act(&decision, &mut rng);
-    plain.observe(&Feedback {
-        next_obs: &next,
-        reward: 1.0,
-        terminated: true,
-        truncated: false,
-    });
+    step(&mut plain, &carrying, &next, 1.0, (true, false));
     assert_eq!(plain.record().unwrap().rewards, vec![1.0]);
 }
