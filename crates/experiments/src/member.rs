@@ -59,15 +59,6 @@ impl Member {
         !matches!(self, Member::Fixed(_))
     }
 
-    /// The kind as a number: 0 PPO, 1 DQN, 2 fixed (breeding clones within a kind).
-    pub fn kind(&self) -> u8 {
-        match self {
-            Member::Ppo(_) => 0,
-            Member::Dqn(_) => 1,
-            Member::Fixed(_) => 2,
-        }
-    }
-
     /// A short name: `ppo`, `dqn` or the fixed agent's label.
     pub fn label(&self) -> String {
         match self {

@@ -155,11 +155,11 @@ fn replacements(
 /// the pool's agents of the target's kind (`kinds`, per slot: a PPO agent is never copied over
 /// a DQN agent); a drawn target is replaced only if its age exceeds `protect_new` (so the
 /// realised rate is below `clone_replacements` while agents are young, as in the original).
-pub fn clones(
+pub fn clones<K: PartialEq>(
     ratings: &[f64],
     ages: &[u64],
     pool: &[usize],
-    kinds: &[u8],
+    kinds: &[K],
     config: &BreedingConfig,
     rng: &mut impl Rng,
 ) -> Vec<Replacement> {

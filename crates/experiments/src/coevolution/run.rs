@@ -411,7 +411,7 @@ impl CoevolutionRun {
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
         let g = self.generation;
         let classic = self.elo.classic();
-        let kinds: Vec<u8> = self.members.iter().map(Member::kind).collect();
+        let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
         for r in breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng) {
             let seed = Seed(self.config.seed)
                 .derive(CLONE_STREAM)

@@ -50,12 +50,7 @@ impl SeedTargets {
         let last = &g[g.len().saturating_sub(LAST_GENERATIONS)..];
         let games: usize = last.iter().map(|s| s.games).sum();
         let decisive: usize = last.iter().map(|s| s.games - s.ties).sum();
-        let mp = &analysis.plain.most_probable;
-        let mp_elo = analysis
-            .teams
-            .iter()
-            .find(|t| &t.team == mp)
-            .map_or(analysis.plain.most_probable_elo, |t| t.elo);
+        let mp_elo = analysis.plain.most_probable_elo;
         Self {
             label: label.to_string(),
             generation: analysis.generation,
