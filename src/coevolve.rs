@@ -10,9 +10,10 @@ use berteam_arena::io::write_atomic;
 use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::summary::{self, SeedTargets};
 use berteam_experiments::coevolution::{
-    report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset, Scoring,
+    report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset,
 };
 use berteam_experiments::plots;
+use berteam_experiments::population::Scoring;
 use berteam_ppo::Potential;
 
 use crate::teams::{parse_agents, parse_widths};

@@ -4,7 +4,7 @@
 //! input raises `ValueError` naming it.
 
 use berteam_arena::Seed;
-use berteam_experiments::coevolution::TeamTrainingConfig;
+use berteam_experiments::population::TeamTrainingConfig;
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, McaaSelector, SelectorRng, TeamSelector,
     TrainConfig,
@@ -864,10 +864,9 @@ fn rust_steps_per_s(py: Python<'_>, seconds: f64) -> PyResult<f64> {
     }))
 }
 
-/// The extension module.
 /// The selectors' defaults, from the library's own configs, as JSON: BERTeam's network
 /// (`BerteamConfig::new`), training (`TrainConfig`), buffer (`BufferConfig`) and update sizes
-/// (coevolution's `TeamTrainingConfig`).
+/// (the population runs' `TeamTrainingConfig`).
 #[pyfunction]
 fn selector_defaults() -> String {
     let (net, train, buffer, team) = (
@@ -891,6 +890,7 @@ fn selector_defaults() -> String {
     .to_string()
 }
 
+/// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Game>()?;

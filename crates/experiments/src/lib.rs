@@ -11,6 +11,8 @@
 //!   (Figure 2), with its analysis;
 //! * [`comparison`] — the four hybrids of BERTeam or MCAA with coevolution or MAP-Elites on
 //!   islands of PPO and DQN agents, and the algorithm Elo (Table 2);
+//! * [`population`] — what the two population experiments share: the generation loop,
+//!   breeding, behaviour, the fixed teams as a yardstick;
 //! * [`member`] — the population's members (PPO, DQN, fixed) and the players they send to
 //!   games.
 
@@ -21,6 +23,7 @@ pub mod comparison;
 pub mod fixed;
 pub mod member;
 pub mod plots;
+pub mod population;
 pub mod report;
 pub mod stats;
 pub mod train_ppo;

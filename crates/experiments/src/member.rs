@@ -1,14 +1,9 @@
 //! Members of an evolving population (PPO, DQN or fixed-policy agents), the players they send to
 //! games, and what those players bring back to learn from.
 
-use berteam_arena::{play_round, Seed};
 use berteam_dqn::{DqnActor, DqnAgent, DqnRecord};
 use berteam_ppo::{EpisodeRecord, PpoActor, PpoAgent};
-use berteam_selector::SampledTeam;
-use mctf::{
-    Action, CtfConfig, Decision, Feedback, FixedAgent, FixedPolicy, GameOptions, GameResult,
-    GameRng, Policy, RewardFn,
-};
+use mctf::{Action, CtfConfig, Decision, Feedback, FixedAgent, FixedPolicy, GameRng, Policy};
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -170,44 +165,6 @@ impl Record {
             Record::Dqn(r) => r.reward_sum(),
         }
     }
-}
-
-/// Plays one training game per (blue, red) pair of `teams`, in parallel: every member records
-/// its transitions, every player is rewarded by `custom_rew2`, game `g` draws from
-/// `seed.rng(g)`. Returns each game's result with its players, in game order.
-pub fn play_training_games(
-    members: &[Member],
-    game: &CtfConfig,
-    teams: &[[SampledTeam; 2]],
-    seed: Seed,
-    on_game: &(dyn Fn() + Sync),
-) -> Result<Vec<(GameResult, Vec<Player>)>, TrainingGameError> {
-    let games = teams
-        .iter()
-        .map(|[blue, red]| {
-            blue.members
-                .iter()
-                .chain(&red.members)
-                .map(|&m| members[m].player(game, true))
-                .collect::<Result<Vec<_>, _>>()
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let options = GameOptions {
-        reward: RewardFn::CustomRew2,
-        ..GameOptions::default()
-    };
-    Ok(play_round(game, options, games, seed, 0, on_game)?)
-}
-
-/// Why training games could not be played.
-#[derive(Debug, Error)]
-pub enum TrainingGameError {
-    /// A member could not play.
-    #[error(transparent)]
-    Member(#[from] MemberError),
-    /// A game could not be played.
-    #[error(transparent)]
-    Game(#[from] mctf::GameError),
 }
 
 /// Every member takes in its records in the given order (members in parallel: each one's

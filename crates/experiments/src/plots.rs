@@ -7,10 +7,10 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::register_font;
 
-use crate::coevolution::analysis::AGGRESSION_THRESHOLD;
 use crate::coevolution::{Analysis, History as CoevolutionHistory};
 use crate::comparison::report::Table2;
 use crate::fixed::History;
+use crate::population::behaviour::AGGRESSION_THRESHOLD;
 use crate::train_ppo::TrainPpoReport;
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");

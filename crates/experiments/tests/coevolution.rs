@@ -3,8 +3,9 @@
 //! diverging network stops the run with a clear error, and the analysis is consistent.
 
 use berteam_experiments::coevolution::{
-    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member, Scoring,
+    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member,
 };
+use berteam_experiments::population::{PopulationError, Scoring};
 use berteam_selector::BerteamConfig;
 use mctf::{CtfConfig, FixedAgent};
 
@@ -191,7 +192,13 @@ fn a_diverging_agent_stops_the_run_with_a_clear_error() {
             Err(e) => break e,
         }
     };
-    assert!(matches!(err, CoevolutionError::NotFinite { .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            CoevolutionError::Population(PopulationError::NotFinite { .. })
+        ),
+        "{err}"
+    );
     assert!(err.to_string().contains("no longer finite"), "{err}");
 }
 

@@ -15,148 +15,30 @@
 //!   research indexed the ordered one with sorted teams, losing half of every mixed team's
 //!   mass, §9.23); every statistic is also given order-compensated.
 //! * `AnalysisConfig::scoring = Scoring::Research` puts the teams on the research's scale
-//!   instead (`research_scoring`: keepout-5 fixed ratings, always blue, online steps).
+//!   instead (`population::scoring`: keepout-5 fixed ratings, always blue, online steps).
 //! * Aggression games count wall hits as nothing (`oob_counts_as_tag = false`), the local patch
 //!   the research's aggression script requires; PPO agents sample their actions in every
 //!   evaluation game, as in the research's trials.
 
-use berteam_arena::ratings::{fit_against_known, online_rating, research_fit, Pairing};
-use berteam_arena::{play_round, unordered_teams, FixedRoster, Seed, Tournament};
+use berteam_arena::ratings::{fit_against_known, online_rating};
+use berteam_arena::{play_round, unordered_teams, Seed};
 use berteam_selector::TeamDistribution;
-use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
-use rand::Rng;
+use mctf::GameOptions;
 use serde::{Deserialize, Serialize};
 
-use super::research_scoring::Scoring;
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
-use crate::member::{Member, Player};
+use crate::population::behaviour::{aggression, AGGRESSION_THRESHOLD};
+use crate::population::fixed_teams::{
+    fixed_team_elo, fixed_teams, games_against_fixed, own_outcome, record_index,
+};
+use crate::population::Scoring;
 use crate::report::{compensate, occurrence_of};
 use crate::stats::spearman;
 
 /// The research's bar for a strong team (classic Elo), counted in `count_above_950` and
 /// `mass_above_950`.
 pub const STRONG_TEAM_ELO: f64 = 950.0;
-
-/// Aggressive if the metric exceeds this (the research's `divisions = [1.0]`).
-pub const AGGRESSION_THRESHOLD: f64 = 1.0;
-
-/// `(1 + 1.5·grabs + 2·captures + times tagged) / (1 + tags made)` of blue (spec §7.4).
-pub fn aggression_metric(score: &Score) -> f64 {
-    let up = 1.0
-        + 1.5 * score.blue_grabs as f64
-        + 2.0 * score.blue_captures as f64
-        + score.red_tags as f64;
-    up / (1.0 + score.blue_tags as f64)
-}
-
-/// The fixed-policy teams of the game's size (28 for 2v2), as fixed agents.
-pub fn fixed_teams(team_size: usize) -> Vec<Vec<FixedAgent>> {
-    unordered_teams(FixedAgent::ALL.len(), team_size)
-        .into_iter()
-        .map(|t| t.into_iter().map(|i| FixedAgent::ALL[i]).collect())
-        .collect()
-}
-
-/// The game the aggression games are played in: the run's, with wall hits not counted as the
-/// opponent's tags (the research's aggression script requires that local patch).
-/// Every team of `teams` against every fixed team, `trials` games each, the team's side
-/// drawn from `side_rng` per game (team, fixed team, trial order), or always blue without
-/// one: the games' seats and whether the team played blue.
-pub(crate) fn games_against_fixed<R: Rng>(
-    members: &[Member],
-    game: &CtfConfig,
-    teams: &[Vec<usize>],
-    trials: usize,
-    mut side_rng: Option<&mut R>,
-) -> Result<(Vec<Vec<Player>>, Vec<bool>), CoevolutionError> {
-    let fixed = fixed_teams(game.team_size);
-    let mut games = Vec::with_capacity(teams.len() * fixed.len() * trials);
-    let mut blue_side = Vec::with_capacity(games.capacity());
-    for team in teams {
-        for opp in &fixed {
-            for _ in 0..trials {
-                let ours = team
-                    .iter()
-                    .map(|&m| members[m].player(game, false))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let theirs = opp.iter().map(|&f| Player::fixed(f, game));
-                let blue = side_rng.as_mut().is_none_or(|r| r.random::<bool>());
-                games.push(if blue {
-                    ours.into_iter().chain(theirs).collect()
-                } else {
-                    theirs.chain(ours).collect()
-                });
-                blue_side.push(blue);
-            }
-        }
-    }
-    Ok((games, blue_side))
-}
-
-/// A game's outcome for the team, given the blue side's and whether the team was blue.
-pub(crate) fn own_outcome(blue_outcome: f64, blue: bool) -> f64 {
-    if blue {
-        blue_outcome
-    } else {
-        1.0 - blue_outcome
-    }
-}
-
-/// Where an outcome counts in a (won, tied, lost) record.
-pub(crate) fn record_index(outcome: f64) -> usize {
-    if outcome == 1.0 {
-        0
-    } else if outcome == 0.5 {
-        1
-    } else {
-        2
-    }
-}
-
-pub(crate) fn aggression_game(game: &CtfConfig) -> CtfConfig {
-    CtfConfig {
-        oob_counts_as_tag: false,
-        ..game.clone()
-    }
-}
-
-/// Every member's aggression: `team_size` copies of it (blue) against every fixed team (red),
-/// `trials` games each, the metric averaged. PPO agents sample their actions.
-pub fn aggression(
-    members: &[Member],
-    game: &CtfConfig,
-    trials: usize,
-    seed: Seed,
-    on_game: &(dyn Fn() + Sync),
-) -> Result<Vec<f64>, CoevolutionError> {
-    let game = aggression_game(game);
-    let opponents = fixed_teams(game.team_size);
-    let per_agent = opponents.len() * trials;
-    let mut games = Vec::with_capacity(members.len() * per_agent);
-    for m in members {
-        for opp in &opponents {
-            for _ in 0..trials {
-                let mut seats = Vec::with_capacity(game.num_players());
-                for _ in 0..game.team_size {
-                    seats.push(m.player(&game, false)?);
-                }
-                seats.extend(opp.iter().map(|&f| Player::fixed(f, &game)));
-                games.push(seats);
-            }
-        }
-    }
-    let played = play_round(&game, GameOptions::default(), games, seed, 0, on_game)?;
-    Ok(played
-        .chunks(per_agent)
-        .map(|c| {
-            c.iter()
-                .map(|(r, _)| aggression_metric(&r.score))
-                .sum::<f64>()
-                / per_agent as f64
-        })
-        .collect())
-}
 
 /// The type of a team: its number of aggressive members.
 pub fn team_type(team: &[usize], aggression: &[f64]) -> usize {
@@ -203,7 +85,7 @@ pub struct AnalysisConfig {
     /// the population's teams are measured against. Default 5.
     pub fixed_samples: usize,
     /// The rating scale: this project's maximum-likelihood fit (default) or the research's
-    /// (`research_scoring`).
+    /// (`population::scoring`).
     #[serde(default)]
     pub scoring: Scoring,
 }
@@ -355,55 +237,6 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
     }
 }
 
-/// The ratings of the fixed teams from their own round robin: in `game` fitted by
-/// Bradley–Terry MLE, or (research scoring) in the keepout-5 game fitted as the research.
-pub(crate) fn fixed_team_elo(
-    game: &CtfConfig,
-    samples: usize,
-    scoring: Scoring,
-    seed: Seed,
-    on_game: &(dyn Fn() + Sync),
-) -> Result<Vec<f64>, CoevolutionError> {
-    let roster = FixedRoster(FixedAgent::ALL.to_vec());
-    let game = match scoring {
-        Scoring::Mle => game.clone(),
-        Scoring::Research => CtfConfig {
-            flag_keepout: 5.0,
-            untag_radius_patch: false,
-            ..game.clone()
-        },
-    };
-    let t = Tournament::round_robin(roster.0.len(), samples, seed, game);
-    let records = t.run(&roster, on_game)?;
-    if scoring == Scoring::Research {
-        let n = t.teams.len();
-        let (mut sum, mut count) = (vec![vec![0.0; n]; n], vec![vec![0usize; n]; n]);
-        for (g, r) in records.iter().enumerate() {
-            let (b, rd) = t.pairing(g);
-            let (lo, hi, s) = if b < rd {
-                (b, rd, r.blue_outcome)
-            } else {
-                (rd, b, 1.0 - r.blue_outcome)
-            };
-            sum[lo][hi] += s;
-            count[lo][hi] += 1;
-        }
-        let matchups: Vec<Pairing> = (0..n)
-            .flat_map(|a| ((a + 1)..n).map(move |b| (a, b)))
-            .filter(|&(a, b)| count[a][b] > 0)
-            .map(|(a, b)| Pairing {
-                a,
-                b,
-                score: sum[a][b] / count[a][b] as f64,
-            })
-            .collect();
-        return Ok(research_fit(n, &matchups));
-    }
-    let summary = berteam_arena::summarize(&t, &roster, &records)
-        .map_err(|e| CoevolutionError::Config(e.to_string()))?;
-    Ok(summary.iter().map(|s| s.elo).collect())
-}
-
 /// Games the analysis plays for a population of `n` agents with teams of `k`.
 pub fn analysis_games(n: usize, k: usize, config: &AnalysisConfig) -> usize {
     let fixed = fixed_teams(k).len();
@@ -432,8 +265,15 @@ impl CoevolutionRun {
             .derive(ANALYSIS_STREAM)
             .derive(self.generation() as u64);
         let members = self.members();
-        let agg = aggression(members, game, config.trials, seed.derive(0), on_game)?;
         let fixed = fixed_teams(k);
+        let agg = aggression(
+            members,
+            game,
+            &fixed,
+            config.trials,
+            seed.derive(0),
+            on_game,
+        )?;
         let fixed_elo = fixed_team_elo(
             game,
             config.fixed_samples,
@@ -539,20 +379,6 @@ impl CoevolutionRun {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_metric_follows_its_formula() {
-        let s = Score {
-            blue_captures: 1,
-            blue_tags: 1,
-            blue_grabs: 2,
-            red_captures: 0,
-            red_tags: 3,
-            red_grabs: 0,
-        };
-        assert_eq!(aggression_metric(&s), (1.0 + 3.0 + 2.0 + 3.0) / 2.0);
-        assert_eq!(aggression_metric(&Score::default()), 1.0);
-    }
 
     #[test]
     fn team_types_count_aggressive_members() {

@@ -58,20 +58,17 @@
 //! a checkpoint (written at generation boundaries) ends exactly as an uninterrupted one.
 
 pub mod analysis;
-pub mod breeding;
 pub mod checkpoint;
 pub mod config;
 pub mod report;
-pub mod research_scoring;
 pub mod run;
 pub mod summary;
 
 use thiserror::Error;
 
 pub use crate::member::Member;
-pub use analysis::{aggression, Analysis, AnalysisConfig, OccurrenceStats};
-pub use config::{BreedingConfig, CoevolutionConfig, Preset, TeamTrainingConfig};
-pub use research_scoring::Scoring;
+pub use analysis::{Analysis, AnalysisConfig, OccurrenceStats};
+pub use config::{CoevolutionConfig, Preset};
 pub use run::{CloneEvent, CoevolutionRun, GenerationStats, History, Probe, Snapshot};
 
 /// Why a coevolution run stopped.
@@ -95,21 +92,7 @@ pub enum CoevolutionError {
     /// A checkpoint could not be used.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
-    /// A network produced a non-finite value; the last checkpoint is the last good state.
-    #[error("generation {generation}: {what} is no longer finite (NaN or infinity); the run stops here, the last checkpoint is intact")]
-    NotFinite {
-        /// The generation in which it was found.
-        generation: usize,
-        /// Which network.
-        what: String,
-    },
-}
-
-impl From<crate::member::TrainingGameError> for CoevolutionError {
-    fn from(e: crate::member::TrainingGameError) -> Self {
-        match e {
-            crate::member::TrainingGameError::Member(e) => e.into(),
-            crate::member::TrainingGameError::Game(e) => e.into(),
-        }
-    }
+    /// The generation loop, a measurement or the fixed teams' yardstick failed.
+    #[error(transparent)]
+    Population(#[from] crate::population::PopulationError),
 }

@@ -5,7 +5,7 @@ use std::fmt::Write;
 use mctf::FixedAgent;
 
 use super::analysis::{Analysis, OccurrenceStats};
-use super::research_scoring::Scoring;
+use crate::population::Scoring;
 
 fn team(t: &[usize]) -> String {
     let names: Vec<String> = t.iter().map(|a| a.to_string()).collect();

@@ -1,32 +1,32 @@
 //! The generation loop: matchmaking, games, Elo, buffers, PPO updates, breeding, BERTeam.
 
-use std::time::Instant;
-
 use berteam_arena::{CaptainElo, Seed};
 use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
-use berteam_selector::{
-    BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng, TrainConfig,
-};
-use burn::prelude::Device;
-use mctf::GameResult;
+use berteam_selector::{BerteamSelector, NoiseModel, SampledTeam, SelectorRng};
+use mctf::CtfConfig;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::analysis::{aggression, games_against_fixed, own_outcome, record_index, team_type_mass};
-use super::breeding;
+use super::analysis::team_type_mass;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
-use crate::member::{absorb_all, play_training_games, Member, MemberError, Player, Record};
+use crate::member::{Member, MemberError};
+use crate::population::behaviour::aggression;
+use crate::population::breeding;
+use crate::population::engine::{self, Bred, Rules, Streams};
+use crate::population::fixed_teams::{fixed_teams, games_against_fixed, own_outcome, record_index};
 use crate::stats::std_dev;
 
 /// Generator streams derived from the run's seed.
-pub(crate) const GENERATION_STREAM: u64 = 10;
-pub(crate) const GAME_STREAM: u64 = 11;
+const STREAMS: Streams = Streams {
+    generation: 10,
+    game: 11,
+};
 pub(crate) const AGENT_STREAM: u64 = 12;
-pub(crate) const CLONE_STREAM: u64 = 13;
-pub(crate) const SNAPSHOT_STREAM: u64 = 14;
+const CLONE_STREAM: u64 = 13;
+const SNAPSHOT_STREAM: u64 = 14;
 const SELECTOR_WEIGHTS_STREAM: u64 = 15;
 const PROBE_STREAM: u64 = 16;
 
@@ -146,24 +146,8 @@ pub struct CoevolutionRun {
 pub(crate) fn new_selector(
     config: &CoevolutionConfig,
 ) -> Result<BerteamSelector, CoevolutionError> {
-    let t = &config.team_training;
-    let train = TrainConfig {
-        learning_rate: t.learning_rate,
-        ..TrainConfig::default()
-    };
-    let buffer = BufferConfig {
-        capacity: t.capacity,
-        half_life: t.buffer_half_life,
-        ..BufferConfig::default()
-    };
     let seed = Seed(config.seed).derive(SELECTOR_WEIGHTS_STREAM).0;
-    Ok(BerteamSelector::new(
-        config.model.clone(),
-        train,
-        buffer,
-        &Device::flex(),
-        seed,
-    )?)
+    Ok(config.team_training.new_berteam(&config.model, seed)?)
 }
 
 /// A fresh learner for `slot` (PPO or DQN by the slot's place in the population), seeded
@@ -261,7 +245,7 @@ impl CoevolutionRun {
 
     /// The generation's teams: a random perfect matching of captains, each team built around
     /// its captain by the noisy BERTeam. Returns (blue, red) per game.
-    fn matchmaking(
+    fn perfect_matching(
         &self,
         rng: &mut SelectorRng,
     ) -> Result<Vec<[SampledTeam; 2]>, CoevolutionError> {
@@ -279,57 +263,26 @@ impl CoevolutionRun {
         Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
-    /// Runs one generation. Returns what it did.
+    /// Runs one generation ([`engine::step`] with this experiment's rules), then the
+    /// snapshot and probe when due. Returns what it did.
     pub fn step_generation(
         &mut self,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<GenerationStats, CoevolutionError> {
-        let g = self.generation;
-        let seed = Seed(self.config.seed);
-        let mut rng = SelectorRng::seed_from_u64(seed.derive(GENERATION_STREAM).derive(g as u64).0);
-        let t0 = Instant::now();
-        let teams = self.matchmaking(&mut rng)?;
-        let played = play_training_games(
-            &self.members,
-            &self.config.game,
-            &teams,
-            seed.derive(GAME_STREAM).derive(g as u64),
-            on_game,
-        )?;
-        let t1 = Instant::now();
-
-        let mut stats = GenerationStats {
-            generation: g,
-            games: played.len(),
-            ..GenerationStats::default()
+        let g = engine::step(self, on_game)?;
+        let stats = GenerationStats {
+            generation: g.generation,
+            games: g.games,
+            ties: g.ties,
+            mean_return: g.mean_return,
+            mean_steps: g.mean_steps,
+            ppo_updates: g.updates,
+            clones: g.bred.clones,
+            mutants: g.bred.mutants,
+            elo_spread: std_dev(&self.elo.classic()),
+            berteam_loss: g.selector_loss,
+            seconds: g.seconds,
         };
-        let records = self.fold_results(&teams, played, &mut stats)?;
-        stats.ppo_updates = self.absorb(records)?;
-        self.breed(&mut stats, &mut rng)?;
-        self.generation += 1;
-        let t2 = Instant::now();
-
-        if self
-            .generation
-            .is_multiple_of(self.config.team_training.train_freq)
-        {
-            let t = &self.config.team_training;
-            let loss = self.selector.update(t.batch_size, t.minibatch, &mut rng)?;
-            if loss.is_some_and(|l| !l.is_finite()) {
-                return Err(CoevolutionError::NotFinite {
-                    generation: g,
-                    what: "BERTeam's training loss".into(),
-                });
-            }
-            stats.berteam_loss = loss;
-        }
-        let t3 = Instant::now();
-        stats.elo_spread = std_dev(&self.elo.classic());
-        stats.seconds = [
-            (t1 - t0).as_secs_f64(),
-            (t2 - t1).as_secs_f64(),
-            (t3 - t2).as_secs_f64(),
-        ];
         let every = self.config.snapshot_every;
         if every > 0 && self.generation.is_multiple_of(every) {
             self.snapshot()?;
@@ -340,41 +293,6 @@ impl CoevolutionRun {
         }
         self.history.generations.push(stats.clone());
         Ok(stats)
-    }
-
-    /// Folds the games' results in, in game order: captain Elo, BERTeam's buffer, the
-    /// generation's statistics. Returns each agent's episode records, in game and seat order.
-    fn fold_results(
-        &mut self,
-        teams: &[[SampledTeam; 2]],
-        played: Vec<(GameResult, Vec<Player>)>,
-        stats: &mut GenerationStats,
-    ) -> Result<Vec<Vec<Record>>, CoevolutionError> {
-        let mut records: Vec<Vec<Record>> = vec![Vec::new(); self.members.len()];
-        let (mut return_sum, mut episodes) = (0.0, 0usize);
-        for ([blue, red], (result, seats)) in teams.iter().zip(played) {
-            let s = result.blue_outcome;
-            stats.ties += (s == 0.5) as usize;
-            stats.mean_steps += result.steps as f64;
-            self.elo
-                .update(&blue.members, blue.first, &red.members, red.first, s);
-            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                let weight = self.ipw_weight(team);
-                self.selector
-                    .record(team.members.clone(), outcome, weight)?;
-            }
-            let members = blue.members.iter().chain(&red.members);
-            for (&m, seat) in members.zip(seats) {
-                if let Some(rec) = seat.into_record() {
-                    return_sum += rec.reward_sum();
-                    episodes += 1;
-                    records[m].push(rec);
-                }
-            }
-        }
-        stats.mean_steps /= stats.games.max(1) as f64;
-        stats.mean_return = return_sum / episodes.max(1) as f64;
-        Ok(records)
     }
 
     /// The buffer weight of a sampled team: 1, or its inverse path probability (capped).
@@ -389,23 +307,9 @@ impl CoevolutionRun {
         }
     }
 
-    /// Every agent takes in its records in game order. Returns the number of updates run.
-    fn absorb(&mut self, records: Vec<Vec<Record>>) -> Result<usize, CoevolutionError> {
-        absorb_all(&mut self.members, records).map_err(|e| match e {
-            MemberError::NotFinite { agent } => CoevolutionError::NotFinite {
-                generation: self.generation,
-                what: format!("agent {agent}'s networks"),
-            },
-            e => e.into(),
-        })
-    }
-
     /// Clones, re-centring, ageing, then mutation (spec §5.5).
-    fn breed(
-        &mut self,
-        stats: &mut GenerationStats,
-        rng: &mut SelectorRng,
-    ) -> Result<(), CoevolutionError> {
+    fn breed_population(&mut self, rng: &mut SelectorRng) -> Result<Bred, CoevolutionError> {
+        let mut bred = Bred::default();
         let pool = self.breedable();
         let cfg = self.config.breeding.clone();
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
@@ -436,7 +340,7 @@ impl CoevolutionRun {
             self.slots[r.target].age = 0;
             self.slots[r.target].born = g + 1;
             self.slots[r.target].cloned_from = Some(r.source);
-            stats.clones += 1;
+            bred.clones += 1;
         }
         self.elo.rebase();
         for s in &mut self.slots {
@@ -454,9 +358,9 @@ impl CoevolutionRun {
                 born: g + 1,
                 cloned_from: None,
             };
-            stats.mutants += 1;
+            bred.mutants += 1;
         }
-        Ok(())
+        Ok(bred)
     }
 
     /// Measures every agent's aggression and BERTeam's mass per team type now.
@@ -482,7 +386,8 @@ impl CoevolutionRun {
             .collect();
         let mut side_rng = seed.derive(1).rng(0);
         let (games, blue_side) =
-            games_against_fixed(&self.members, game, &teams, 1, Some(&mut side_rng))?;
+            games_against_fixed(&self.members, game, &teams, 1, Some(&mut side_rng))
+                .map_err(CoevolutionError::from)?;
         let played = berteam_arena::play_round(
             game,
             mctf::GameOptions::default(),
@@ -507,7 +412,9 @@ impl CoevolutionRun {
         let seed = Seed(self.config.seed)
             .derive(SNAPSHOT_STREAM)
             .derive(self.generation as u64);
-        let agg = aggression(&self.members, &self.config.game, 1, seed, &|| {})?;
+        let game = &self.config.game;
+        let opponents = fixed_teams(game.team_size);
+        let agg = aggression(&self.members, game, &opponents, 1, seed, &|| {})?;
         let dist = self
             .selector
             .exact_distribution(self.config.game.team_size, None, None)?;
@@ -519,5 +426,70 @@ impl CoevolutionRun {
             type_mass_compensated: compensated,
         });
         Ok(())
+    }
+}
+
+impl Rules for CoevolutionRun {
+    type Error = CoevolutionError;
+
+    fn seed(&self) -> (Seed, Streams) {
+        (Seed(self.config.seed), STREAMS)
+    }
+
+    fn game(&self) -> &CtfConfig {
+        &self.config.game
+    }
+
+    fn members(&self) -> &[Member] {
+        &self.members
+    }
+
+    fn members_mut(&mut self) -> &mut [Member] {
+        &mut self.members
+    }
+
+    fn generation(&self) -> usize {
+        self.generation
+    }
+
+    fn advance(&mut self) {
+        self.generation += 1;
+    }
+
+    fn train_freq(&self) -> usize {
+        self.config.team_training.train_freq
+    }
+
+    fn matchmaking(
+        &mut self,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<[SampledTeam; 2]>, CoevolutionError> {
+        self.perfect_matching(rng)
+    }
+
+    /// Captain Elo, then one buffer push per team (kept by BERTeam if it won).
+    fn score(
+        &mut self,
+        blue: &SampledTeam,
+        red: &SampledTeam,
+        s: f64,
+    ) -> Result<(), CoevolutionError> {
+        self.elo
+            .update(&blue.members, blue.first, &red.members, red.first, s);
+        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+            let weight = self.ipw_weight(team);
+            self.selector
+                .record(team.members.clone(), outcome, weight)?;
+        }
+        Ok(())
+    }
+
+    fn breed(&mut self, rng: &mut SelectorRng) -> Result<Bred, CoevolutionError> {
+        self.breed_population(rng)
+    }
+
+    fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, CoevolutionError> {
+        let t = &self.config.team_training;
+        Ok(self.selector.update(t.batch_size, t.minibatch, rng)?)
     }
 }

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use super::run::ComparisonRun;
 use super::ComparisonError;
-use crate::coevolution::analysis::{fixed_team_elo, fixed_teams};
 use crate::member::Player;
+use crate::population::fixed_teams::{fixed_team_elo, fixed_teams};
 
 /// The evaluation's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,7 +120,7 @@ pub fn evaluate(
     let fixed_elo = fixed_team_elo(
         game,
         config.fixed_samples,
-        crate::coevolution::Scoring::Mle,
+        crate::population::Scoring::Mle,
         seed.derive(0),
         on_game,
     )?;

@@ -7,7 +7,7 @@ use mctf::CtfConfig;
 use serde::{Deserialize, Serialize};
 
 use super::ComparisonError;
-use crate::coevolution::{BreedingConfig, TeamTrainingConfig};
+use crate::population::{BreedingConfig, TeamTrainingConfig, MAX_POPULATION};
 
 /// What kind of learner an island holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -300,10 +300,10 @@ impl ComparisonConfig {
             return bad("every island needs at least one agent".into());
         }
         let n = self.population();
-        if n > crate::coevolution::config::MAX_POPULATION {
+        if n > MAX_POPULATION {
             return bad(format!(
                 "{n} agents; the population is limited to {}",
-                crate::coevolution::config::MAX_POPULATION
+                MAX_POPULATION
             ));
         }
         if self.algorithm.selector == SelectorKind::Berteam && n < 2 {

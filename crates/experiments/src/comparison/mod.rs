@@ -71,20 +71,12 @@ pub enum ComparisonError {
     /// A game could not be played.
     #[error(transparent)]
     Game(#[from] mctf::GameError),
-    /// The coevolution parts failed (the fixed teams' tournament).
+    /// The generation loop, the behaviour games or the fixed teams' yardstick failed.
     #[error(transparent)]
-    Coevolution(#[from] crate::coevolution::CoevolutionError),
+    Population(#[from] crate::population::PopulationError),
     /// A checkpoint could not be used.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
-    /// A network or loss is no longer finite.
-    #[error("generation {generation}: {what} is no longer finite (NaN or infinity); the run stops here, the last checkpoint is intact")]
-    NotFinite {
-        /// The generation.
-        generation: usize,
-        /// Which value.
-        what: String,
-    },
 }
 
 /// One seed's part of Table 2: the algorithm Elo of `runs` (played on generators derived from
@@ -133,13 +125,4 @@ pub fn run_in_memory(
         vec![result],
         &[times],
     ))
-}
-
-impl From<crate::member::TrainingGameError> for ComparisonError {
-    fn from(e: crate::member::TrainingGameError) -> Self {
-        match e {
-            crate::member::TrainingGameError::Member(e) => e.into(),
-            crate::member::TrainingGameError::Game(e) => e.into(),
-        }
-    }
 }

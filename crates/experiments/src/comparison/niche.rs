@@ -10,7 +10,7 @@
 //!   are never targets and are the only sources: the population keeps the best agent found for
 //!   every behaviour, and new agents are copies of archive members.
 
-use crate::coevolution::breeding::Selection;
+use crate::population::breeding::Selection;
 
 /// Comparative fitness of every agent of `pool` (indexed by slot; other slots 0), and the
 /// agents of `pool` with at least one other agent within `radius` (the unprotected ones).

@@ -1,31 +1,32 @@
 //! One algorithm's run: islands of learners, a team selector, a fitness, a breeder.
 
-use std::time::Instant;
-
-use berteam_arena::{play_round, CaptainElo, Seed};
+use berteam_arena::{CaptainElo, Seed};
 use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
 use berteam_selector::{
-    BerteamSelector, BufferConfig, McaaSelector, NoiseModel, SampledTeam, SelectorRng,
-    TeamDistribution, TeamSelector, TrainConfig,
+    BerteamSelector, McaaSelector, NoiseModel, SampledTeam, SelectorRng, TeamDistribution,
+    TeamSelector,
 };
-use burn::prelude::Device;
-use mctf::GameOptions;
+use mctf::CtfConfig;
 use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::config::{AgentKind, BreederKind, ComparisonConfig, SelectorKind};
 use super::niche::{grid_elites, niche_protected, NicheSelection};
 use super::ComparisonError;
-use crate::coevolution::analysis::{aggression_game, aggression_metric};
-use crate::coevolution::breeding::{
-    clones_among, without_elite_by, EloSelection, RateSelection, Replacement, Selection,
+use crate::member::{Member, MemberError};
+use crate::population::behaviour::{aggression, behaviour_opponents};
+use crate::population::breeding::{
+    clones_among, without_elite_by, BreedingConfig, EloSelection, RateSelection, Replacement,
+    Selection,
 };
-use crate::member::{absorb_all, play_training_games, Member, MemberError, Player, Record};
+use crate::population::engine::{self, Bred, Rules, Streams};
 
-const GENERATION_STREAM: u64 = 20;
-const GAME_STREAM: u64 = 21;
+const STREAMS: Streams = Streams {
+    generation: 20,
+    game: 21,
+};
 const AGENT_STREAM: u64 = 22;
 const CLONE_STREAM: u64 = 23;
 const BEHAVIOUR_STREAM: u64 = 24;
@@ -146,24 +147,9 @@ pub(crate) fn new_selector(config: &ComparisonConfig) -> Result<Selector, Compar
             config.mcaa_update_rate,
         )?),
         SelectorKind::Berteam => {
-            let t = &config.team_training;
-            let train = TrainConfig {
-                learning_rate: t.learning_rate,
-                ..TrainConfig::default()
-            };
-            let buffer = BufferConfig {
-                capacity: t.capacity,
-                half_life: t.buffer_half_life,
-                ..BufferConfig::default()
-            };
             let seed = Seed(config.seed).derive(SELECTOR_WEIGHTS_STREAM).0;
-            Selector::Berteam(Box::new(BerteamSelector::new(
-                config.model.clone(),
-                train,
-                buffer,
-                &Device::flex(),
-                seed,
-            )?))
+            let berteam = config.team_training.new_berteam(&config.model, seed)?;
+            Selector::Berteam(Box::new(berteam))
         }
     })
 }
@@ -241,7 +227,7 @@ impl ComparisonRun {
     }
 
     /// The generation's teams, (blue, red) per game.
-    fn matchmaking(
+    fn draw_teams(
         &mut self,
         rng: &mut SelectorRng,
     ) -> Result<Vec<[SampledTeam; 2]>, ComparisonError> {
@@ -269,108 +255,25 @@ impl ComparisonRun {
         Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
-    /// Runs one generation.
+    /// Runs one generation ([`engine::step`] with this experiment's rules).
     pub fn step_generation(
         &mut self,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<ComparisonStats, ComparisonError> {
-        let g = self.generation;
-        let seed = Seed(self.config.seed);
-        let mut rng = SelectorRng::seed_from_u64(seed.derive(GENERATION_STREAM).derive(g as u64).0);
-        let t0 = Instant::now();
-        let teams = self.matchmaking(&mut rng)?;
-        let played = play_training_games(
-            &self.members,
-            &self.config.game,
-            &teams,
-            seed.derive(GAME_STREAM).derive(g as u64),
-            on_game,
-        )?;
-        let t1 = Instant::now();
-        let mut stats = ComparisonStats {
-            generation: g,
-            games: played.len(),
-            ..ComparisonStats::default()
+        let g = engine::step(self, on_game)?;
+        let stats = ComparisonStats {
+            generation: g.generation,
+            games: g.games,
+            ties: g.ties,
+            mean_return: g.mean_return,
+            updates: g.updates,
+            clones: g.bred.clones,
+            behaviour_games: g.bred.behaviour_games,
+            selector_loss: g.selector_loss,
+            seconds: g.seconds,
         };
-        let records = self.fold_results(&teams, played, &mut stats)?;
-        stats.updates = absorb_all(&mut self.members, records).map_err(|e| match e {
-            MemberError::NotFinite { agent } => ComparisonError::NotFinite {
-                generation: g,
-                what: format!("agent {agent}'s networks"),
-            },
-            e => e.into(),
-        })?;
-        self.breed(&mut stats, &mut rng)?;
-        self.generation += 1;
-        let t2 = Instant::now();
-        if self
-            .generation
-            .is_multiple_of(self.config.team_training.train_freq)
-        {
-            let t = &self.config.team_training;
-            let loss = match &mut self.selector {
-                Selector::Berteam(b) => b.update(t.batch_size, t.minibatch, &mut rng)?,
-                Selector::Mcaa(m) => m.update(0, 0, &mut rng)?,
-            };
-            if loss.is_some_and(|l| !l.is_finite()) {
-                return Err(ComparisonError::NotFinite {
-                    generation: g,
-                    what: "the team selector's loss".into(),
-                });
-            }
-            stats.selector_loss = loss;
-        }
-        let t3 = Instant::now();
-        stats.seconds = [
-            (t1 - t0).as_secs_f64(),
-            (t2 - t1).as_secs_f64(),
-            (t3 - t2).as_secs_f64(),
-        ];
         self.history.push(stats.clone());
         Ok(stats)
-    }
-
-    /// Fitness, the selector's buffer and statistics, in game order; each agent's records.
-    fn fold_results(
-        &mut self,
-        teams: &[[SampledTeam; 2]],
-        played: Vec<(mctf::GameResult, Vec<Player>)>,
-        stats: &mut ComparisonStats,
-    ) -> Result<Vec<Vec<Record>>, ComparisonError> {
-        let mut records: Vec<Vec<Record>> = vec![Vec::new(); self.members.len()];
-        let (mut return_sum, mut episodes) = (0.0, 0usize);
-        let rate = self.config.fitness_rate;
-        for ([blue, red], (result, players)) in teams.iter().zip(played) {
-            let s = result.blue_outcome;
-            stats.ties += (s == 0.5) as usize;
-            match &mut self.fitness {
-                Fitness::Elo(e) => e.update(&blue.members, blue.first, &red.members, red.first, s),
-                Fitness::Rate(f) => {
-                    for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                        for &m in &team.members {
-                            f[m] = rate * outcome + (1.0 - rate) * f[m];
-                        }
-                    }
-                }
-            }
-            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                match &mut self.selector {
-                    Selector::Berteam(b) => b.record(team.members.clone(), outcome, 1.0)?,
-                    Selector::Mcaa(m) => m.record(team.members.clone(), outcome, 1.0)?,
-                };
-            }
-            let members = blue.members.iter().chain(&red.members);
-            for (&m, player) in members.zip(players) {
-                self.slots[m].changed = true;
-                if let Some(rec) = player.into_record() {
-                    return_sum += rec.reward_sum();
-                    episodes += 1;
-                    records[m].push(rec);
-                }
-            }
-        }
-        stats.mean_return = return_sum / episodes.max(1) as f64;
-        Ok(records)
     }
 
     /// The slots of island `i`.
@@ -382,15 +285,11 @@ impl ComparisonRun {
 
     /// Clones within islands visited in random order until `clone_replacements` are made,
     /// by the configured breeder; then re-centring (Elo) and ageing.
-    fn breed(
-        &mut self,
-        stats: &mut ComparisonStats,
-        rng: &mut SelectorRng,
-    ) -> Result<(), ComparisonError> {
+    fn breed_islands(&mut self, rng: &mut SelectorRng) -> Result<Bred, ComparisonError> {
+        let mut bred = Bred::default();
         let cfg = self.config.breeding.clone();
-        let breeder = self.config.algorithm.breeder;
-        if breeder != BreederKind::Fitness {
-            self.measure_behaviour(stats)?;
+        if self.config.algorithm.breeder != BreederKind::Fitness {
+            bred.behaviour_games = self.measure_behaviour()?;
         }
         let mut order: Vec<usize> = (0..self.config.islands.len()).collect();
         order.shuffle(rng);
@@ -407,14 +306,14 @@ impl ComparisonRun {
             left = left.saturating_sub(made.len());
             for r in made {
                 self.apply_clone(r);
-                stats.clones += 1;
+                bred.clones += 1;
             }
         }
         if let Fitness::Elo(e) = &mut self.fitness {
             e.rebase();
         }
         self.slots.iter_mut().for_each(|s| s.age += 1);
-        Ok(())
+        Ok(bred)
     }
 
     /// One island's clones by the configured breeder.
@@ -422,7 +321,7 @@ impl ComparisonRun {
         &self,
         pool: &[usize],
         ages: &[u64],
-        cfg: &crate::coevolution::BreedingConfig,
+        cfg: &BreedingConfig,
         rng: &mut SelectorRng,
     ) -> Vec<Replacement> {
         let values = self.fitness.values();
@@ -484,8 +383,9 @@ impl ComparisonRun {
 
     /// Measures the aggression of every agent that changed since its last measurement, on the
     /// islands that have a replaceable agent (spec §6.2): two copies of it against each team
-    /// of {attacker easy, attacker hard, defender easy, defender hard}.
-    fn measure_behaviour(&mut self, stats: &mut ComparisonStats) -> Result<(), ComparisonError> {
+    /// of {attacker easy, attacker hard, defender easy, defender hard}. Returns the games
+    /// played.
+    fn measure_behaviour(&mut self) -> Result<usize, ComparisonError> {
         let protect = self.config.breeding.protect_new;
         let mut replaceable = vec![false; self.config.islands.len()];
         for (s, slot) in self.slots.iter().enumerate() {
@@ -495,50 +395,103 @@ impl ComparisonRun {
             .filter(|&s| self.slots[s].changed && replaceable[self.island_of[s]])
             .collect();
         if due.is_empty() {
-            return Ok(());
+            return Ok(0);
         }
-        let game = &aggression_game(&self.config.game);
+        let game = &self.config.game;
         let opponents = behaviour_opponents(game.team_size);
         let trials = self.config.niches.trials;
-        let per_agent = opponents.len() * trials;
-        let mut games = Vec::with_capacity(due.len() * per_agent);
-        for &s in &due {
-            for opp in &opponents {
-                for _ in 0..trials {
-                    let mut seats = Vec::with_capacity(game.num_players());
-                    for _ in 0..game.team_size {
-                        seats.push(self.members[s].player(game, false)?);
-                    }
-                    seats.extend(opp.iter().map(|&f| Player::fixed(f, game)));
-                    games.push(seats);
-                }
-            }
-        }
         let seed = Seed(self.config.seed)
             .derive(BEHAVIOUR_STREAM)
             .derive(self.generation as u64);
-        let played = play_round(game, GameOptions::default(), games, seed, 0, &|| {})?;
-        stats.behaviour_games += played.len();
-        for (&s, chunk) in due.iter().zip(played.chunks(per_agent)) {
-            let mean = chunk
-                .iter()
-                .map(|(r, _)| aggression_metric(&r.score))
-                .sum::<f64>()
-                / per_agent as f64;
-            self.slots[s].behaviour = Some(mean);
+        let due_members = due.iter().map(|&s| &self.members[s]);
+        let measured = aggression(due_members, game, &opponents, trials, seed, &|| {})?;
+        for (&s, value) in due.iter().zip(measured) {
+            self.slots[s].behaviour = Some(value);
             self.slots[s].changed = false;
         }
-        Ok(())
+        Ok(due.len() * opponents.len() * trials)
     }
 }
 
-/// The MAP-Elites descriptor's opponents: every unordered team of the configured size from
-/// {attacker easy, attacker hard, defender easy, defender hard} (10 for 2v2).
-pub fn behaviour_opponents(team_size: usize) -> Vec<Vec<mctf::FixedAgent>> {
-    use mctf::FixedAgent::*;
-    let pool = [AttackerEasy, AttackerHard, DefenderEasy, DefenderHard];
-    berteam_arena::unordered_teams(pool.len(), team_size)
-        .into_iter()
-        .map(|t| t.into_iter().map(|i| pool[i]).collect())
-        .collect()
+impl Rules for ComparisonRun {
+    type Error = ComparisonError;
+
+    fn seed(&self) -> (Seed, Streams) {
+        (Seed(self.config.seed), STREAMS)
+    }
+
+    fn game(&self) -> &CtfConfig {
+        &self.config.game
+    }
+
+    fn members(&self) -> &[Member] {
+        &self.members
+    }
+
+    fn members_mut(&mut self) -> &mut [Member] {
+        &mut self.members
+    }
+
+    fn generation(&self) -> usize {
+        self.generation
+    }
+
+    fn advance(&mut self) {
+        self.generation += 1;
+    }
+
+    fn train_freq(&self) -> usize {
+        self.config.team_training.train_freq
+    }
+
+    fn matchmaking(
+        &mut self,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<[SampledTeam; 2]>, ComparisonError> {
+        self.draw_teams(rng)
+    }
+
+    /// Fitness (captain Elo, or every member's outcome EMA), then both teams into the
+    /// selector's buffer.
+    fn score(
+        &mut self,
+        blue: &SampledTeam,
+        red: &SampledTeam,
+        s: f64,
+    ) -> Result<(), ComparisonError> {
+        let rate = self.config.fitness_rate;
+        match &mut self.fitness {
+            Fitness::Elo(e) => e.update(&blue.members, blue.first, &red.members, red.first, s),
+            Fitness::Rate(f) => {
+                for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+                    for &m in &team.members {
+                        f[m] = rate * outcome + (1.0 - rate) * f[m];
+                    }
+                }
+            }
+        }
+        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+            match &mut self.selector {
+                Selector::Berteam(b) => b.record(team.members.clone(), outcome, 1.0)?,
+                Selector::Mcaa(m) => m.record(team.members.clone(), outcome, 1.0)?,
+            };
+        }
+        Ok(())
+    }
+
+    fn played(&mut self, member: usize) {
+        self.slots[member].changed = true;
+    }
+
+    fn breed(&mut self, rng: &mut SelectorRng) -> Result<Bred, ComparisonError> {
+        self.breed_islands(rng)
+    }
+
+    fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, ComparisonError> {
+        let t = &self.config.team_training;
+        Ok(match &mut self.selector {
+            Selector::Berteam(b) => b.update(t.batch_size, t.minibatch, rng)?,
+            Selector::Mcaa(m) => m.update(0, 0, rng)?,
+        })
+    }
 }

@@ -5,8 +5,40 @@
 //! win probability.
 
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
-use super::config::BreedingConfig;
+/// How agents are bred (spec §5.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BreedingConfig {
+    /// Clones per generation (`conservative_breed(k)`): k weak targets drawn without
+    /// replacement ∝ softmax(−Elo), k sources with replacement ∝ softmax(Elo). Default 1.
+    pub clone_replacements: usize,
+    /// An agent can be replaced (cloned over or mutated) only once its age exceeds this many
+    /// generations. Default 1000 (so nothing is replaced before generation 1001).
+    pub protect_new: u64,
+    /// The top agents by captain Elo that are never replaced. Default 3.
+    pub elite_protection: usize,
+    /// Probability per eligible agent and generation of being replaced by a fresh agent.
+    /// Default 0 (the experiment's; the library's was 0.001).
+    pub mutation_prob: f64,
+    /// Push the replaced agent's rollout buffer into its clone (the research's
+    /// `update_with_old_buffer=True`: off-policy data treated as on-policy, spec §9.17).
+    /// Default false.
+    pub push_old_rollout: bool,
+}
+
+impl Default for BreedingConfig {
+    fn default() -> Self {
+        Self {
+            clone_replacements: 1,
+            protect_new: 1000,
+            elite_protection: 3,
+            mutation_prob: 0.0,
+            push_old_rollout: false,
+        }
+    }
+}
 
 /// One clone: `target`'s slot gets a copy of `source`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,0 +1,50 @@
+//! What Figure 2's coevolution and Table 2's comparison share: one generation loop
+//! ([`engine`]), breeding ([`breeding`]), BERTeam's training settings ([`team_training`]),
+//! behaviour ([`behaviour`]) and the fixed teams as a yardstick ([`fixed_teams`], rated on
+//! either [`scoring`] scale).
+//!
+//! The experiments differ only in their rules (how teams are drawn, what fitness is, how
+//! they breed, what they measure along the way); `coevolution` and `comparison` each state
+//! theirs and implement the engine's [`Rules`](engine::Rules).
+
+pub mod behaviour;
+pub mod breeding;
+pub(crate) mod engine;
+pub mod fixed_teams;
+pub mod scoring;
+pub mod team_training;
+
+use thiserror::Error;
+
+pub use breeding::BreedingConfig;
+pub use scoring::Scoring;
+pub use team_training::TeamTrainingConfig;
+
+/// The largest population accepted (each PPO agent holds its own networks and buffer).
+pub const MAX_POPULATION: usize = 10_000;
+
+/// Why a population's generation, measurement or yardstick failed.
+#[derive(Debug, Error)]
+pub enum PopulationError {
+    /// A learner failed.
+    #[error(transparent)]
+    Member(#[from] crate::member::MemberError),
+    /// A game could not be played.
+    #[error(transparent)]
+    Game(#[from] mctf::GameError),
+    /// The team selector failed.
+    #[error(transparent)]
+    Selector(#[from] berteam_selector::SelectorError),
+    /// The fixed teams' tournament could not be rated.
+    #[error("fixed teams' tournament: {0}")]
+    Tournament(String),
+    /// A network or loss produced a non-finite value; the last checkpoint is the last good
+    /// state.
+    #[error("generation {generation}: {what} is no longer finite (NaN or infinity); the run stops here, the last checkpoint is intact")]
+    NotFinite {
+        /// The generation in which it was found.
+        generation: usize,
+        /// Which network or loss.
+        what: String,
+    },
+}

@@ -1,0 +1,66 @@
+//! BERTeam's training schedule and buffer in a population run, and the selector they build.
+
+use berteam_selector::{BerteamConfig, BerteamSelector, BufferConfig, SelectorError, TrainConfig};
+use burn::prelude::Device;
+use serde::{Deserialize, Serialize};
+
+/// BERTeam's training schedule and buffer in a population run (coevolution, the comparison).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamTrainingConfig {
+    /// Generations between BERTeam updates. Default 5.
+    pub train_freq: usize,
+    /// Samples per update. Default 512.
+    pub batch_size: usize,
+    /// Minibatch size. Default 64.
+    pub minibatch: usize,
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    /// Buffer capacity. Default 5000.
+    pub capacity: usize,
+    /// Inverse-probability weights `min(1 / (p · N^k), cap)` with this cap (the path
+    /// probability of the sampled team, as the original). Default none: the recorded run
+    /// predates IPW (spec §4.2).
+    pub ipw_cap: Option<f64>,
+    /// Age decay of buffer items (half-life in pushes). Default none: the recorded run
+    /// predates it (spec §4.3).
+    pub buffer_half_life: Option<f64>,
+    /// Exploration noise `t_i = 2^(−age_i / half_life)`, ages in generations. Default 400.
+    pub noise_half_life: f64,
+}
+
+impl Default for TeamTrainingConfig {
+    fn default() -> Self {
+        Self {
+            train_freq: 5,
+            batch_size: 512,
+            minibatch: 64,
+            learning_rate: 1e-3,
+            capacity: 5000,
+            ipw_cap: None,
+            buffer_half_life: None,
+            noise_half_life: 400.0,
+        }
+    }
+}
+
+impl TeamTrainingConfig {
+    /// A fresh BERTeam of `model` with this buffer and learning rate (the rest of its
+    /// training at the selector's defaults), its weights drawn from `seed`.
+    pub fn new_berteam(
+        &self,
+        model: &BerteamConfig,
+        seed: u64,
+    ) -> Result<BerteamSelector, SelectorError> {
+        let train = TrainConfig {
+            learning_rate: self.learning_rate,
+            ..TrainConfig::default()
+        };
+        let buffer = BufferConfig {
+            capacity: self.capacity,
+            half_life: self.buffer_half_life,
+            ..BufferConfig::default()
+        };
+        BerteamSelector::new(model.clone(), train, buffer, &Device::flex(), seed)
+    }
+}
