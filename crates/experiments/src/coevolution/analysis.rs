@@ -22,13 +22,12 @@
 
 use berteam_arena::ratings::{fit_against_known, online_rating};
 use berteam_arena::{play_round, unordered_teams, Seed};
-use berteam_selector::TeamDistribution;
 use mctf::GameOptions;
 use serde::{Deserialize, Serialize};
 
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
-use crate::population::behaviour::{aggression, AGGRESSION_THRESHOLD};
+use crate::population::behaviour::{aggression, team_type, type_names, AGGRESSION_THRESHOLD};
 use crate::population::fixed_teams::{
     fixed_team_elo, fixed_teams, games_against_fixed, own_outcome, record_index,
 };
@@ -39,41 +38,6 @@ use crate::stats::spearman;
 /// The research's bar for a strong team (classic Elo), counted in `count_above_950` and
 /// `mass_above_950`.
 pub const STRONG_TEAM_ELO: f64 = 950.0;
-
-/// The type of a team: its number of aggressive members.
-pub fn team_type(team: &[usize], aggression: &[f64]) -> usize {
-    team.iter()
-        .filter(|&&a| aggression[a] > AGGRESSION_THRESHOLD)
-        .count()
-}
-
-/// Names of the team types by number of aggressive members (the paper's for 2v2).
-pub fn type_names(team_size: usize) -> Vec<String> {
-    if team_size == 2 {
-        return ["Defensive", "Balanced", "Aggressive"]
-            .map(String::from)
-            .to_vec();
-    }
-    (0..=team_size)
-        .map(|a| format!("{} defensive + {a} aggressive", team_size - a))
-        .collect()
-}
-
-/// BERTeam's unordered mass per team type, plain and order-compensated.
-pub fn team_type_mass(dist: &TeamDistribution, aggression: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let unordered = dist.unordered();
-    let teams: Vec<Vec<usize>> = unordered.iter().map(|(t, _)| t.clone()).collect();
-    let occurrence: Vec<f64> = unordered.iter().map(|(_, p)| *p).collect();
-    let compensated = compensate(&teams, &occurrence);
-    let mut plain = vec![0.0; dist.team_size + 1];
-    let mut comp = vec![0.0; dist.team_size + 1];
-    for (i, t) in teams.iter().enumerate() {
-        let ty = team_type(t, aggression);
-        plain[ty] += occurrence[i];
-        comp[ty] += compensated[i];
-    }
-    (plain, comp)
-}
 
 /// Settings of the analysis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -373,26 +337,5 @@ impl CoevolutionRun {
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn team_types_count_aggressive_members() {
-        let agg = [0.5, 1.5, 2.0];
-        assert_eq!(team_type(&[0, 0], &agg), 0);
-        assert_eq!(team_type(&[0, 2], &agg), 1);
-        assert_eq!(team_type(&[1, 2], &agg), 2);
-        let dist = TeamDistribution::uniform(3, 2);
-        let (plain, comp) = team_type_mass(&dist, &agg);
-        // Ordered uniform: {0,0} 1/9 defensive; {0,1},{0,2} 4/9 balanced; the rest 4/9.
-        assert!((plain[0] - 1.0 / 9.0).abs() < 1e-12, "{plain:?}");
-        assert!((plain[1] - 4.0 / 9.0).abs() < 1e-12);
-        // Compensated: every unordered team equally likely, 1/6 each.
-        assert!((comp[0] - 1.0 / 6.0).abs() < 1e-12, "{comp:?}");
-        assert!((comp[2] - 3.0 / 6.0).abs() < 1e-12);
     }
 }

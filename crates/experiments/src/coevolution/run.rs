@@ -4,18 +4,16 @@ use berteam_arena::{CaptainElo, Seed};
 use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
 use berteam_selector::{BerteamSelector, NoiseModel, SampledTeam, SelectorRng};
-use mctf::CtfConfig;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::analysis::team_type_mass;
 use super::config::CoevolutionConfig;
 use super::CoevolutionError;
 use crate::member::{Member, MemberError};
-use crate::population::behaviour::aggression;
+use crate::population::behaviour::{aggression, team_type_mass};
 use crate::population::breeding;
-use crate::population::engine::{self, Bred, Rules, Streams};
+use crate::population::engine::{self, Bred, Rules, Setup, Streams};
 use crate::population::fixed_teams::{fixed_teams, games_against_fixed, own_outcome, record_index};
 use crate::stats::std_dev;
 
@@ -432,12 +430,13 @@ impl CoevolutionRun {
 impl Rules for CoevolutionRun {
     type Error = CoevolutionError;
 
-    fn seed(&self) -> (Seed, Streams) {
-        (Seed(self.config.seed), STREAMS)
-    }
-
-    fn game(&self) -> &CtfConfig {
-        &self.config.game
+    fn setup(&self) -> Setup<'_> {
+        Setup {
+            seed: Seed(self.config.seed),
+            streams: STREAMS,
+            game: &self.config.game,
+            train_freq: self.config.team_training.train_freq,
+        }
     }
 
     fn members(&self) -> &[Member] {
@@ -448,16 +447,8 @@ impl Rules for CoevolutionRun {
         &mut self.members
     }
 
-    fn generation(&self) -> usize {
-        self.generation
-    }
-
-    fn advance(&mut self) {
-        self.generation += 1;
-    }
-
-    fn train_freq(&self) -> usize {
-        self.config.team_training.train_freq
+    fn generation_mut(&mut self) -> &mut usize {
+        &mut self.generation
     }
 
     fn matchmaking(

@@ -7,7 +7,6 @@ use berteam_selector::{
     BerteamSelector, McaaSelector, NoiseModel, SampledTeam, SelectorRng, TeamDistribution,
     TeamSelector,
 };
-use mctf::CtfConfig;
 use rand::seq::SliceRandom;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -21,7 +20,7 @@ use crate::population::breeding::{
     clones_among, without_elite_by, BreedingConfig, EloSelection, RateSelection, Replacement,
     Selection,
 };
-use crate::population::engine::{self, Bred, Rules, Streams};
+use crate::population::engine::{self, Bred, Rules, Setup, Streams};
 
 const STREAMS: Streams = Streams {
     generation: 20,
@@ -416,12 +415,13 @@ impl ComparisonRun {
 impl Rules for ComparisonRun {
     type Error = ComparisonError;
 
-    fn seed(&self) -> (Seed, Streams) {
-        (Seed(self.config.seed), STREAMS)
-    }
-
-    fn game(&self) -> &CtfConfig {
-        &self.config.game
+    fn setup(&self) -> Setup<'_> {
+        Setup {
+            seed: Seed(self.config.seed),
+            streams: STREAMS,
+            game: &self.config.game,
+            train_freq: self.config.team_training.train_freq,
+        }
     }
 
     fn members(&self) -> &[Member] {
@@ -432,16 +432,8 @@ impl Rules for ComparisonRun {
         &mut self.members
     }
 
-    fn generation(&self) -> usize {
-        self.generation
-    }
-
-    fn advance(&mut self) {
-        self.generation += 1;
-    }
-
-    fn train_freq(&self) -> usize {
-        self.config.team_training.train_freq
+    fn generation_mut(&mut self) -> &mut usize {
+        &mut self.generation
     }
 
     fn matchmaking(

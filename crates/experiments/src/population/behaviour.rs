@@ -1,11 +1,14 @@
 //! Behaviour: how aggressively an agent plays (spec §7.4), measured by games of copies of it
-//! against fixed teams. The Figure 2 analysis clusters agents by it; MAP-Elites breeds by it.
+//! against fixed teams, and the team types it defines. The Figure 2 analysis clusters agents
+//! by it; MAP-Elites breeds by it.
 
 use berteam_arena::{play_round, unordered_teams, Seed};
+use berteam_selector::TeamDistribution;
 use mctf::{CtfConfig, FixedAgent, GameOptions, Score};
 
 use super::PopulationError;
 use crate::member::{Member, Player};
+use crate::report::compensate;
 
 /// Aggressive if the metric exceeds this (the research's `divisions = [1.0]`).
 pub const AGGRESSION_THRESHOLD: f64 = 1.0;
@@ -77,6 +80,41 @@ pub fn aggression<'a>(
         .collect())
 }
 
+/// The type of a team: its number of aggressive members.
+pub fn team_type(team: &[usize], aggression: &[f64]) -> usize {
+    team.iter()
+        .filter(|&&a| aggression[a] > AGGRESSION_THRESHOLD)
+        .count()
+}
+
+/// Names of the team types by number of aggressive members (the paper's for 2v2).
+pub fn type_names(team_size: usize) -> Vec<String> {
+    if team_size == 2 {
+        return ["Defensive", "Balanced", "Aggressive"]
+            .map(String::from)
+            .to_vec();
+    }
+    (0..=team_size)
+        .map(|a| format!("{} defensive + {a} aggressive", team_size - a))
+        .collect()
+}
+
+/// BERTeam's unordered mass per team type, plain and order-compensated.
+pub fn team_type_mass(dist: &TeamDistribution, aggression: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let unordered = dist.unordered();
+    let teams: Vec<Vec<usize>> = unordered.iter().map(|(t, _)| t.clone()).collect();
+    let occurrence: Vec<f64> = unordered.iter().map(|(_, p)| *p).collect();
+    let compensated = compensate(&teams, &occurrence);
+    let mut plain = vec![0.0; dist.team_size + 1];
+    let mut comp = vec![0.0; dist.team_size + 1];
+    for (i, t) in teams.iter().enumerate() {
+        let ty = team_type(t, aggression);
+        plain[ty] += occurrence[i];
+        comp[ty] += compensated[i];
+    }
+    (plain, comp)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,5 +131,21 @@ mod tests {
         };
         assert_eq!(aggression_metric(&s), (1.0 + 3.0 + 2.0 + 3.0) / 2.0);
         assert_eq!(aggression_metric(&Score::default()), 1.0);
+    }
+
+    #[test]
+    fn team_types_count_aggressive_members() {
+        let agg = [0.5, 1.5, 2.0];
+        assert_eq!(team_type(&[0, 0], &agg), 0);
+        assert_eq!(team_type(&[0, 2], &agg), 1);
+        assert_eq!(team_type(&[1, 2], &agg), 2);
+        let dist = TeamDistribution::uniform(3, 2);
+        let (plain, comp) = team_type_mass(&dist, &agg);
+        // Ordered uniform: {0,0} 1/9 defensive; {0,1},{0,2} 4/9 balanced; the rest 4/9.
+        assert!((plain[0] - 1.0 / 9.0).abs() < 1e-12, "{plain:?}");
+        assert!((plain[1] - 4.0 / 9.0).abs() < 1e-12);
+        // Compensated: every unordered team equally likely, 1/6 each.
+        assert!((comp[0] - 1.0 / 6.0).abs() < 1e-12, "{comp:?}");
+        assert!((comp[2] - 3.0 / 6.0).abs() < 1e-12);
     }
 }

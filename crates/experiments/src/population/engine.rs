@@ -38,6 +38,19 @@ pub(crate) struct Streams {
     pub game: u64,
 }
 
+/// What the engine reads of a run's settings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Setup<'a> {
+    /// The run's seed.
+    pub seed: Seed,
+    /// Its streams.
+    pub streams: Streams,
+    /// The game every training game is played in.
+    pub game: &'a CtfConfig,
+    /// Generations between the team selector's updates.
+    pub train_freq: usize,
+}
+
 /// What breeding did in one generation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(crate) struct Bred {
@@ -77,20 +90,14 @@ pub(crate) trait Rules {
     /// The experiment's error.
     type Error: From<PopulationError>;
 
-    /// The run's seed and its streams.
-    fn seed(&self) -> (Seed, Streams);
-    /// The game every training game is played in.
-    fn game(&self) -> &CtfConfig;
+    /// The run's fixed settings.
+    fn setup(&self) -> Setup<'_>;
     /// The population.
     fn members(&self) -> &[Member];
     /// The population, to learn.
     fn members_mut(&mut self) -> &mut [Member];
     /// Generations completed.
-    fn generation(&self) -> usize;
-    /// Marks the generation completed.
-    fn advance(&mut self);
-    /// Generations between the team selector's updates.
-    fn train_freq(&self) -> usize;
+    fn generation_mut(&mut self) -> &mut usize;
 
     /// The generation's games as (blue, red) teams.
     fn matchmaking(&mut self, rng: &mut SelectorRng) -> Result<Vec<[SampledTeam; 2]>, Self::Error>;
@@ -115,13 +122,18 @@ pub(crate) fn step<R: Rules>(
     run: &mut R,
     on_game: &(dyn Fn() + Sync),
 ) -> Result<Generation, R::Error> {
-    let g = run.generation();
-    let (seed, streams) = run.seed();
+    let g = *run.generation_mut();
+    let Setup {
+        seed,
+        streams,
+        train_freq,
+        ..
+    } = run.setup();
     let mut rng = SelectorRng::seed_from_u64(seed.derive(streams.generation).derive(g as u64).0);
     let t0 = Instant::now();
     let teams = run.matchmaking(&mut rng)?;
     let game_seed = seed.derive(streams.game).derive(g as u64);
-    let played = play_training_games(run.members(), run.game(), &teams, game_seed, on_game)?;
+    let played = play_training_games(run.members(), run.setup().game, &teams, game_seed, on_game)?;
     let t1 = Instant::now();
 
     let mut out = Generation {
@@ -138,10 +150,10 @@ pub(crate) fn step<R: Rules>(
         e => e.into(),
     })?;
     out.bred = run.breed(&mut rng)?;
-    run.advance();
+    *run.generation_mut() += 1;
     let t2 = Instant::now();
 
-    if run.generation().is_multiple_of(run.train_freq()) {
+    if (g + 1).is_multiple_of(train_freq) {
         let loss = run.update_selector(&mut rng)?;
         if loss.is_some_and(|l| !l.is_finite()) {
             return Err(PopulationError::NotFinite {
