@@ -16,6 +16,7 @@ use berteam_experiments::plots;
 use berteam_experiments::population::Scoring;
 use berteam_ppo::Potential;
 
+use crate::driver::{drive, println, Cadence, RunFolder, Steps, CHECKPOINT};
 use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
 use mctf::CtfConfig;
@@ -332,22 +333,28 @@ impl CoevolveArgs {
     }
 }
 
-fn checkpoint_path(out: &Path) -> PathBuf {
-    out.join("checkpoint.bin")
-}
+/// A generation a step; the checkpoint keeps `history.json` beside it.
+impl Steps for CoevolutionRun {
+    fn progress(&self) -> (u64, u64) {
+        (self.generation() as u64, self.config().generations as u64)
+    }
 
-fn load(path: &Path, config: &CoevolutionConfig) -> Result<CoevolutionRun> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    CoevolutionRun::from_bytes(&bytes, config).with_context(|| format!("in {}", path.display()))
-}
+    fn finished(&self) -> bool {
+        CoevolutionRun::finished(self)
+    }
 
-fn save(run: &CoevolutionRun, out: &Path) -> Result<()> {
-    write_atomic(&checkpoint_path(out), &run.to_bytes()?)?;
-    write_atomic(
-        &out.join("history.json"),
-        serde_json::to_string(run.history())?.as_bytes(),
-    )?;
-    Ok(())
+    fn step(&mut self) -> Result<bool> {
+        self.step_generation(&|| {})?;
+        Ok(true)
+    }
+
+    fn save(&self, folder: &RunFolder) -> Result<()> {
+        folder.write(CHECKPOINT, &self.to_bytes()?)?;
+        folder.write(
+            "history.json",
+            serde_json::to_string(self.history())?.as_bytes(),
+        )
+    }
 }
 
 /// Runs (or resumes, or only analyses) the experiment and writes every output.
@@ -361,27 +368,33 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     if args.checkpoint_every == 0 || args.report_every == 0 {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
-    let _lock = berteam_arena::io::lock_folder(&args.out)?;
-    let ckpt = checkpoint_path(&args.out);
-    let resuming = args.analyze_only || crate::resume::from_checkpoint(&ckpt, args.resume)?;
-    let mut run = if resuming {
-        let mut c = config.clone();
-        if args.analyze_only {
-            // Analyse whatever the checkpoint reached, whatever --generations says.
-            c.generations = usize::MAX;
-        }
-        let run = load(&ckpt, &c)?;
-        eprintln!(
-            "loaded {} (generation {})",
-            ckpt.display(),
-            run.generation()
-        );
-        run
+    let folder = RunFolder::lock(&args.out)?;
+    let saved = if args.analyze_only {
+        Some(folder.read_checkpoint()?)
     } else {
-        CoevolutionRun::new(config.clone())?
+        folder.resume_from(args.resume)?
+    };
+    let mut run = match saved {
+        Some(bytes) => {
+            let mut c = config.clone();
+            if args.analyze_only {
+                // Analyse whatever the checkpoint reached, whatever --generations says.
+                c.generations = usize::MAX;
+            }
+            let ckpt = folder.checkpoint();
+            let run = CoevolutionRun::from_bytes(&bytes, &c)
+                .with_context(|| format!("in {}", ckpt.display()))?;
+            eprintln!(
+                "loaded {} (generation {})",
+                ckpt.display(),
+                run.generation()
+            );
+            run
+        }
+        None => CoevolutionRun::new(config.clone())?,
     };
     if !args.analyze_only {
-        train(&mut run, args)?;
+        train(&mut run, &folder, args)?;
     }
     if args.no_analysis {
         return Ok(());
@@ -389,7 +402,7 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     analyze(&run, args)
 }
 
-fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
+fn train(run: &mut CoevolutionRun, folder: &RunFolder, args: &CoevolveArgs) -> Result<()> {
     let c = run.config().clone();
     eprintln!(
         "{} PPO agents{}{}, {} games per generation, generations {}..{}",
@@ -408,56 +421,48 @@ fn train(run: &mut CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
         run.generation(),
         c.generations
     );
-    let bar = progress(c.generations as u64, "generations");
-    bar.set_position(run.generation() as u64);
     let started = Instant::now();
     let first = run.generation();
-    while !run.finished() {
-        let s = run.step_generation(&|| {})?;
-        bar.inc(1);
+    let cadence = Cadence::Steps(args.checkpoint_every);
+    drive(run, folder, cadence, "generations", |run, bar| {
         let g = run.generation();
-        if g.is_multiple_of(args.checkpoint_every) || run.finished() {
-            save(run, &args.out)?;
-        }
         if g.is_multiple_of(args.report_every) {
-            let all = &run.history().generations;
-            let recent = &all[all.len().saturating_sub(args.report_every)..];
-            let ties = recent.iter().map(|s| s.ties).sum::<usize>() as f64
-                / recent.iter().map(|s| s.games).sum::<usize>().max(1) as f64;
-            let ret = recent.iter().map(|s| s.mean_return).sum::<f64>() / recent.len() as f64;
             let per_gen = started.elapsed().as_secs_f64() / (g - first) as f64;
-            // The latest probe, if one ran in this report's window.
-            let probe = run
-                .history()
-                .probes
-                .last()
-                .filter(|p| p.generation + args.report_every > g)
-                .map_or(String::new(), |p| {
-                    let [w, t, l] = p.record;
-                    format!(", probe won/tied/lost {w}/{t}/{l}")
-                });
-            let line = format!(
-                "generation {g}: tie rate {ties:.2}, mean return {ret:.2}, captain-Elo spread {:.0}, \
-                 clones so far {}{probe}, {:.2} s/generation",
-                s.elo_spread,
-                run.history().generations.iter().map(|s| s.clones).sum::<usize>(),
-                per_gen
-            );
-            if bar.is_hidden() {
-                eprintln!("{line}");
-            } else {
-                bar.println(line);
-            }
+            println(bar, report_line(run, args.report_every, per_gen));
         }
-    }
-    bar.finish_and_clear();
-    save(run, &args.out)?;
+    })?;
     eprintln!(
         "generation {}: state digest {}",
         run.generation(),
         run.state_digest()?
     );
     Ok(())
+}
+
+/// The progress line of generation `g`: the last `window` generations' tie rate and return,
+/// the Elo spread, the clones so far and the latest probe (if one ran in the window).
+fn report_line(run: &CoevolutionRun, window: usize, per_gen: f64) -> String {
+    let g = run.generation();
+    let all = &run.history().generations;
+    let recent = &all[all.len().saturating_sub(window)..];
+    let ties = recent.iter().map(|s| s.ties).sum::<usize>() as f64
+        / recent.iter().map(|s| s.games).sum::<usize>().max(1) as f64;
+    let ret = recent.iter().map(|s| s.mean_return).sum::<f64>() / recent.len().max(1) as f64;
+    let spread = recent.last().map_or(0.0, |s| s.elo_spread);
+    let probe = run
+        .history()
+        .probes
+        .last()
+        .filter(|p| p.generation + window > g)
+        .map_or(String::new(), |p| {
+            let [w, t, l] = p.record;
+            format!(", probe won/tied/lost {w}/{t}/{l}")
+        });
+    let clones = all.iter().map(|s| s.clones).sum::<usize>();
+    format!(
+        "generation {g}: tie rate {ties:.2}, mean return {ret:.2}, captain-Elo spread {spread:.0}, \
+         clones so far {clones}{probe}, {per_gen:.2} s/generation"
+    )
 }
 
 fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {

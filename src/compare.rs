@@ -15,6 +15,7 @@ use berteam_experiments::comparison::{
 };
 use berteam_experiments::plots;
 
+use crate::driver::{drive, read_checkpoint, Cadence, RunFolder, Steps, CHECKPOINT};
 use crate::network_args::NetworkArgs;
 use crate::teams::{load_config, parse_widths};
 use crate::tournament::{progress, set_threads};
@@ -250,31 +251,43 @@ fn run_dir(out: &Path, seed: u64, algorithm: Algorithm) -> PathBuf {
 }
 
 fn load(dir: &Path, config: &ComparisonConfig) -> Result<ComparisonRun> {
-    let path = dir.join("checkpoint.bin");
-    let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    ComparisonRun::from_bytes(&bytes, config).with_context(|| format!("in {}", path.display()))
+    let bytes = read_checkpoint(dir)?;
+    ComparisonRun::from_bytes(&bytes, config)
+        .with_context(|| format!("in {}", dir.join(CHECKPOINT).display()))
 }
 
-fn save(run: &ComparisonRun, dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_atomic(&dir.join("checkpoint.bin"), &run.to_bytes()?)
-        .with_context(|| format!("cannot write the checkpoint in {}", dir.display()))?;
-    write_atomic(
-        &dir.join("history.json"),
-        serde_json::to_string(run.history())?.as_bytes(),
-    )?;
-    Ok(())
+/// A generation a step; the checkpoint keeps `history.json` beside it.
+impl Steps for ComparisonRun {
+    fn progress(&self) -> (u64, u64) {
+        (self.generation() as u64, self.config().generations as u64)
+    }
+
+    fn finished(&self) -> bool {
+        ComparisonRun::finished(self)
+    }
+
+    fn step(&mut self) -> Result<bool> {
+        self.step_generation(&|| {})?;
+        Ok(true)
+    }
+
+    fn save(&self, folder: &RunFolder) -> Result<()> {
+        folder.write(CHECKPOINT, &self.to_bytes()?)?;
+        folder.write(
+            "history.json",
+            serde_json::to_string(self.history())?.as_bytes(),
+        )
+    }
 }
 
 /// Trains (or resumes) one run to its end.
 fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<ComparisonRun> {
     // One run per folder at a time; other algorithms may train into the same --out at once.
-    let _lock = berteam_arena::io::lock_folder(dir)?;
-    let ckpt = dir.join("checkpoint.bin");
-    let mut run = if crate::resume::from_checkpoint(&ckpt, args.resume)? {
-        load(dir, &config)?
-    } else {
-        ComparisonRun::new(config.clone())?
+    let folder = RunFolder::lock(dir)?;
+    let mut run = match folder.resume_from(args.resume)? {
+        Some(bytes) => ComparisonRun::from_bytes(&bytes, &config)
+            .with_context(|| format!("in {}", folder.checkpoint().display()))?,
+        None => ComparisonRun::new(config.clone())?,
     };
     let name = format!("{} (seed {})", config.algorithm.name(), config.seed);
     if run.finished() {
@@ -290,19 +303,10 @@ fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<Com
         run.generation(),
         config.generations
     );
-    let bar = progress(config.generations as u64, "generations");
-    bar.set_position(run.generation() as u64);
     let started = Instant::now();
     let first = run.generation();
-    while !run.finished() {
-        run.step_generation(&|| {})?;
-        bar.inc(1);
-        let g = run.generation();
-        if g % args.checkpoint_every == 0 || run.finished() {
-            save(&run, dir)?;
-        }
-    }
-    bar.finish_and_clear();
+    let cadence = Cadence::Steps(args.checkpoint_every);
+    drive(&mut run, &folder, cadence, "generations", |_, _| {})?;
     eprintln!(
         "{name}: {:.2} s/generation, state digest {}",
         started.elapsed().as_secs_f64() / (run.generation() - first).max(1) as f64,

@@ -1,6 +1,6 @@
 //! `berteam fixed`: the fixed-policy experiment (paper Table 1), end to end.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
@@ -12,7 +12,7 @@ use berteam_experiments::{
 use berteam_selector::TrainBackend;
 use mctf::FixedAgent;
 
-use crate::resume;
+use crate::driver::{drive, Cadence, RunFolder, Steps, CHECKPOINT};
 use crate::tournament::{progress, set_threads};
 
 /// The library's defaults (one source of truth; clap shows them in `--help`).
@@ -145,8 +145,23 @@ fn checkpoint_seconds(text: &str) -> Result<f64, String> {
     }
 }
 
-fn checkpoint_path(out: &Path) -> PathBuf {
-    out.join("checkpoint.bin")
+/// An epoch a step; a checkpoint may follow an epoch that ended with an update.
+impl Steps for FixedRun {
+    fn progress(&self) -> (u64, u64) {
+        (self.epoch() as u64, self.config().epochs() as u64)
+    }
+
+    fn finished(&self) -> bool {
+        FixedRun::finished(self)
+    }
+
+    fn step(&mut self) -> Result<bool> {
+        Ok(self.step_epoch()?)
+    }
+
+    fn save(&self, folder: &RunFolder) -> Result<()> {
+        folder.write(CHECKPOINT, &self.to_bytes()?)
+    }
 }
 
 /// Runs (or resumes) the experiment and writes every output.
@@ -154,35 +169,24 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config();
     config.validate()?;
-    let _lock = berteam_arena::io::lock_folder(&args.out)?;
+    let folder = RunFolder::lock(&args.out)?;
     let started = Instant::now();
-    let ckpt = checkpoint_path(&args.out);
-    let mut run = if resume::from_checkpoint(&ckpt, args.resume)? {
-        let run = FixedRun::from_bytes(&resume::read(&ckpt)?, &config)?;
-        eprintln!(
-            "resuming from {} ({} games played)",
-            ckpt.display(),
-            run.games_played()
-        );
-        run
-    } else {
-        FixedRun::new(config.clone())?
+    let mut run = match folder.resume_from(args.resume)? {
+        Some(bytes) => {
+            let run = FixedRun::from_bytes(&bytes, &config)?;
+            eprintln!(
+                "resuming from {} ({} games played)",
+                folder.checkpoint().display(),
+                run.games_played()
+            );
+            run
+        }
+        None => FixedRun::new(config.clone())?,
     };
-    let bar = progress(config.epochs() as u64, "epochs");
-    bar.set_position(run.epoch() as u64);
     // A checkpoint holds the selector's network and optimiser (17 MB at the defaults): one
     // after every update would cost a fifth of the run.
-    let interval = Duration::from_secs_f64(args.checkpoint_seconds);
-    let mut last_checkpoint = Instant::now();
-    while !run.finished() {
-        if run.step_epoch()? && last_checkpoint.elapsed() >= interval {
-            write_atomic(&ckpt, &run.to_bytes()?)?;
-            last_checkpoint = Instant::now();
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    write_atomic(&ckpt, &run.to_bytes()?)?;
+    let cadence = Cadence::Every(Duration::from_secs_f64(args.checkpoint_seconds));
+    drive(&mut run, &folder, cadence, "epochs", |_, _| {})?;
 
     let truth_games = 28 * 28 * config.truth_samples;
     let bar = progress(truth_games as u64, "true strength");

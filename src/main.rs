@@ -3,10 +3,10 @@
 mod bench;
 mod coevolve;
 mod compare;
+mod driver;
 mod fixed;
 mod network_args;
 mod play;
-mod resume;
 mod teams;
 mod tournament;
 mod train_ppo;

@@ -2,15 +2,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
-use anyhow::{bail, Result};
-use berteam_arena::io::write_atomic;
+use anyhow::{bail, Context, Result};
 use berteam_experiments::train_ppo::TrainPpoRun;
 use berteam_experiments::{plots, Teammate, TrainPpoConfig, TrainPpoReport};
 use mctf::FixedAgent;
 
+use crate::driver::{drive, Cadence, RunFolder, Steps, CHECKPOINT};
 use crate::teams::{describe, parse_agents, parse_team, parse_widths};
-use crate::tournament::{progress, set_threads};
+use crate::tournament::set_threads;
 
 /// The run's options; PPO's are stable-baselines3's defaults.
 /// The library's defaults (one source of truth; clap shows them in `--help`).
@@ -169,41 +168,62 @@ fn print_report(r: &TrainPpoReport, opponents: &[FixedAgent]) {
     );
 }
 
+/// The run and the wall time it had used before this process (kept in its checkpoint).
+struct Timed {
+    run: TrainPpoRun,
+    started: std::time::Instant,
+    env_steps: u64,
+}
+
+/// A round of games a step; the bar counts env steps.
+impl Steps for Timed {
+    fn progress(&self) -> (u64, u64) {
+        (self.run.steps(), self.env_steps)
+    }
+
+    fn finished(&self) -> bool {
+        self.run.finished()
+    }
+
+    fn step(&mut self) -> Result<bool> {
+        self.run.step_round()?;
+        Ok(true)
+    }
+
+    fn save(&self, folder: &RunFolder) -> Result<()> {
+        let seconds = self.started.elapsed().as_secs_f64();
+        folder.write(CHECKPOINT, &self.run.to_bytes(seconds))
+    }
+}
+
 /// Trains and writes every output.
 pub fn run(args: &TrainPpoArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
-    let _lock = berteam_arena::io::lock_folder(&args.out)?;
+    let folder = RunFolder::lock(&args.out)?;
     if args.checkpoint_every == 0 {
         bail!("--checkpoint-every must be at least 1");
     }
-    let ckpt = args.out.join("checkpoint.bin");
     let started = std::time::Instant::now();
-    let mut run = if crate::resume::from_checkpoint(&ckpt, args.resume)? {
-        TrainPpoRun::from_bytes(&crate::resume::read(&ckpt)?, &config)
-            .with_context(|| format!("in {}", ckpt.display()))?
-    } else {
-        TrainPpoRun::new(config.clone())?
+    let run = match folder.resume_from(args.resume)? {
+        Some(bytes) => TrainPpoRun::from_bytes(&bytes, &config)
+            .with_context(|| format!("in {}", folder.checkpoint().display()))?,
+        None => TrainPpoRun::new(config.clone())?,
     };
-    let bar = progress(config.env_steps, "env steps");
-    let mut rounds = 0;
-    while !run.finished() {
-        run.step_round()?;
-        bar.set_position(run.steps());
-        rounds += 1;
-        if rounds % args.checkpoint_every == 0 {
-            write_atomic(&ckpt, &run.to_bytes(started.elapsed().as_secs_f64()))?;
-        }
-    }
-    write_atomic(&ckpt, &run.to_bytes(started.elapsed().as_secs_f64()))?;
-    bar.finish_and_clear();
-    let (agent, report) = run.finish(started.elapsed().as_secs_f64())?;
-    write_atomic(
-        &args.out.join("report.json"),
+    let mut timed = Timed {
+        run,
+        started,
+        env_steps: config.env_steps,
+    };
+    let cadence = Cadence::Steps(args.checkpoint_every);
+    drive(&mut timed, &folder, cadence, "env steps", |_, _| {})?;
+    let (agent, report) = timed.run.finish(started.elapsed().as_secs_f64())?;
+    folder.write(
+        "report.json",
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    write_atomic(&args.out.join("agent.json"), &agent.to_bytes())?;
-    plots::learning_curve(&args.out.join("learning_curve.png"), &report)?;
+    folder.write("agent.json", &agent.to_bytes())?;
+    plots::learning_curve(&folder.file("learning_curve.png"), &report)?;
     print_report(&report, &config.opponents);
     println!(
         "{} updates, wall {:.1} s; outputs in {}",

@@ -1,0 +1,150 @@
+//! The one checkpointed loop of every long command (`fixed`, `coevolve`, `compare`,
+//! `train-ppo`): a locked run folder, `--resume`, atomic checkpoints on a cadence and at the
+//! end, and a progress bar.
+//!
+//! A checkpoint is written only between steps, atomically (a killed process leaves the last
+//! one intact), and each run's `from_bytes` refuses other settings; so a run killed at any
+//! moment and resumed ends in the same state as one never interrupted.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use berteam_arena::io::{lock_folder, write_atomic};
+use indicatif::ProgressBar;
+
+use crate::tournament::progress;
+
+/// The checkpoint's name in a run folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+/// A run folder, locked for as long as this value lives (one process per folder).
+pub struct RunFolder {
+    dir: PathBuf,
+    _lock: File,
+}
+
+impl RunFolder {
+    /// Creates `dir` if needed and locks it; a folder another run holds is refused.
+    pub fn lock(dir: &Path) -> Result<Self> {
+        Ok(Self {
+            _lock: lock_folder(dir)?,
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// A file of the folder.
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// The checkpoint's path.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.file(CHECKPOINT)
+    }
+
+    /// The checkpoint to continue from, if any: `--resume` with a checkpoint continues it;
+    /// `--resume` without one (a run killed before its first checkpoint, or a new folder)
+    /// starts the run and says so; without `--resume` a folder that holds a checkpoint is
+    /// refused rather than overwritten.
+    pub fn resume_from(&self, resume: bool) -> Result<Option<Vec<u8>>> {
+        let ckpt = self.checkpoint();
+        match (resume, ckpt.exists()) {
+            (true, true) => self.read_checkpoint().map(Some),
+            (true, false) => {
+                eprintln!(
+                    "--resume: nothing to resume yet ({} does not exist): starting the run",
+                    ckpt.display()
+                );
+                Ok(None)
+            }
+            (false, true) => bail!(
+                "{} already holds a run: pass --resume to continue it, or another --out (or \
+                 delete the folder) to start afresh",
+                ckpt.display()
+            ),
+            (false, false) => Ok(None),
+        }
+    }
+
+    /// The checkpoint's bytes.
+    pub fn read_checkpoint(&self) -> Result<Vec<u8>> {
+        read_checkpoint(&self.dir)
+    }
+
+    /// Writes `name` atomically.
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
+        let path = self.file(name);
+        write_atomic(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// The bytes of the checkpoint in `dir`, without locking it (to read a finished run).
+pub fn read_checkpoint(dir: &Path) -> Result<Vec<u8>> {
+    let ckpt = dir.join(CHECKPOINT);
+    std::fs::read(&ckpt).with_context(|| format!("cannot read {}", ckpt.display()))
+}
+
+/// A long run the driver steps and checkpoints.
+pub trait Steps {
+    /// Steps done and in all, in the progress bar's unit.
+    fn progress(&self) -> (u64, u64);
+    /// Whether every step has run.
+    fn finished(&self) -> bool;
+    /// One step. Returns whether a checkpoint may follow it (a run may prefer some
+    /// boundaries, e.g. after an update).
+    fn step(&mut self) -> Result<bool>;
+    /// Writes the checkpoint and the files kept beside it (e.g. `history.json`).
+    fn save(&self, folder: &RunFolder) -> Result<()>;
+}
+
+/// How often the driver checkpoints, besides at the end.
+#[derive(Debug, Clone, Copy)]
+pub enum Cadence {
+    /// After every `n`-th step of this process.
+    Steps(usize),
+    /// After the first step allowing it once this long has passed since the last.
+    Every(Duration),
+}
+
+/// Steps `run` to its end under a progress bar labelled `unit`, checkpointing on `cadence`
+/// and at the end; `report(run, bar)` runs after every step (for progress lines).
+pub fn drive<R: Steps>(
+    run: &mut R,
+    folder: &RunFolder,
+    cadence: Cadence,
+    unit: &str,
+    mut report: impl FnMut(&R, &ProgressBar),
+) -> Result<()> {
+    let (done, total) = run.progress();
+    let bar = progress(total, unit);
+    bar.set_position(done);
+    let (mut steps, mut last) = (0usize, Instant::now());
+    while !run.finished() {
+        let may_save = run.step()?;
+        steps += 1;
+        bar.set_position(run.progress().0);
+        let due = match cadence {
+            Cadence::Steps(n) => steps.is_multiple_of(n),
+            Cadence::Every(d) => last.elapsed() >= d,
+        };
+        if may_save && due && !run.finished() {
+            run.save(folder)?;
+            last = Instant::now();
+        }
+        report(run, &bar);
+    }
+    bar.finish_and_clear();
+    run.save(folder)
+}
+
+/// Prints a line above the progress bar (or plainly when the bar is hidden, e.g. not a
+/// terminal).
+pub fn println(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
