@@ -34,6 +34,39 @@ fn kill_at(
     kills
 }
 
+/// Runs `args(folder)` to its end in a fresh folder, then the same run in another one
+/// SIGKILLed at each fraction of the first run's time (always with `--resume`: a run killed
+/// before its first checkpoint starts afresh), then resumed to its end. Returns the
+/// uninterrupted and the resumed run's output and folder.
+fn whole_and_interrupted(
+    name: &str,
+    fractions: &[f64],
+    args: impl Fn(&std::path::Path) -> Vec<String>,
+) -> [(std::process::Output, std::path::PathBuf); 2] {
+    let run = |a: Vec<String>| {
+        let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{err}");
+        out
+    };
+    let whole = tmp(&format!("{name}-whole"));
+    let start = std::time::Instant::now();
+    let whole_out = run(args(&whole));
+    let elapsed = start.elapsed();
+    let killed = tmp(&format!("{name}-killed"));
+    let resumed = || {
+        let mut a = args(&killed);
+        a.push("--resume".into());
+        a
+    };
+    let kills = kill_at(elapsed, fractions, resumed);
+    assert!(
+        kills >= 2,
+        "the run was too short to interrupt ({elapsed:?})"
+    );
+    [(whole_out, whole), (run(resumed()), killed)]
+}
+
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("berteam-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -388,44 +421,11 @@ fn digest(stderr: &[u8]) -> String {
 fn coevolve_killed_at_any_moment_resumes_to_the_same_state() {
     let config = tmp("coevolve-game.json");
     std::fs::write(&config, r#"{"max_time": 150}"#).unwrap();
-    let whole = tmp("coevolve-whole");
-    let start = std::time::Instant::now();
-    let out = berteam(
-        &coevolve_args(&whole, &config)
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>(),
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let elapsed = start.elapsed();
-    let expected = digest(&out.stderr);
-
-    let killed = tmp("coevolve-killed");
-    // SIGKILL at several moments spread over the run.
-    let kills = kill_at(elapsed, &[0.15, 0.35, 0.6, 0.85], || {
-        let mut args = coevolve_args(&killed, &config);
-        if killed.join("checkpoint.bin").exists() {
-            args.push("--resume".into());
-        }
-        args
-    });
-    assert!(
-        kills >= 2,
-        "the run was too short to interrupt ({elapsed:?})"
-    );
-    let mut args = coevolve_args(&killed, &config);
-    args.push("--resume".into());
-    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(digest(&out.stderr), expected);
+    let [(whole, _), (resumed, _)] =
+        whole_and_interrupted("coevolve", &[0.15, 0.35, 0.6, 0.85], |out| {
+            coevolve_args(out, &config)
+        });
+    assert_eq!(digest(&resumed.stderr), digest(&whole.stderr));
 }
 
 #[test]
@@ -566,39 +566,20 @@ fn digests(stderr: &[u8]) -> Vec<String> {
 fn compare_killed_at_any_moment_resumes_to_the_same_state() {
     let config = tmp("compare-game.json");
     std::fs::write(&config, r#"{"max_time": 100}"#).unwrap();
-    let whole = tmp("compare-whole");
-    let start = std::time::Instant::now();
-    let args = compare_args(&whole, &config);
-    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "{err}");
-    let elapsed = start.elapsed();
-    let expected = digests(&out.stderr);
-    assert_eq!(expected.len(), 4, "{err}");
-    let table = std::fs::read_to_string(whole.join("table2.md")).unwrap();
-    assert!(table.contains("MCAA + MAP-Elites"), "{table}");
-    assert!(whole.join("table2.png").exists() && whole.join("results.json").exists());
-
-    let killed = tmp("compare-killed");
-    // SIGKILL at several moments spread over the run.
-    let kills = kill_at(elapsed, &[0.2, 0.45, 0.7], || {
-        let mut args = compare_args(&killed, &config);
-        args.push("--resume".into());
-        args
+    let [(whole, dir), (resumed, _)] = whole_and_interrupted("compare", &[0.2, 0.45, 0.7], |out| {
+        compare_args(out, &config)
     });
-    assert!(
-        kills >= 2,
-        "the run was too short to interrupt ({elapsed:?})"
-    );
-    let mut args = compare_args(&killed, &config);
-    args.push("--resume".into());
-    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
+    let expected = digests(&whole.stderr);
+    assert_eq!(
+        expected.len(),
+        4,
         "{}",
-        String::from_utf8_lossy(&out.stderr)
+        String::from_utf8_lossy(&whole.stderr)
     );
-    assert_eq!(digests(&out.stderr), expected);
+    let table = std::fs::read_to_string(dir.join("table2.md")).unwrap();
+    assert!(table.contains("MCAA + MAP-Elites"), "{table}");
+    assert!(dir.join("table2.png").exists() && dir.join("results.json").exists());
+    assert_eq!(digests(&resumed.stderr), expected);
 }
 
 #[test]
@@ -742,36 +723,7 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
         .chain([out.display().to_string()])
         .collect()
     };
-    let whole = tmp("fixed-whole");
-    let start = std::time::Instant::now();
-    let out = berteam(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let elapsed = start.elapsed();
-    let killed = tmp("fixed-killed");
-    // SIGKILL at several moments spread over the run.
-    let kills = kill_at(elapsed, &[0.2, 0.4, 0.6], || {
-        let mut a = args(&killed);
-        if killed.join("checkpoint.bin").exists() {
-            a.push("--resume".into());
-        }
-        a
-    });
-    assert!(
-        kills >= 2,
-        "the run was too short to interrupt ({elapsed:?})"
-    );
-    let mut a = args(&killed);
-    a.push("--resume".into());
-    let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let [(_, whole), (_, killed)] = whole_and_interrupted("fixed", &[0.2, 0.4, 0.6], args);
     assert_eq!(
         timeless(&killed.join("results.json")),
         timeless(&whole.join("results.json"))
@@ -804,36 +756,7 @@ fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
         .chain([out.display().to_string()])
         .collect()
     };
-    let whole = tmp("train-ppo-whole");
-    let start = std::time::Instant::now();
-    let out = berteam(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let elapsed = start.elapsed();
-    let killed = tmp("train-ppo-killed");
-    // SIGKILL at several moments spread over the run.
-    let kills = kill_at(elapsed, &[0.25, 0.5, 0.75], || {
-        let mut a = args(&killed);
-        if killed.join("checkpoint.bin").exists() {
-            a.push("--resume".into());
-        }
-        a
-    });
-    assert!(
-        kills >= 2,
-        "the run was too short to interrupt ({elapsed:?})"
-    );
-    let mut a = args(&killed);
-    a.push("--resume".into());
-    let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let [(_, whole), (_, killed)] = whole_and_interrupted("train-ppo", &[0.25, 0.5, 0.75], args);
     assert_eq!(
         timeless(&killed.join("report.json")),
         timeless(&whole.join("report.json"))
