@@ -440,7 +440,8 @@ fn train(run: &mut CoevolutionRun, folder: &RunFolder, args: &CoevolveArgs) -> R
 }
 
 /// The progress line of generation `g`: the last `window` generations' tie rate and return,
-/// the Elo spread, the clones so far and the latest probe (if one ran in the window).
+/// the Elo spread, the clones so far, the latest probe (if one ran in the window) and the
+/// window's mean policy entropy.
 fn report_line(run: &CoevolutionRun, window: usize, per_gen: f64) -> String {
     let g = run.generation();
     let all = &run.history().generations;
@@ -459,9 +460,22 @@ fn report_line(run: &CoevolutionRun, window: usize, per_gen: f64) -> String {
             format!(", probe won/tied/lost {w}/{t}/{l}")
         });
     let clones = all.iter().map(|s| s.clones).sum::<usize>();
+    let entropy: Vec<f64> = run
+        .history()
+        .policy_entropy
+        .iter()
+        .filter(|(gen, _)| gen + window >= g)
+        .map(|&(_, h)| h)
+        .collect();
+    let entropy = if entropy.is_empty() {
+        String::new()
+    } else {
+        let mean = entropy.iter().sum::<f64>() / entropy.len() as f64;
+        format!(", policy entropy {mean:.2}")
+    };
     format!(
         "generation {g}: tie rate {ties:.2}, mean return {ret:.2}, captain-Elo spread {spread:.0}, \
-         clones so far {clones}{probe}, {per_gen:.2} s/generation"
+         clones so far {clones}{probe}{entropy}, {per_gen:.2} s/generation"
     )
 }
 

@@ -74,13 +74,22 @@ impl Member {
         m
     }
 
-    /// Takes in one game's record; returns the number of learning updates it ran (PPO updates
-    /// or DQN gradient steps).
-    pub fn absorb(&mut self, record: &Record) -> Result<usize, MemberError> {
+    /// Takes in one game's record; returns what it learned from it.
+    pub fn absorb(&mut self, record: &Record) -> Result<Learned, MemberError> {
         Ok(match (self, record) {
-            (Member::Ppo(a), Record::Ppo(r)) => a.absorb(r)?.len(),
-            (Member::Dqn(a), Record::Dqn(r)) => a.absorb(r)?,
-            _ => 0,
+            (Member::Ppo(a), Record::Ppo(r)) => {
+                let stats = a.absorb(r)?;
+                Learned {
+                    updates: stats.len(),
+                    ppo_updates: stats.len(),
+                    ppo_entropy_sum: stats.iter().map(|s| s.entropy as f64).sum(),
+                }
+            }
+            (Member::Dqn(a), Record::Dqn(r)) => Learned {
+                updates: a.absorb(r)?,
+                ..Learned::default()
+            },
+            _ => Learned::default(),
         })
     }
 
@@ -167,24 +176,54 @@ impl Record {
     }
 }
 
+/// What members learned from some records.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Learned {
+    /// Learning updates: PPO updates and DQN gradient steps.
+    pub updates: usize,
+    /// PPO updates alone.
+    pub ppo_updates: usize,
+    /// The sum over those PPO updates of each one's mean policy entropy (nats; SB3's
+    /// `train/entropy_loss` with the sign flipped).
+    pub ppo_entropy_sum: f64,
+}
+
+impl Learned {
+    fn add(self, other: Learned) -> Learned {
+        Learned {
+            updates: self.updates + other.updates,
+            ppo_updates: self.ppo_updates + other.ppo_updates,
+            ppo_entropy_sum: self.ppo_entropy_sum + other.ppo_entropy_sum,
+        }
+    }
+
+    /// The mean policy entropy of the PPO updates, if any ran.
+    pub fn ppo_entropy(&self) -> Option<f64> {
+        (self.ppo_updates > 0).then(|| self.ppo_entropy_sum / self.ppo_updates as f64)
+    }
+}
+
 /// Every member takes in its records in the given order (members in parallel: each one's
-/// result depends only on its own records, so this equals the sequential order). Returns the
-/// learning updates run.
-pub fn absorb_all(members: &mut [Member], records: Vec<Vec<Record>>) -> Result<usize, MemberError> {
-    let updates = members
+/// result depends only on its own records, so this equals the sequential order). Returns what
+/// they learned, summed in member order.
+pub fn absorb_all(
+    members: &mut [Member],
+    records: Vec<Vec<Record>>,
+) -> Result<Learned, MemberError> {
+    let learned = members
         .par_iter_mut()
         .zip(records)
         .enumerate()
         .map(|(agent, (member, recs))| {
-            let mut updates = 0;
+            let mut learned = Learned::default();
             for rec in &recs {
-                updates += member.absorb(rec)?;
+                learned = learned.add(member.absorb(rec)?);
             }
-            if updates > 0 && !member.is_finite() {
+            if learned.updates > 0 && !member.is_finite() {
                 return Err(MemberError::NotFinite { agent });
             }
-            Ok(updates)
+            Ok(learned)
         })
-        .collect::<Result<Vec<usize>, MemberError>>()?;
-    Ok(updates.iter().sum())
+        .collect::<Result<Vec<Learned>, MemberError>>()?;
+    Ok(learned.into_iter().fold(Learned::default(), Learned::add))
 }

@@ -414,8 +414,9 @@ pub fn coevolution_occurrence(path: &Path, a: &Analysis) -> Result<(), PlotError
     })
 }
 
-/// Training curves over generations, four panels: captain-Elo spread, BERTeam's mass per team
-/// type (at each snapshot), mean episode return and tie rate (window means).
+/// Training curves over generations, six panels: captain-Elo spread, BERTeam's mass per team
+/// type (at each snapshot), mean episode return, tie rate, the PPO updates' policy entropy
+/// (window means) and the probes' win rate against the fixed teams.
 pub fn coevolution_training(
     path: &Path,
     h: &CoevolutionHistory,
@@ -426,9 +427,9 @@ pub fn coevolution_training(
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let root = BitMapBackend::new(path, (1400, 900)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1800, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let panels = root.split_evenly((2, 2));
+    let panels = root.split_evenly((2, 3));
     // Means over windows of about 1/200 of the run (at least one generation).
     let window = (h.generations.len() / 200).max(1);
     let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
@@ -441,7 +442,21 @@ pub fn coevolution_training(
             .collect()
     };
     let x_max = h.generations.len().max(1) as f64;
-    let lines: [(&str, Vec<(f64, f64)>); 3] = [
+    let entropy_window = (h.policy_entropy.len() / 200).max(1);
+    let entropy: Vec<(f64, f64)> = h
+        .policy_entropy
+        .chunks(entropy_window)
+        .map(|c| {
+            let x = c.last().map_or(0, |e| e.0 + 1) as f64;
+            (x, c.iter().map(|e| e.1).sum::<f64>() / c.len() as f64)
+        })
+        .collect();
+    let probes: Vec<(f64, f64)> = h
+        .probes
+        .iter()
+        .map(|p| (p.generation as f64, p.win_rate()))
+        .collect();
+    let lines: [(&str, Vec<(f64, f64)>); 5] = [
         (
             "captain-Elo spread (std, classic points)",
             smooth(&|s| s.elo_spread),
@@ -454,8 +469,11 @@ pub fn coevolution_training(
             "tie rate",
             smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
         ),
+        ("policy entropy of the PPO updates (nats)", entropy),
+        ("probes: share of games won against the fixed teams", probes),
     ];
-    for (panel, (title, points)) in [&panels[0], &panels[2], &panels[3]].into_iter().zip(lines) {
+    let line_panels = [&panels[0], &panels[2], &panels[3], &panels[4], &panels[5]];
+    for (panel, (title, points)) in line_panels.into_iter().zip(lines) {
         let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
         let mut chart = ChartBuilder::on(panel)
             .caption(title, ("sans-serif", 18))
@@ -521,7 +539,6 @@ pub fn coevolution_training(
     root.present().map_err(|e| err(&e))
 }
 
-/// The range of `v` with 5 % padding on both sides (a unit range around a constant).
 /// Table 2: each algorithm's `A[Elo]` per seed with its bootstrap interval, and the paper's
 /// value as a black bar.
 pub fn table2(path: &Path, t: &Table2) -> Result<(), PlotError> {
@@ -581,6 +598,7 @@ pub fn table2(path: &Path, t: &Table2) -> Result<(), PlotError> {
     })
 }
 
+/// The range of `v` with 5 % padding on both sides (a unit range around a constant).
 fn padded(v: &[f64]) -> (f64, f64) {
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -149,6 +149,18 @@ fn same_result_for_any_thread_count_and_after_resume() {
     }
     assert_eq!(h.snapshots.len(), 2);
     assert!(h.snapshots[1].type_mass.iter().sum::<f64>() > 0.999);
+    // One entropy per generation with PPO updates, between 0 and that of the uniform policy
+    // over the 17 actions (fresh agents are near it).
+    let with_updates = h.generations.iter().filter(|g| g.ppo_updates > 0).count();
+    assert_eq!(h.policy_entropy.len(), with_updates);
+    let uniform = (mctf::NUM_ACTIONS as f64).ln();
+    for &(g, e) in &h.policy_entropy {
+        assert!(h.generations[g].ppo_updates > 0);
+        assert!(
+            e > 0.5 * uniform && e <= uniform + 1e-6,
+            "generation {g}: {e}"
+        );
+    }
     // The fixed members are never replaced and stay where they were.
     assert_eq!(one.members()[6], Member::Fixed(FixedAgent::DefenderHard));
     assert_eq!(one.members()[7], Member::Fixed(FixedAgent::AttackerHard));

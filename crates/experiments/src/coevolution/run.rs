@@ -128,6 +128,11 @@ pub struct History {
     /// Every clone, in order (a log: the state digest leaves it out).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub clones: Vec<CloneEvent>,
+    /// (generation, mean policy entropy in nats) of every generation with PPO updates: how
+    /// exploration evolves (a log: the state digest leaves it out; runs checkpointed before it
+    /// existed have it from their resume on).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub policy_entropy: Vec<(usize, f64)>,
 }
 
 /// A run in progress: everything needed to continue it exactly.
@@ -288,6 +293,9 @@ impl CoevolutionRun {
         let every = self.config.probe_every;
         if every > 0 && self.generation.is_multiple_of(every) {
             self.probe()?;
+        }
+        if let Some(h) = g.ppo_entropy {
+            self.history.policy_entropy.push((g.generation, h));
         }
         self.history.generations.push(stats.clone());
         Ok(stats)

@@ -77,6 +77,8 @@ pub(crate) struct Generation {
     pub mean_steps: f64,
     /// Learning updates: PPO updates and DQN gradient steps.
     pub updates: usize,
+    /// The mean policy entropy of the generation's PPO updates, if any ran.
+    pub ppo_entropy: Option<f64>,
     /// What breeding did.
     pub bred: Bred,
     /// The team selector's loss, if it updated.
@@ -142,13 +144,15 @@ pub(crate) fn step<R: Rules>(
         ..Generation::default()
     };
     let records = fold_results(run, &teams, played, &mut out)?;
-    out.updates = absorb_all(run.members_mut(), records).map_err(|e| match e {
+    let learned = absorb_all(run.members_mut(), records).map_err(|e| match e {
         MemberError::NotFinite { agent } => PopulationError::NotFinite {
             generation: g,
             what: format!("agent {agent}'s networks"),
         },
         e => e.into(),
     })?;
+    out.updates = learned.updates;
+    out.ppo_entropy = learned.ppo_entropy();
     out.bred = run.breed(&mut rng)?;
     *run.generation_mut() += 1;
     let t2 = Instant::now();
