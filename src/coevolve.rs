@@ -6,7 +6,6 @@ use std::time::Instant;
 
 use crate::network_args::NetworkArgs;
 use anyhow::{Context, Result};
-use berteam_arena::io::write_atomic;
 use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::summary::{self, SeedTargets};
 use berteam_experiments::coevolution::{
@@ -14,6 +13,7 @@ use berteam_experiments::coevolution::{
 };
 use berteam_experiments::plots;
 use berteam_experiments::population::Scoring;
+use berteam_io::write_atomic;
 use berteam_ppo::Potential;
 
 use crate::driver::{drive, println, Cadence, RunFolder, Steps, CHECKPOINT};

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use berteam_arena::io::write_atomic;
 use berteam_dqn::DqnTraining;
 use berteam_experiments::comparison::algorithm_elo::evaluation_games;
 use berteam_experiments::comparison::report::{markdown, table2};
@@ -14,6 +13,7 @@ use berteam_experiments::comparison::{
     evaluate_seed, AgentKind, Algorithm, ComparisonConfig, ComparisonRun, EvalConfig, IslandConfig,
 };
 use berteam_experiments::plots;
+use berteam_io::write_atomic;
 
 use crate::driver::{drive, read_checkpoint, Cadence, RunFolder, Steps, CHECKPOINT};
 use crate::network_args::NetworkArgs;

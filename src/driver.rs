@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use berteam_arena::io::{lock_folder, write_atomic};
+use berteam_io::{lock_folder, write_atomic};
 use indicatif::ProgressBar;
 
 use crate::tournament::progress;

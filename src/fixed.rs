@@ -5,10 +5,10 @@ use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
 use anyhow::{bail, Result};
-use berteam_arena::io::write_atomic;
 use berteam_experiments::{
     compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
 };
+use berteam_io::write_atomic;
 use berteam_selector::TrainBackend;
 use mctf::FixedAgent;
 

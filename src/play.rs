@@ -9,7 +9,7 @@ use mctf::{play_game, FixedAgent, GameOptions, Policy};
 
 use crate::teams::{describe, load_config, parse_team};
 use crate::GameArgs;
-use berteam_arena::io::write_atomic;
+use berteam_io::write_atomic;
 
 fn outcome_text(blue_outcome: f64) -> &'static str {
     if blue_outcome == 1.0 {

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::teams::{load_config, parse_agents};
 use crate::GameArgs;
-use berteam_arena::io::write_atomic;
+use berteam_io::write_atomic;
 
 /// Sets the size of rayon's global pool (once per process).
 pub fn set_threads(threads: Option<usize>) -> Result<()> {

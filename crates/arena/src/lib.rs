@@ -4,12 +4,11 @@
 //! ([`Roster`]), round-robin tournaments between teams played in parallel ([`Tournament`]),
 //! the one parallel game runner ([`runner`]), ratings ([`ratings`]: maximum-likelihood
 //! Bradley–Terry on the Elo scale, and the online Elo update; [`elo`]: the research's captain
-//! Elo), and atomic file writes ([`io`]). Results never depend on the number of threads.
+//! Elo). Results never depend on the number of threads.
 
 #![warn(missing_docs)]
 
 pub mod elo;
-pub mod io;
 pub mod ratings;
 pub mod roster;
 pub mod runner;

@@ -21,8 +21,8 @@
 
 use std::time::Instant;
 
-use berteam_arena::io::{frame, unframe};
 use berteam_arena::{play_round, CaptainElo, Seed};
+use berteam_io::{frame, unframe};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainBackend,
     TrainConfig,
@@ -396,7 +396,7 @@ impl FixedRun {
     }
 }
 
-/// Magic number of a run checkpoint (version 2: the [`berteam_arena::io::frame`] layout of
+/// Magic number of a run checkpoint (version 2: the [`berteam_io::frame`] layout of
 /// every checkpoint; version-1 files are refused by the magic check).
 const MAGIC: &[u8; 8] = b"BTFIXED\x02";
 

@@ -346,14 +346,14 @@ impl TrainPpoRun {
             seconds: self.seconds_before + seconds,
         };
         let header = serde_json::to_vec(&header).expect("a header serialises");
-        berteam_arena::io::frame(MAGIC, &[&header, &self.agent.to_bytes()])
+        berteam_io::frame(MAGIC, &[&header, &self.agent.to_bytes()])
     }
 
     /// Restores a run; `config` must equal the saved one except for `env_steps`, which may
     /// grow.
     pub fn from_bytes(bytes: &[u8], config: &TrainPpoConfig) -> Result<Self, TrainPpoError> {
         let bad = |m: String| TrainPpoError::Config(format!("checkpoint: {m}"));
-        let sections = berteam_arena::io::unframe(MAGIC, bytes).map_err(bad)?;
+        let sections = berteam_io::unframe(MAGIC, bytes).map_err(bad)?;
         let [header, agent] = sections[..] else {
             return Err(bad("expected two sections".into()));
         };

@@ -5,11 +5,11 @@
 //!
 //! CI runs 256 cases per file kind from a fixed seed; `BERTEAM_FUZZ_CASES=10000` runs more.
 
-use berteam_arena::io::fnv1a;
 use berteam_dqn::{DqnAgent, DqnConfig};
 use berteam_experiments::comparison::{
     AgentKind, Algorithm, ComparisonConfig, ComparisonRun, IslandConfig,
 };
+use berteam_io::fnv1a;
 use berteam_ppo::{PpoAgent, PpoConfig};
 use berteam_selector::{BerteamConfig, McaaSelector};
 use proptest::prelude::*;

@@ -1,12 +1,14 @@
 //! Checkpoints of a [`BerteamSelector`]: network, optimiser state, replay buffer, settings and
 //! (optionally) the caller's generator, in one self-checking byte string.
 //!
-//! Layout: magic `BERTEAM\x03` (format version 3), then three length-prefixed sections — a
-//! JSON header (settings, buffer, generator), the network's burnpack record, the optimiser's
-//! state (burn's record, or the native kernels' Adam moments, by the settings' backend) — and
-//! an FNV-1a checksum of everything before it. A truncated or corrupted file, or one made for another
-//! architecture, is refused with an error saying which.
+//! Layout: a [`berteam_io::frame`] (the container of every berteam checkpoint) with magic
+//! `BERTEAM\x04` (format version 4) and three sections — a JSON header (settings, buffer,
+//! generator), the network's burnpack record, the optimiser's state (burn's record, or the
+//! native kernels' Adam moments, by the settings' backend). A truncated or corrupted file, one
+//! of an older format, or one made for another architecture, is refused with an error saying
+//! which.
 
+use berteam_io::{frame, unframe};
 use burn::module::Module;
 use burn::optim::{AdamConfig, ModuleOptimizer, OptimizerRecord};
 use burn::prelude::Device;
@@ -20,10 +22,10 @@ use crate::model::BerteamConfig;
 use crate::native::adam::Adam;
 use crate::selector::{SelectorError, SelectorRng};
 
-/// Magic number and format version (3: the native kernels' optimiser state; 2: the crate's
-/// own encoder layers and the optional LSTM input). Older files are refused by the magic
-/// check.
-const MAGIC: &[u8; 8] = b"BERTEAM\x03";
+/// Magic number and format version (4: the shared frame; 3: the native kernels' optimiser
+/// state in the crate's own frame; 2: the crate's own encoder layers and the optional LSTM
+/// input). Older files are refused with their version named.
+const MAGIC: &[u8; 8] = b"BERTEAM\x04";
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -33,34 +35,21 @@ struct Header {
     rng: Option<SelectorRng>,
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
-}
-
 fn err(msg: impl Into<String>) -> SelectorError {
     SelectorError::Checkpoint(msg.into())
 }
 
-fn section(out: &mut Vec<u8>, bytes: &[u8]) {
-    out.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
-    out.extend_from_slice(bytes);
-}
-
-fn read_section<'a>(
-    bytes: &'a [u8],
-    at: &mut usize,
-    what: &str,
-) -> Result<&'a [u8], SelectorError> {
-    let truncated = || err(format!("truncated in the {what} section"));
-    let len_bytes = bytes.get(*at..*at + 8).ok_or_else(truncated)?;
-    let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes")) as usize;
-    let body = bytes
-        .get(*at + 8..(*at + 8).checked_add(len).ok_or_else(truncated)?)
-        .ok_or_else(truncated)?;
-    *at += 8 + len;
-    Ok(body)
+/// Why `bytes` are not a checkpoint of this format: an older version is named.
+fn wrong_format(bytes: &[u8]) -> Option<SelectorError> {
+    let version = match bytes.get(..8) {
+        Some(head) if head[..7] == MAGIC[..7] && head[7] != MAGIC[7] => head[7],
+        _ => return None,
+    };
+    Some(err(format!(
+        "a BERTeam checkpoint of format version {version}, written by an older berteam; this \
+         version reads format {} only (train again, or read it with the berteam that wrote it)",
+        MAGIC[7]
+    )))
 }
 
 /// burn's optimiser from its record's bytes.
@@ -102,13 +91,7 @@ impl BerteamSelector {
                 .to_vec(),
             Err(native) => native.to_bytes(),
         };
-        let mut out = MAGIC.to_vec();
-        section(&mut out, &header);
-        section(&mut out, &model);
-        section(&mut out, &optim);
-        let sum = fnv1a(&out);
-        out.extend_from_slice(&sum.to_le_bytes());
-        Ok(out)
+        Ok(frame(MAGIC, &[&header, &model, &optim]))
     }
 
     /// Restores a selector saved by [`to_bytes`](Self::to_bytes) onto `device`. With
@@ -119,19 +102,19 @@ impl BerteamSelector {
         device: &Device,
         expected: Option<&BerteamConfig>,
     ) -> Result<(Self, Option<SelectorRng>), SelectorError> {
-        if bytes.len() < MAGIC.len() + 8 || &bytes[..MAGIC.len()] != MAGIC {
-            return Err(err(
-                "not a BERTeam checkpoint of this version (bad magic number; files of format \
-                 versions 1 and 2, written before the native kernels, cannot be read)",
-            ));
+        if let Some(e) = wrong_format(bytes) {
+            return Err(e);
         }
-        let (body, sum) = bytes.split_at(bytes.len() - 8);
-        if fnv1a(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
-            return Err(err("checksum mismatch: the file is truncated or corrupted"));
-        }
-        let mut at = MAGIC.len();
-        let header: Header = serde_json::from_slice(read_section(body, &mut at, "header")?)
-            .map_err(|e| err(format!("bad header: {e}")))?;
+        let sections =
+            unframe(MAGIC, bytes).map_err(|e| err(format!("BERTeam checkpoint: {e}")))?;
+        let [header, model_bytes, optim_bytes] = sections[..] else {
+            return Err(err(format!(
+                "BERTeam checkpoint: {} sections, expected 3",
+                sections.len()
+            )));
+        };
+        let header: Header =
+            serde_json::from_slice(header).map_err(|e| err(format!("bad header: {e}")))?;
         if let Some(want) = expected {
             if *want != header.config {
                 return Err(err(format!(
@@ -141,8 +124,6 @@ impl BerteamSelector {
                 )));
             }
         }
-        let model_bytes = read_section(body, &mut at, "network")?;
-        let optim_bytes = read_section(body, &mut at, "optimiser")?;
         let mut sel = BerteamSelector::new(
             header.config,
             header.train,

@@ -78,6 +78,11 @@ fn corrupt_truncated_and_mismatched_checkpoints_are_refused() {
         None
     ))
     .contains("magic"));
+    // A file of the previous format (its own frame) names its version.
+    let mut old = bytes.clone();
+    old[7] = 3;
+    let e = msg(BerteamSelector::from_bytes(&old, &device, None));
+    assert!(e.contains("format version 3") && e.contains("older"), "{e}");
     let other_n = BerteamConfig {
         num_agents: 7,
         ..a.config().clone()

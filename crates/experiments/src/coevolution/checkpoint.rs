@@ -1,11 +1,11 @@
 //! Checkpoints of a coevolution run, written at generation boundaries: the settings and
 //! bookkeeping (JSON), every learner (weights, optimiser moments, rollout or replay buffer,
 //! generator) and
-//! BERTeam (network, optimiser, buffer), in one [`berteam_arena::io::frame`].
+//! BERTeam (network, optimiser, buffer), in one [`berteam_io::frame`].
 
-use berteam_arena::io::{fnv1a, frame, unframe};
 use berteam_arena::CaptainElo;
 use berteam_dqn::DqnAgent;
+use berteam_io::{fnv1a, frame, unframe};
 use berteam_ppo::PpoAgent;
 use berteam_selector::BerteamSelector;
 use burn::prelude::Device;

@@ -1,9 +1,9 @@
 //! Checkpoints of a comparison run, written at generation boundaries: settings and bookkeeping
 //! (JSON, MCAA's mainland included), every agent, and BERTeam, in one
-//! [`berteam_arena::io::frame`].
+//! [`berteam_io::frame`].
 
-use berteam_arena::io::{fnv1a, frame, unframe};
 use berteam_dqn::DqnAgent;
+use berteam_io::{fnv1a, frame, unframe};
 use berteam_ppo::PpoAgent;
 use berteam_selector::{BerteamSelector, McaaSelector};
 

@@ -1,5 +1,9 @@
-//! Writing results safely: to a temporary file in the same folder, then renamed over the
-//! target, so a crash never leaves a half-written file.
+//! # berteam-io
+//!
+//! Files that survive crashes, shared by every crate that writes state: results written to a
+//! temporary file in the same folder, then renamed over the target, so a crash never leaves a
+//! half-written file; an exclusive lock per run folder; and [`frame`], the self-checking
+//! container of every checkpoint (the selector's, each experiment's).
 
 use std::fs;
 use std::io::{Error, ErrorKind, Write};
