@@ -36,7 +36,10 @@ fn kill_at(
 
 /// Runs `args(folder)` to its end in a fresh folder, then the same run in another one
 /// SIGKILLed at each fraction of the first run's time (always with `--resume`: a run killed
-/// before its first checkpoint starts afresh), then resumed to its end. Returns the
+/// before its first checkpoint starts afresh), then resumed to its end. Each attempt resumes
+/// where the last one's checkpoint left it, so equal fractions (e.g. a fifth each) interrupt
+/// the run at growing points of its progress and still kill at least two attempts if the
+/// machine gets up to twice as fast between the runs. Returns the
 /// uninterrupted and the resumed run's output and folder.
 fn whole_and_interrupted(
     name: &str,
@@ -422,9 +425,7 @@ fn coevolve_killed_at_any_moment_resumes_to_the_same_state() {
     let config = tmp("coevolve-game.json");
     std::fs::write(&config, r#"{"max_time": 150}"#).unwrap();
     let [(whole, _), (resumed, _)] =
-        whole_and_interrupted("coevolve", &[0.15, 0.35, 0.6, 0.85], |out| {
-            coevolve_args(out, &config)
-        });
+        whole_and_interrupted("coevolve", &[0.2; 4], |out| coevolve_args(out, &config));
     assert_eq!(digest(&resumed.stderr), digest(&whole.stderr));
 }
 
@@ -566,9 +567,8 @@ fn digests(stderr: &[u8]) -> Vec<String> {
 fn compare_killed_at_any_moment_resumes_to_the_same_state() {
     let config = tmp("compare-game.json");
     std::fs::write(&config, r#"{"max_time": 100}"#).unwrap();
-    let [(whole, dir), (resumed, _)] = whole_and_interrupted("compare", &[0.2, 0.45, 0.7], |out| {
-        compare_args(out, &config)
-    });
+    let [(whole, dir), (resumed, _)] =
+        whole_and_interrupted("compare", &[0.2; 3], |out| compare_args(out, &config));
     let expected = digests(&whole.stderr);
     assert_eq!(
         expected.len(),
@@ -723,7 +723,7 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
         .chain([out.display().to_string()])
         .collect()
     };
-    let [(_, whole), (_, killed)] = whole_and_interrupted("fixed", &[0.2, 0.4, 0.6], args);
+    let [(_, whole), (_, killed)] = whole_and_interrupted("fixed", &[0.2; 3], args);
     assert_eq!(
         timeless(&killed.join("results.json")),
         timeless(&whole.join("results.json"))
@@ -756,7 +756,7 @@ fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
         .chain([out.display().to_string()])
         .collect()
     };
-    let [(_, whole), (_, killed)] = whole_and_interrupted("train-ppo", &[0.25, 0.5, 0.75], args);
+    let [(_, whole), (_, killed)] = whole_and_interrupted("train-ppo", &[0.2; 3], args);
     assert_eq!(
         timeless(&killed.join("report.json")),
         timeless(&whole.join("report.json"))
