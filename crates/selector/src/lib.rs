@@ -77,8 +77,10 @@
 //! | `min_outcome`, `max_outcome` (kept: `(min, max]`) | 0.5, 1 (wins only) | wins only |
 //! | `half_life` (age decay, in later pushes) | none | capacity / 8 = 625 in the fixed-policy run |
 //!
-//! Inverse-probability weights are the caller's (the experiments use `min(1/(p·N^k), 13)` with
-//! the *exact* probability of the sampled team, not the original's single-path probability).
+//! Inverse-probability weights are the caller's: the fixed-policy experiment uses
+//! `min(1/(p·N^k), 13)` with the *exact* probability of the ordered team (not the original's
+//! single-path probability); coevolution's optional IPW (`--ipw-cap`) inverts the sampled
+//! path's probability, as the original.
 //!
 //! ## Generation (spec §3)
 //!
