@@ -148,7 +148,7 @@ pub struct CtfConfig {
     /// `catch_radius + flag_keepout` of its flag home instead of `catch_radius`. Without it a
     /// keepout of at least the catch radius leaves tagged players unable to ever untag.
     /// Default false (the pinned commit); the recorded coevolution run (keepout 15) assumed
-    /// it, and `berteam coevolve` turns it on.
+    /// it, and `berteam coevolve --preset recorded` turns it on.
     pub untag_radius_patch: bool,
 }
 
