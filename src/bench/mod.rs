@@ -71,7 +71,7 @@ pub enum Target {
         #[arg(long, default_value_t = 5)]
         warmup: usize,
     },
-    /// The DQN learner: gradient step, decision, game, absorbing a game ([64,64] and [96,96]).
+    /// The DQN learner: gradient step, decision, game, absorbing a game (`[64,64]` and `[96,96]`).
     Dqn {
         /// Print one JSON object.
         #[arg(long)]

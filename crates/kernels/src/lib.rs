@@ -7,7 +7,7 @@
 //!   x86-64 target (SSE2), so kernels are written as loops the compiler vectorises; they never
 //!   use fused multiply-add and keep one operation order in every lane, so every build gives
 //!   bit-identical results.
-//! * [`matmul`] is a row-major single-precision matrix product on `matrixmultiply`'s SGEMM
+//! * [`matmul`](mod@matmul) is a row-major single-precision matrix product on `matrixmultiply`'s SGEMM
 //!   (its own runtime-selected AVX-512 / AVX2 kernels), one thread per call.
 //! * [`mlp`]: the learners' multi-layer perceptron (forward and backward on flat parameters),
 //!   [`adam`]: Adam on flat vectors, [`grad`]: gradient-norm clipping, [`tanh`]: a vectorisable

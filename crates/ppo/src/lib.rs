@@ -8,7 +8,7 @@
 //! * [`init`]: SB3's orthogonal initialisation;
 //! * [`rollout`]: the rollout buffer and GAE; [`ppo`]: the update;
 //! * [`agent`]: the learner and the [`mctf::Policy`] actors it hands to games;
-//! * [`reference`]: the same network and loss in `burn`, to test the kernels against and to
+//! * [`reference`](mod@reference): the same network and loss in `burn`, to test the kernels against and to
 //!   measure them by.
 //!
 //! Differences from SB3, all deliberate: random draws come from per-agent and per-game ChaCha8

@@ -266,7 +266,7 @@ impl CoevolutionRun {
         Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
-    /// Runs one generation ([`engine::step`] with this experiment's rules), then the
+    /// Runs one generation (the population engine's step with this experiment's rules), then the
     /// snapshot and probe when due. Returns what it did.
     pub fn step_generation(
         &mut self,

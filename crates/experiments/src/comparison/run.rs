@@ -254,7 +254,7 @@ impl ComparisonRun {
         Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
-    /// Runs one generation ([`engine::step`] with this experiment's rules).
+    /// Runs one generation (the population engine's step with this experiment's rules).
     pub fn step_generation(
         &mut self,
         on_game: &(dyn Fn() + Sync),

@@ -1,11 +1,12 @@
 //! What Figure 2's coevolution and Table 2's comparison share: one generation loop
-//! ([`engine`]), breeding ([`breeding`]), BERTeam's training settings ([`team_training`]),
+//! (`engine`), breeding ([`breeding`]), BERTeam's training settings ([`team_training`]),
 //! behaviour ([`behaviour`]) and the fixed teams as a yardstick ([`fixed_teams`], rated on
 //! either [`scoring`] scale).
 //!
 //! The experiments differ only in their rules (how teams are drawn, what fitness is, how
 //! they breed, what they measure along the way); `coevolution` and `comparison` each state
-//! theirs and implement the engine's [`Rules`](engine::Rules).
+//! theirs and implement the engine's `Rules` (crate-private: the engine's contract with the
+//! two experiments, not an extension point).
 
 pub mod behaviour;
 pub mod breeding;
