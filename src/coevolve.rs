@@ -16,7 +16,7 @@ use berteam_experiments::population::Scoring;
 use berteam_io::write_atomic;
 use berteam_ppo::Potential;
 
-use crate::driver::{drive, println, Cadence, RunFolder, Steps, CHECKPOINT};
+use crate::driver::{drive, generation_steps, println, Cadence, RunFolder};
 use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
 use mctf::CtfConfig;
@@ -333,29 +333,7 @@ impl CoevolveArgs {
     }
 }
 
-/// A generation a step; the checkpoint keeps `history.json` beside it.
-impl Steps for CoevolutionRun {
-    fn progress(&self) -> (u64, u64) {
-        (self.generation() as u64, self.config().generations as u64)
-    }
-
-    fn finished(&self) -> bool {
-        CoevolutionRun::finished(self)
-    }
-
-    fn step(&mut self) -> Result<bool> {
-        self.step_generation(&|| {})?;
-        Ok(true)
-    }
-
-    fn save(&self, folder: &RunFolder) -> Result<()> {
-        folder.write(CHECKPOINT, &self.to_bytes()?)?;
-        folder.write(
-            "history.json",
-            serde_json::to_string(self.history())?.as_bytes(),
-        )
-    }
-}
+generation_steps!(CoevolutionRun);
 
 /// Runs (or resumes, or only analyses) the experiment and writes every output.
 pub fn run(args: &CoevolveArgs) -> Result<()> {

@@ -15,7 +15,7 @@ use berteam_experiments::comparison::{
 use berteam_experiments::plots;
 use berteam_io::write_atomic;
 
-use crate::driver::{drive, read_checkpoint, Cadence, RunFolder, Steps, CHECKPOINT};
+use crate::driver::{drive, generation_steps, read_checkpoint, Cadence, RunFolder, CHECKPOINT};
 use crate::network_args::NetworkArgs;
 use crate::teams::{load_config, parse_widths};
 use crate::tournament::{progress, set_threads};
@@ -256,29 +256,7 @@ fn load(dir: &Path, config: &ComparisonConfig) -> Result<ComparisonRun> {
         .with_context(|| format!("in {}", dir.join(CHECKPOINT).display()))
 }
 
-/// A generation a step; the checkpoint keeps `history.json` beside it.
-impl Steps for ComparisonRun {
-    fn progress(&self) -> (u64, u64) {
-        (self.generation() as u64, self.config().generations as u64)
-    }
-
-    fn finished(&self) -> bool {
-        ComparisonRun::finished(self)
-    }
-
-    fn step(&mut self) -> Result<bool> {
-        self.step_generation(&|| {})?;
-        Ok(true)
-    }
-
-    fn save(&self, folder: &RunFolder) -> Result<()> {
-        folder.write(CHECKPOINT, &self.to_bytes()?)?;
-        folder.write(
-            "history.json",
-            serde_json::to_string(self.history())?.as_bytes(),
-        )
-    }
-}
+generation_steps!(ComparisonRun);
 
 /// Trains (or resumes) one run to its end.
 fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<ComparisonRun> {

@@ -99,6 +99,35 @@ pub trait Steps {
     fn save(&self, folder: &RunFolder) -> Result<()>;
 }
 
+/// [`Steps`] for a library run stepped by generations that keeps `history.json` beside its
+/// checkpoint (a coevolution or comparison run): one definition for both.
+macro_rules! generation_steps {
+    ($run:ty) => {
+        /// A generation a step; the checkpoint keeps `history.json` beside it.
+        impl $crate::driver::Steps for $run {
+            fn progress(&self) -> (u64, u64) {
+                (self.generation() as u64, self.config().generations as u64)
+            }
+
+            fn finished(&self) -> bool {
+                <$run>::finished(self)
+            }
+
+            fn step(&mut self) -> anyhow::Result<bool> {
+                self.step_generation(&|| {})?;
+                Ok(true)
+            }
+
+            fn save(&self, folder: &$crate::driver::RunFolder) -> anyhow::Result<()> {
+                folder.write($crate::driver::CHECKPOINT, &self.to_bytes()?)?;
+                let history = serde_json::to_string(self.history())?;
+                folder.write("history.json", history.as_bytes())
+            }
+        }
+    };
+}
+pub(crate) use generation_steps;
+
 /// How often the driver checkpoints, besides at the end.
 #[derive(Debug, Clone, Copy)]
 pub enum Cadence {
