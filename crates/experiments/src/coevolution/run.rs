@@ -13,7 +13,7 @@ use super::CoevolutionError;
 use crate::member::{Member, MemberError};
 use crate::population::behaviour::{aggression, team_type_mass};
 use crate::population::breeding;
-use crate::population::engine::{self, Bred, Rules, Setup, Streams};
+use crate::population::engine::{self, run_accessors, Bred, Rules, Streams};
 use crate::population::fixed_teams::{fixed_teams, games_against_fixed, own_outcome, record_index};
 use crate::stats::std_dev;
 
@@ -438,26 +438,7 @@ impl CoevolutionRun {
 impl Rules for CoevolutionRun {
     type Error = CoevolutionError;
 
-    fn setup(&self) -> Setup<'_> {
-        Setup {
-            seed: Seed(self.config.seed),
-            streams: STREAMS,
-            game: &self.config.game,
-            train_freq: self.config.team_training.train_freq,
-        }
-    }
-
-    fn members(&self) -> &[Member] {
-        &self.members
-    }
-
-    fn members_mut(&mut self) -> &mut [Member] {
-        &mut self.members
-    }
-
-    fn generation_mut(&mut self) -> &mut usize {
-        &mut self.generation
-    }
+    run_accessors!();
 
     fn matchmaking(
         &mut self,

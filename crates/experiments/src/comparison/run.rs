@@ -20,7 +20,7 @@ use crate::population::breeding::{
     clones_among, without_elite_by, BreedingConfig, EloSelection, RateSelection, Replacement,
     Selection,
 };
-use crate::population::engine::{self, Bred, Rules, Setup, Streams};
+use crate::population::engine::{self, run_accessors, Bred, Rules, Streams};
 
 const STREAMS: Streams = Streams {
     generation: 20,
@@ -415,26 +415,7 @@ impl ComparisonRun {
 impl Rules for ComparisonRun {
     type Error = ComparisonError;
 
-    fn setup(&self) -> Setup<'_> {
-        Setup {
-            seed: Seed(self.config.seed),
-            streams: STREAMS,
-            game: &self.config.game,
-            train_freq: self.config.team_training.train_freq,
-        }
-    }
-
-    fn members(&self) -> &[Member] {
-        &self.members
-    }
-
-    fn members_mut(&mut self) -> &mut [Member] {
-        &mut self.members
-    }
-
-    fn generation_mut(&mut self) -> &mut usize {
-        &mut self.generation
-    }
+    run_accessors!();
 
     fn matchmaking(
         &mut self,

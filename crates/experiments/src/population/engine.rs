@@ -119,6 +119,35 @@ pub(crate) trait Rules {
     fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, Self::Error>;
 }
 
+/// The four accessors of [`Rules`] for a run struct with the fields `config` (with `seed`,
+/// `game` and `team_training.train_freq`), `members` and `generation`, and a `STREAMS`
+/// constant in scope: one definition for both experiments.
+macro_rules! run_accessors {
+    () => {
+        fn setup(&self) -> $crate::population::engine::Setup<'_> {
+            $crate::population::engine::Setup {
+                seed: berteam_arena::Seed(self.config.seed),
+                streams: STREAMS,
+                game: &self.config.game,
+                train_freq: self.config.team_training.train_freq,
+            }
+        }
+
+        fn members(&self) -> &[$crate::member::Member] {
+            &self.members
+        }
+
+        fn members_mut(&mut self) -> &mut [$crate::member::Member] {
+            &mut self.members
+        }
+
+        fn generation_mut(&mut self) -> &mut usize {
+            &mut self.generation
+        }
+    };
+}
+pub(crate) use run_accessors;
+
 /// Runs one generation of `run`; `on_game` is called as each training game ends.
 pub(crate) fn step<R: Rules>(
     run: &mut R,
