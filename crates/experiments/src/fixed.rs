@@ -397,7 +397,7 @@ impl FixedRun {
 }
 
 /// Magic number of a run checkpoint (version 2: the [`berteam_io::frame`] layout of
-/// every checkpoint; version-1 files are refused by the magic check).
+/// every checkpoint; version-1 files are refused with their version named).
 const MAGIC: &[u8; 8] = b"BTFIXED\x02";
 
 #[derive(Serialize, Deserialize)]

@@ -91,9 +91,25 @@ pub fn frame(magic: &[u8; 8], sections: &[&[u8]]) -> Vec<u8> {
     out
 }
 
-/// The sections of a [`frame`], or why the bytes are not one: another magic, a bad checksum
-/// (truncated or corrupted), inconsistent lengths.
+/// The sections of a [`frame`], or why the bytes are not one: another format version of the
+/// same kind (the magic's last byte; named), another magic, a bad checksum (truncated or
+/// corrupted), inconsistent lengths.
 pub fn unframe<'a>(magic: &[u8; 8], bytes: &'a [u8]) -> Result<Vec<&'a [u8]>, String> {
+    if let Some(head) = bytes
+        .get(..8)
+        .filter(|h| h[..7] == magic[..7] && h[7] != magic[7])
+    {
+        let by = if head[7] < magic[7] {
+            "an older"
+        } else {
+            "a newer"
+        };
+        return Err(format!(
+            "format version {}, written by {by} berteam; this version reads format {} \
+             only (run it again, or read it with the berteam that wrote it)",
+            head[7], magic[7]
+        ));
+    }
     if bytes.len() < 24 || &bytes[..8] != magic {
         return Err(format!(
             "not a {} file (bad magic number)",
@@ -144,6 +160,10 @@ mod tests {
         let magic = b"TESTFRM\x01";
         let bytes = frame(magic, &[b"ab", b"", b"cde"]);
         let back = unframe(magic, &bytes).unwrap();
+        let mut other = bytes.clone();
+        other[7] = 0;
+        let e = unframe(magic, &other).unwrap_err();
+        assert!(e.contains("format version 0") && e.contains("older"), "{e}");
         assert_eq!(back, vec![&b"ab"[..], &b""[..], &b"cde"[..]]);
         assert!(unframe(b"OTHERFM\x01", &bytes).is_err());
         for cut in [0, 10, bytes.len() - 1] {

@@ -24,7 +24,7 @@ use crate::selector::{SelectorError, SelectorRng};
 
 /// Magic number and format version (4: the shared frame; 3: the native kernels' optimiser
 /// state in the crate's own frame; 2: the crate's own encoder layers and the optional LSTM
-/// input). Older files are refused with their version named.
+/// input). Other versions are refused with their version named (by `unframe`).
 const MAGIC: &[u8; 8] = b"BERTEAM\x04";
 
 #[derive(Serialize, Deserialize)]
@@ -37,19 +37,6 @@ struct Header {
 
 fn err(msg: impl Into<String>) -> SelectorError {
     SelectorError::Checkpoint(msg.into())
-}
-
-/// Why `bytes` are not a checkpoint of this format: an older version is named.
-fn wrong_format(bytes: &[u8]) -> Option<SelectorError> {
-    let version = match bytes.get(..8) {
-        Some(head) if head[..7] == MAGIC[..7] && head[7] != MAGIC[7] => head[7],
-        _ => return None,
-    };
-    Some(err(format!(
-        "a BERTeam checkpoint of format version {version}, written by an older berteam; this \
-         version reads format {} only (train again, or read it with the berteam that wrote it)",
-        MAGIC[7]
-    )))
 }
 
 /// burn's optimiser from its record's bytes.
@@ -102,9 +89,6 @@ impl BerteamSelector {
         device: &Device,
         expected: Option<&BerteamConfig>,
     ) -> Result<(Self, Option<SelectorRng>), SelectorError> {
-        if let Some(e) = wrong_format(bytes) {
-            return Err(e);
-        }
         let sections =
             unframe(MAGIC, bytes).map_err(|e| err(format!("BERTeam checkpoint: {e}")))?;
         let [header, model_bytes, optim_bytes] = sections[..] else {
