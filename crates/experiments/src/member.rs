@@ -80,13 +80,13 @@ impl Member {
             (Member::Ppo(a), Record::Ppo(r)) => {
                 let stats = a.absorb(r)?;
                 Learned {
-                    updates: stats.len(),
                     ppo_updates: stats.len(),
                     ppo_entropy_sum: stats.iter().map(|s| s.entropy as f64).sum(),
+                    ..Learned::default()
                 }
             }
             (Member::Dqn(a), Record::Dqn(r)) => Learned {
-                updates: a.absorb(r)?,
+                dqn_steps: a.absorb(r)?,
                 ..Learned::default()
             },
             _ => Learned::default(),
@@ -179,10 +179,10 @@ impl Record {
 /// What members learned from some records.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Learned {
-    /// Learning updates: PPO updates and DQN gradient steps.
-    pub updates: usize,
-    /// PPO updates alone.
+    /// PPO updates.
     pub ppo_updates: usize,
+    /// DQN gradient steps.
+    pub dqn_steps: usize,
     /// The sum over those PPO updates of each one's mean policy entropy (nats; SB3's
     /// `train/entropy_loss` with the sign flipped).
     pub ppo_entropy_sum: f64,
@@ -191,10 +191,15 @@ pub struct Learned {
 impl Learned {
     fn add(self, other: Learned) -> Learned {
         Learned {
-            updates: self.updates + other.updates,
             ppo_updates: self.ppo_updates + other.ppo_updates,
+            dqn_steps: self.dqn_steps + other.dqn_steps,
             ppo_entropy_sum: self.ppo_entropy_sum + other.ppo_entropy_sum,
         }
+    }
+
+    /// Learning updates: PPO updates and DQN gradient steps.
+    pub fn updates(&self) -> usize {
+        self.ppo_updates + self.dqn_steps
     }
 
     /// The mean policy entropy of the PPO updates, if any ran.
@@ -219,7 +224,7 @@ pub fn absorb_all(
             for rec in &recs {
                 learned = learned.add(member.absorb(rec)?);
             }
-            if learned.updates > 0 && !member.is_finite() {
+            if learned.updates() > 0 && !member.is_finite() {
                 return Err(MemberError::NotFinite { agent });
             }
             Ok(learned)

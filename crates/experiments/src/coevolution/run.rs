@@ -246,26 +246,6 @@ impl CoevolutionRun {
             .collect()
     }
 
-    /// The generation's teams: a random perfect matching of captains, each team built around
-    /// its captain by the noisy BERTeam. Returns (blue, red) per game.
-    fn perfect_matching(
-        &self,
-        rng: &mut SelectorRng,
-    ) -> Result<Vec<[SampledTeam; 2]>, CoevolutionError> {
-        let n = self.members.len();
-        let k = self.config.game.team_size;
-        let ages: Vec<f64> = self.slots.iter().map(|s| s.age as f64).collect();
-        let noise = NoiseModel::from_ages(&ages, self.config.team_training.noise_half_life);
-        let mut captains: Vec<usize> = (0..n).collect();
-        captains.shuffle(rng);
-        let captains = &captains[..2 * self.config.games_per_generation()];
-        let teams = self
-            .selector
-            .sample_captained(captains, k, Some(&noise), rng)?;
-        let mut teams = teams.into_iter();
-        Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
-    }
-
     /// Runs one generation (the population engine's step with this experiment's rules), then the
     /// snapshot and probe when due. Returns what it did.
     pub fn step_generation(
@@ -313,8 +293,115 @@ impl CoevolutionRun {
         }
     }
 
+    /// Measures every agent's aggression and BERTeam's mass per team type now.
+    /// Samples `probe_teams` teams from BERTeam and plays each against every fixed team once,
+    /// on a random side, on streams of its own (the run's own draws are untouched).
+    fn probe(&mut self) -> Result<(), CoevolutionError> {
+        let seed = Seed(self.config.seed)
+            .derive(PROBE_STREAM)
+            .derive(self.generation as u64);
+        let game = &self.config.game;
+        let mut rng = SelectorRng::seed_from_u64(seed.derive(0).0);
+        let teams: Vec<Vec<usize>> = self
+            .selector
+            .sample(
+                self.config.probe_teams,
+                game.team_size,
+                None,
+                None,
+                &mut rng,
+            )?
+            .into_iter()
+            .map(|t| t.members)
+            .collect();
+        let mut side_rng = seed.derive(1).rng(0);
+        let (games, blue_side) =
+            games_against_fixed(&self.members, game, &teams, 1, Some(&mut side_rng))?;
+        let played = berteam_arena::play_round(
+            game,
+            mctf::GameOptions::default(),
+            games,
+            seed.derive(2),
+            0,
+            &|| {},
+        )?;
+        let mut record = [0usize; 3];
+        for ((result, _), blue) in played.iter().zip(blue_side) {
+            record[record_index(own_outcome(result.blue_outcome, blue))] += 1;
+        }
+        self.history.probes.push(Probe {
+            generation: self.generation,
+            teams,
+            record,
+        });
+        Ok(())
+    }
+
+    fn snapshot(&mut self) -> Result<(), CoevolutionError> {
+        let seed = Seed(self.config.seed)
+            .derive(SNAPSHOT_STREAM)
+            .derive(self.generation as u64);
+        let game = &self.config.game;
+        let opponents = fixed_teams(game.team_size);
+        let agg = aggression(&self.members, game, &opponents, 1, seed, &|| {})?;
+        let dist = self
+            .selector
+            .exact_distribution(self.config.game.team_size, None, None)?;
+        let (plain, compensated) = team_type_mass(&dist, &agg);
+        self.history.snapshots.push(Snapshot {
+            generation: self.generation,
+            aggression: agg,
+            type_mass: plain,
+            type_mass_compensated: compensated,
+        });
+        Ok(())
+    }
+}
+
+impl Rules for CoevolutionRun {
+    type Error = CoevolutionError;
+
+    run_accessors!();
+
+    /// The generation's teams: a random perfect matching of captains, each team built around
+    /// its captain by the noisy BERTeam. Returns (blue, red) per game.
+    fn matchmaking(
+        &mut self,
+        rng: &mut SelectorRng,
+    ) -> Result<Vec<[SampledTeam; 2]>, CoevolutionError> {
+        let n = self.members.len();
+        let k = self.config.game.team_size;
+        let ages: Vec<f64> = self.slots.iter().map(|s| s.age as f64).collect();
+        let noise = NoiseModel::from_ages(&ages, self.config.team_training.noise_half_life);
+        let mut captains: Vec<usize> = (0..n).collect();
+        captains.shuffle(rng);
+        let captains = &captains[..2 * self.config.games_per_generation()];
+        let teams = self
+            .selector
+            .sample_captained(captains, k, Some(&noise), rng)?;
+        let mut teams = teams.into_iter();
+        Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
+    }
+
+    /// Captain Elo, then one buffer push per team (kept by BERTeam if it won).
+    fn score(
+        &mut self,
+        blue: &SampledTeam,
+        red: &SampledTeam,
+        s: f64,
+    ) -> Result<(), CoevolutionError> {
+        self.elo
+            .update(&blue.members, blue.first, &red.members, red.first, s);
+        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+            let weight = self.ipw_weight(team);
+            self.selector
+                .record(team.members.clone(), outcome, weight)?;
+        }
+        Ok(())
+    }
+
     /// Clones, re-centring, ageing, then mutation (spec §5.5).
-    fn breed_population(&mut self, rng: &mut SelectorRng) -> Result<Bred, CoevolutionError> {
+    fn breed(&mut self, rng: &mut SelectorRng) -> Result<Bred, CoevolutionError> {
         let mut bred = Bred::default();
         let pool = self.breedable();
         let cfg = self.config.breeding.clone();
@@ -367,105 +454,6 @@ impl CoevolutionRun {
             bred.mutants += 1;
         }
         Ok(bred)
-    }
-
-    /// Measures every agent's aggression and BERTeam's mass per team type now.
-    /// Samples `probe_teams` teams from BERTeam and plays each against every fixed team once,
-    /// on a random side, on streams of its own (the run's own draws are untouched).
-    fn probe(&mut self) -> Result<(), CoevolutionError> {
-        let seed = Seed(self.config.seed)
-            .derive(PROBE_STREAM)
-            .derive(self.generation as u64);
-        let game = &self.config.game;
-        let mut rng = SelectorRng::seed_from_u64(seed.derive(0).0);
-        let teams: Vec<Vec<usize>> = self
-            .selector
-            .sample(
-                self.config.probe_teams,
-                game.team_size,
-                None,
-                None,
-                &mut rng,
-            )?
-            .into_iter()
-            .map(|t| t.members)
-            .collect();
-        let mut side_rng = seed.derive(1).rng(0);
-        let (games, blue_side) =
-            games_against_fixed(&self.members, game, &teams, 1, Some(&mut side_rng))
-                .map_err(CoevolutionError::from)?;
-        let played = berteam_arena::play_round(
-            game,
-            mctf::GameOptions::default(),
-            games,
-            seed.derive(2),
-            0,
-            &|| {},
-        )?;
-        let mut record = [0usize; 3];
-        for ((result, _), blue) in played.iter().zip(blue_side) {
-            record[record_index(own_outcome(result.blue_outcome, blue))] += 1;
-        }
-        self.history.probes.push(Probe {
-            generation: self.generation,
-            teams,
-            record,
-        });
-        Ok(())
-    }
-
-    fn snapshot(&mut self) -> Result<(), CoevolutionError> {
-        let seed = Seed(self.config.seed)
-            .derive(SNAPSHOT_STREAM)
-            .derive(self.generation as u64);
-        let game = &self.config.game;
-        let opponents = fixed_teams(game.team_size);
-        let agg = aggression(&self.members, game, &opponents, 1, seed, &|| {})?;
-        let dist = self
-            .selector
-            .exact_distribution(self.config.game.team_size, None, None)?;
-        let (plain, compensated) = team_type_mass(&dist, &agg);
-        self.history.snapshots.push(Snapshot {
-            generation: self.generation,
-            aggression: agg,
-            type_mass: plain,
-            type_mass_compensated: compensated,
-        });
-        Ok(())
-    }
-}
-
-impl Rules for CoevolutionRun {
-    type Error = CoevolutionError;
-
-    run_accessors!();
-
-    fn matchmaking(
-        &mut self,
-        rng: &mut SelectorRng,
-    ) -> Result<Vec<[SampledTeam; 2]>, CoevolutionError> {
-        self.perfect_matching(rng)
-    }
-
-    /// Captain Elo, then one buffer push per team (kept by BERTeam if it won).
-    fn score(
-        &mut self,
-        blue: &SampledTeam,
-        red: &SampledTeam,
-        s: f64,
-    ) -> Result<(), CoevolutionError> {
-        self.elo
-            .update(&blue.members, blue.first, &red.members, red.first, s);
-        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-            let weight = self.ipw_weight(team);
-            self.selector
-                .record(team.members.clone(), outcome, weight)?;
-        }
-        Ok(())
-    }
-
-    fn breed(&mut self, rng: &mut SelectorRng) -> Result<Bred, CoevolutionError> {
-        self.breed_population(rng)
     }
 
     fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, CoevolutionError> {

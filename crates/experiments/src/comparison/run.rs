@@ -225,35 +225,6 @@ impl ComparisonRun {
         &self.history
     }
 
-    /// The generation's teams, (blue, red) per game.
-    fn draw_teams(
-        &mut self,
-        rng: &mut SelectorRng,
-    ) -> Result<Vec<[SampledTeam; 2]>, ComparisonError> {
-        let (n, k, games) = (
-            self.members.len(),
-            self.config.game.team_size,
-            self.config.games_per_generation,
-        );
-        let teams = match &mut self.selector {
-            // Two distinct captains uniformly per game, each team built around its captain.
-            Selector::Berteam(b) => {
-                let mut captains = Vec::with_capacity(2 * games);
-                for _ in 0..games {
-                    let a = rng.random_range(0..n);
-                    let c = rng.random_range(0..n - 1);
-                    captains.extend([a, if c >= a { c + 1 } else { c }]);
-                }
-                let ages: Vec<f64> = self.slots.iter().map(|s| s.age as f64).collect();
-                let noise = NoiseModel::from_ages(&ages, self.config.team_training.noise_half_life);
-                b.sample_captained(&captains, k, Some(&noise), rng)?
-            }
-            Selector::Mcaa(m) => m.sample(2 * games, k, None, None, rng)?,
-        };
-        let mut teams = teams.into_iter();
-        Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
-    }
-
     /// Runs one generation (the population engine's step with this experiment's rules).
     pub fn step_generation(
         &mut self,
@@ -280,39 +251,6 @@ impl ComparisonRun {
         (0..self.members.len())
             .filter(|&s| self.island_of[s] == i)
             .collect()
-    }
-
-    /// Clones within islands visited in random order until `clone_replacements` are made,
-    /// by the configured breeder; then re-centring (Elo) and ageing.
-    fn breed_islands(&mut self, rng: &mut SelectorRng) -> Result<Bred, ComparisonError> {
-        let mut bred = Bred::default();
-        let cfg = self.config.breeding.clone();
-        if self.config.algorithm.breeder != BreederKind::Fitness {
-            bred.behaviour_games = self.measure_behaviour()?;
-        }
-        let mut order: Vec<usize> = (0..self.config.islands.len()).collect();
-        order.shuffle(rng);
-        let mut left = cfg.clone_replacements;
-        let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
-        for island in order {
-            if left == 0 {
-                break;
-            }
-            let pool = self.island(island);
-            let mut c = cfg.clone();
-            c.clone_replacements = left;
-            let made = self.island_clones(&pool, &ages, &c, rng);
-            left = left.saturating_sub(made.len());
-            for r in made {
-                self.apply_clone(r);
-                bred.clones += 1;
-            }
-        }
-        if let Fitness::Elo(e) = &mut self.fitness {
-            e.rebase();
-        }
-        self.slots.iter_mut().for_each(|s| s.age += 1);
-        Ok(bred)
     }
 
     /// One island's clones by the configured breeder.
@@ -417,11 +355,33 @@ impl Rules for ComparisonRun {
 
     run_accessors!();
 
+    /// The generation's teams, (blue, red) per game.
     fn matchmaking(
         &mut self,
         rng: &mut SelectorRng,
     ) -> Result<Vec<[SampledTeam; 2]>, ComparisonError> {
-        self.draw_teams(rng)
+        let (n, k, games) = (
+            self.members.len(),
+            self.config.game.team_size,
+            self.config.games_per_generation,
+        );
+        let teams = match &mut self.selector {
+            // Two distinct captains uniformly per game, each team built around its captain.
+            Selector::Berteam(b) => {
+                let mut captains = Vec::with_capacity(2 * games);
+                for _ in 0..games {
+                    let a = rng.random_range(0..n);
+                    let c = rng.random_range(0..n - 1);
+                    captains.extend([a, if c >= a { c + 1 } else { c }]);
+                }
+                let ages: Vec<f64> = self.slots.iter().map(|s| s.age as f64).collect();
+                let noise = NoiseModel::from_ages(&ages, self.config.team_training.noise_half_life);
+                b.sample_captained(&captains, k, Some(&noise), rng)?
+            }
+            Selector::Mcaa(m) => m.sample(2 * games, k, None, None, rng)?,
+        };
+        let mut teams = teams.into_iter();
+        Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
     /// Fitness (captain Elo, or every member's outcome EMA), then both teams into the
@@ -456,8 +416,37 @@ impl Rules for ComparisonRun {
         self.slots[member].changed = true;
     }
 
+    /// Clones within islands visited in random order until `clone_replacements` are made,
+    /// by the configured breeder; then re-centring (Elo) and ageing.
     fn breed(&mut self, rng: &mut SelectorRng) -> Result<Bred, ComparisonError> {
-        self.breed_islands(rng)
+        let mut bred = Bred::default();
+        let cfg = self.config.breeding.clone();
+        if self.config.algorithm.breeder != BreederKind::Fitness {
+            bred.behaviour_games = self.measure_behaviour()?;
+        }
+        let mut order: Vec<usize> = (0..self.config.islands.len()).collect();
+        order.shuffle(rng);
+        let mut left = cfg.clone_replacements;
+        let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
+        for island in order {
+            if left == 0 {
+                break;
+            }
+            let pool = self.island(island);
+            let mut c = cfg.clone();
+            c.clone_replacements = left;
+            let made = self.island_clones(&pool, &ages, &c, rng);
+            left = left.saturating_sub(made.len());
+            for r in made {
+                self.apply_clone(r);
+                bred.clones += 1;
+            }
+        }
+        if let Fitness::Elo(e) = &mut self.fitness {
+            e.rebase();
+        }
+        self.slots.iter_mut().for_each(|s| s.age += 1);
+        Ok(bred)
     }
 
     fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, ComparisonError> {

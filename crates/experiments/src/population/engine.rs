@@ -180,7 +180,7 @@ pub(crate) fn step<R: Rules>(
         },
         e => e.into(),
     })?;
-    out.updates = learned.updates;
+    out.updates = learned.updates();
     out.ppo_entropy = learned.ppo_entropy();
     out.bred = run.breed(&mut rng)?;
     *run.generation_mut() += 1;
