@@ -137,16 +137,19 @@ mod tests {
         let mut adam = AdamState::new(q.params.len());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let mut scratch = StepScratch::default();
-        let loss = gradient_step(
-            &config,
-            &mut q,
-            &target,
-            &mut adam,
-            &buffer,
-            &mut rng,
-            &mut scratch,
-        )
-        .unwrap();
+        let mut step = |q: &mut Mlp, buffer: &ReplayBuffer| {
+            gradient_step(
+                &config,
+                q,
+                &target,
+                &mut adam,
+                buffer,
+                &mut rng,
+                &mut scratch,
+            )
+            .unwrap()
+        };
+        let loss = step(&mut q, &buffer);
         assert!((loss - 0.18).abs() < 1e-6, "{loss}");
         // Gradient of W[.][1] and b[1] is −0.6 · (1, 1, 1); Adam's first step moves each by
         // +lr; the action-0 column has no gradient and stays.
@@ -164,16 +167,7 @@ mod tests {
             next_obs: &[5.0, 5.0],
             done: true,
         });
-        let loss = gradient_step(
-            &config,
-            &mut q,
-            &target,
-            &mut adam,
-            &buffer,
-            &mut rng,
-            &mut scratch,
-        )
-        .unwrap();
+        let loss = step(&mut q, &buffer);
         // Q(0, 0) = b[0] = 0.1 = y.
         assert!(loss.abs() < 1e-9);
     }

@@ -77,22 +77,16 @@ pub enum CoevolutionError {
     /// Invalid settings.
     #[error("coevolution: {0}")]
     Config(String),
-    /// The team selector failed.
-    #[error(transparent)]
-    Selector(#[from] berteam_selector::SelectorError),
     /// A PPO agent failed.
     #[error(transparent)]
     Ppo(#[from] berteam_ppo::PpoError),
-    /// A learner failed.
-    #[error(transparent)]
-    Member(#[from] crate::member::MemberError),
-    /// A game could not be played.
-    #[error(transparent)]
-    Game(#[from] mctf::GameError),
     /// A checkpoint could not be used.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
-    /// The generation loop, a measurement or the fixed teams' yardstick failed.
+    /// A learner, a game, the team selector, the generation loop, a measurement or the
+    /// fixed teams' yardstick failed.
     #[error(transparent)]
     Population(#[from] crate::population::PopulationError),
 }
+
+crate::population::population_errors!(CoevolutionError);

@@ -91,76 +91,103 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
     }
     let _ = writeln!(o, " mean ± sd |");
     let _ = writeln!(o, "|---|---|{}---|", "---|".repeat(runs.len()));
-    let mut row = |name: &str, paper: &str, cells: Vec<String>, summary: String| {
+    let mut row = |name: &str, paper: &str, (cells, summary): (Vec<String>, String)| {
         let _ = writeln!(
             o,
             "| {name} | {paper} | {} | {summary} |",
             cells.join(" | ")
         );
     };
-    let col = |f: &dyn Fn(&SeedTargets) -> f64| runs.iter().map(f).collect::<Vec<f64>>();
-    let decisive = col(&|r| r.decisive_share);
+    // A measured value per run, then mean ± sd.
+    let numeric = |f: &dyn Fn(&SeedTargets) -> Option<f64>, digits: usize| {
+        let cells = runs
+            .iter()
+            .map(|r| f(r).map_or("—".into(), |v| format!("{v:.digits$}")))
+            .collect();
+        let values: Vec<f64> = runs.iter().filter_map(f).collect();
+        (cells, mean_spread(&values, digits))
+    };
+    // A yes / no (or a rank) per run, then how many runs meet the target.
+    let met = |cell: &dyn Fn(&SeedTargets) -> String, ok: &dyn Fn(&SeedTargets) -> bool| {
+        let count = runs.iter().filter(|r| ok(r)).count();
+        let cells = runs.iter().map(cell).collect();
+        (cells, format!("{count} of {}", runs.len()))
+    };
     row(
         &format!("decisive training games, last {LAST_GENERATIONS} generations (≥ 0.20)"),
         "—",
-        decisive.iter().map(|v| format!("{v:.3}")).collect(),
-        mean_spread(&decisive, 3),
+        numeric(&|r| Some(r.decisive_share), 3),
     );
-    let best = col(&|r| r.best_elo);
     row(
         "best team's true Elo",
         "≈ 1017",
-        best.iter().map(|v| format!("{v:.0}")).collect(),
-        mean_spread(&best, 0),
+        numeric(&|r| Some(r.best_elo), 0),
     );
-    let count = |f: &dyn Fn(&SeedTargets) -> bool| runs.iter().filter(|r| f(r)).count();
     row(
         "above every fixed team without agent 2",
         "yes",
-        runs.iter()
-            .map(|r| yes(r.beats_all_without_hard_attacker).to_string())
-            .collect(),
-        format!(
-            "{} of {}",
-            count(&|r| r.beats_all_without_hard_attacker),
-            runs.len()
-        ),
+        met(&|r| yes(r.beats_all_without_hard_attacker).into(), &|r| {
+            r.beats_all_without_hard_attacker
+        }),
     );
     row(
         "above every fixed team (stretch)",
         "no",
-        runs.iter()
-            .map(|r| yes(r.fixed_not_beaten == 0).to_string())
-            .collect(),
-        format!("{} of {}", count(&|r| r.fixed_not_beaten == 0), runs.len()),
+        met(&|r| yes(r.fixed_not_beaten == 0).into(), &|r| {
+            r.fixed_not_beaten == 0
+        }),
     );
+    let (ranks, within) = met(&|r| r.most_probable_rank.to_string(), &|r| {
+        r.most_probable_rank <= 5
+    });
     row(
         "rank of BERTeam's most probable team by true Elo (≤ 5)",
         "1",
-        runs.iter()
-            .map(|r| r.most_probable_rank.to_string())
-            .collect(),
-        format!(
-            "{} of {} within 5",
-            count(&|r| r.most_probable_rank <= 5),
-            runs.len()
-        ),
+        (ranks, format!("{within} within 5")),
     );
-    let spearman = col(&|r| r.spearman);
     row(
         "Spearman, occurrence against true Elo (≥ 0.5)",
         "correlated",
-        spearman.iter().map(|v| format!("{v:.3}")).collect(),
-        mean_spread(&spearman, 3),
+        numeric(&|r| Some(r.spearman), 3),
     );
-    let balanced: Vec<f64> = runs.iter().filter_map(|r| r.balanced_share).collect();
     row(
         "BERTeam's mass on Balanced teams (≥ 0.73)",
         "0.73",
-        runs.iter()
-            .map(|r| r.balanced_share.map_or("—".into(), |v| format!("{v:.3}")))
-            .collect(),
-        mean_spread(&balanced, 3),
+        numeric(&|r| r.balanced_share, 3),
     );
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The committed three-seed table is what `markdown` makes of the committed targets.
+    #[test]
+    fn the_committed_summary_is_rebuilt_from_its_targets() {
+        let docs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/coevolve/capture/");
+        let json = std::fs::read(format!("{docs}summary.json")).unwrap();
+        let runs: Vec<SeedTargets> = serde_json::from_slice(&json).unwrap();
+        let table = std::fs::read_to_string(format!("{docs}summary.md")).unwrap();
+        assert_eq!(markdown(&runs), table);
+    }
+
+    #[test]
+    fn a_run_without_team_types_shows_a_dash() {
+        let run = |label: &str, balanced| SeedTargets {
+            label: label.into(),
+            generation: 10,
+            decisive_share: 0.5,
+            best_elo: 1000.0,
+            fixed_not_beaten: 0,
+            beats_all_without_hard_attacker: true,
+            most_probable_rank: 7,
+            spearman: 0.25,
+            balanced_share: balanced,
+        };
+        let table = markdown(&[run("a", Some(0.5)), run("b", None)]);
+        assert!(table.contains("| 0.73 | 0.500 | — | 0.500 ± "), "{table}");
+        assert!(table.contains("| 1 | 7 | 7 | 0 of 2 within 5 |"), "{table}");
+        assert!(table.contains("| no | yes | yes | 2 of 2 |"), "{table}");
+    }
 }

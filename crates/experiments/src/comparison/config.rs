@@ -109,31 +109,29 @@ impl Algorithm {
         },
     ];
 
+    /// The (readable, slug) words of the selector and of the breeder.
+    fn words(&self) -> [(&'static str, &'static str); 2] {
+        let selector = match self.selector {
+            SelectorKind::Berteam => ("BERTeam", "berteam"),
+            SelectorKind::Mcaa => ("MCAA", "mcaa"),
+        };
+        let breeder = match self.breeder {
+            BreederKind::Fitness => ("coevolution", "coevolution"),
+            BreederKind::NicheProtected => ("MAP-Elites", "map-elites"),
+            BreederKind::GridArchive => ("MAP-Elites grid", "map-elites-grid"),
+        };
+        [selector, breeder]
+    }
+
     /// A readable name, e.g. `BERTeam + coevolution`.
     pub fn name(&self) -> String {
-        let s = match self.selector {
-            SelectorKind::Berteam => "BERTeam",
-            SelectorKind::Mcaa => "MCAA",
-        };
-        let b = match self.breeder {
-            BreederKind::Fitness => "coevolution",
-            BreederKind::NicheProtected => "MAP-Elites",
-            BreederKind::GridArchive => "MAP-Elites grid",
-        };
+        let [(s, _), (b, _)] = self.words();
         format!("{s} + {b}")
     }
 
     /// A name for folders and the command line, e.g. `berteam-coevolution`.
     pub fn slug(&self) -> String {
-        let s = match self.selector {
-            SelectorKind::Berteam => "berteam",
-            SelectorKind::Mcaa => "mcaa",
-        };
-        let b = match self.breeder {
-            BreederKind::Fitness => "coevolution",
-            BreederKind::NicheProtected => "map-elites",
-            BreederKind::GridArchive => "map-elites-grid",
-        };
+        let [(_, s), (_, b)] = self.words();
         format!("{s}-{b}")
     }
 

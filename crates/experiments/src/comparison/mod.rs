@@ -62,22 +62,16 @@ pub enum ComparisonError {
     /// Invalid settings.
     #[error("comparison: {0}")]
     Config(String),
-    /// A team selector failed.
-    #[error(transparent)]
-    Selector(#[from] berteam_selector::SelectorError),
-    /// A learner failed.
-    #[error(transparent)]
-    Member(#[from] crate::member::MemberError),
-    /// A game could not be played.
-    #[error(transparent)]
-    Game(#[from] mctf::GameError),
-    /// The generation loop, the behaviour games or the fixed teams' yardstick failed.
+    /// A learner, a game, a team selector, the generation loop, the behaviour games or the
+    /// fixed teams' yardstick failed.
     #[error(transparent)]
     Population(#[from] crate::population::PopulationError),
     /// A checkpoint could not be used.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
 }
+
+crate::population::population_errors!(ComparisonError);
 
 /// One seed's part of Table 2: the algorithm Elo of `runs` (played on generators derived from
 /// `seed`) and each run's seconds per generation and per selector update.

@@ -345,23 +345,18 @@ mod tests {
         let ratings = [0.0; 4];
         let pool: Vec<usize> = (0..4).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let young = clones(
-            &ratings,
-            &[5; 4],
-            &pool,
-            &[0; 4],
-            &config(2, 5, 0),
-            &mut rng,
-        );
-        assert!(young.is_empty(), "age must exceed protect_new");
-        let old = clones(
-            &ratings,
-            &[6; 4],
-            &pool,
-            &[0; 4],
-            &config(2, 5, 0),
-            &mut rng,
-        );
+        let mut clones_at = |age| {
+            clones(
+                &ratings,
+                &[age; 4],
+                &pool,
+                &[0; 4],
+                &config(2, 5, 0),
+                &mut rng,
+            )
+        };
+        assert!(clones_at(5).is_empty(), "age must exceed protect_new");
+        let old = clones_at(6);
         assert_eq!(old.len(), 2);
         assert_ne!(
             old[0].target, old[1].target,

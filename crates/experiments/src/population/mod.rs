@@ -49,3 +49,22 @@ pub enum PopulationError {
         what: String,
     },
 }
+
+/// `From` the errors a [`PopulationError`] carries (a learner's, a game's, the team
+/// selector's) for an experiment's error with a `Population` variant, so they arrive in one
+/// place whether the engine or the experiment's own code raised them.
+macro_rules! population_errors {
+    ($error:ty) => {
+        $crate::population::population_errors!(@from $error, $crate::member::MemberError);
+        $crate::population::population_errors!(@from $error, mctf::GameError);
+        $crate::population::population_errors!(@from $error, berteam_selector::SelectorError);
+    };
+    (@from $error:ty, $source:ty) => {
+        impl From<$source> for $error {
+            fn from(e: $source) -> Self {
+                Self::Population(e.into())
+            }
+        }
+    };
+}
+pub(crate) use population_errors;
