@@ -1,6 +1,8 @@
 //! Ratings from game results, every fit of the project in one place, all on the classic Elo
 //! scale: the maximum-likelihood Bradley–Terry fit of a field ([`bradley_terry`]), one team's
-//! maximum-likelihood rating against opponents of known rating ([`fit_against_known`]), the
+//! maximum-likelihood rating against opponents of known rating ([`fit_against_known`]), a
+//! field's maximum-likelihood ratings where some opponents' ratings are known
+//! ([`fit_with_known`], Table 2's algorithm Elo), the
 //! research's own fits for the paper's scale ([`research_fit`], [`online_rating`]) and the
 //! online Elo update ([`elo_update`]).
 
@@ -143,6 +145,66 @@ pub fn fit_against_known(games: &[(f64, f64)]) -> f64 {
     r
 }
 
+/// Who an entity's [`Record`] is against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rival {
+    /// Another entity being fitted (its index).
+    Entity(usize),
+    /// An opponent of known classic Elo, held fixed.
+    Known(f64),
+}
+
+/// An entity's scores (1, ½, 0) in its games against one rival.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record<'a> {
+    /// The entity.
+    pub entity: usize,
+    /// Its rival.
+    pub rival: Rival,
+    /// The entity's score in each game.
+    pub scores: &'a [f64],
+}
+
+/// Maximum-likelihood classic Elos of `n` entities from their records against each other and
+/// against opponents of known rating, by cyclic Newton steps on the concave log-likelihood
+/// (each entity also holds one virtual tie against a 1000-rated team, so all-win or all-loss
+/// records stay finite).
+pub fn fit_with_known(n: usize, records: &[Record<'_>]) -> Vec<f64> {
+    let c = std::f64::consts::LN_10 / 400.0;
+    let mut r = vec![1000.0; n];
+    for _ in 0..500 {
+        let mut largest = 0.0f64;
+        for i in 0..n {
+            let (mut grad, mut hess) = (0.0, 0.0);
+            let mut add = |opp: f64, s: f64| {
+                let p = 1.0 / (1.0 + (c * (opp - r[i])).exp());
+                grad += c * (s - p);
+                hess += c * c * p * (1.0 - p);
+            };
+            add(1000.0, 0.5);
+            for m in records {
+                let opp = match m.rival {
+                    Rival::Known(elo) => elo,
+                    Rival::Entity(b) => r[b],
+                };
+                if m.entity == i {
+                    m.scores.iter().for_each(|&s| add(opp, s));
+                } else if m.rival == Rival::Entity(i) {
+                    let a = r[m.entity];
+                    m.scores.iter().for_each(|&s| add(a, 1.0 - s));
+                }
+            }
+            let step = (grad / hess).clamp(-400.0, 400.0);
+            r[i] += step;
+            largest = largest.max(step.abs());
+        }
+        if largest < 1e-9 {
+            break;
+        }
+    }
+    r
+}
+
 /// The logistic function.
 fn sigmoid(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
@@ -203,6 +265,32 @@ pub fn online_rating(games: &[(f64, f64)]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_field_fit_recovers_known_strengths() {
+        // Entity 0 wins 3 in 4 against a 1000 team (expected: about +190, less the pull of
+        // the virtual tie); entity 1 wins 1 in 4 against entity 0.
+        let scores = |wins: usize, games: usize| -> Vec<f64> {
+            (0..games).map(|g| (g < wins) as u8 as f64).collect()
+        };
+        let (against_known, against_0) = (scores(300, 400), scores(100, 400));
+        let records = [
+            Record {
+                entity: 0,
+                rival: Rival::Known(1000.0),
+                scores: &against_known,
+            },
+            Record {
+                entity: 1,
+                rival: Rival::Entity(0),
+                scores: &against_0,
+            },
+        ];
+        let r = fit_with_known(2, &records);
+        let logit = |p: f64| CLASSIC * (p / (1.0 - p)).ln();
+        assert!((r[0] - (1000.0 + logit(0.75))).abs() < 5.0, "{r:?}");
+        assert!((r[1] - (r[0] - logit(0.75))).abs() < 5.0, "{r:?}");
+    }
 
     #[test]
     fn the_one_team_fit_recovers_a_known_rating() {

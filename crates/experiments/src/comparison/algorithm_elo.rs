@@ -9,6 +9,7 @@
 //! finite. Intervals are the 2.5 and 97.5 percentiles of fits to resampled games (each
 //! match-up's games drawn with replacement).
 
+use berteam_arena::ratings::{self, Record, Rival};
 use berteam_arena::{play_round, Seed};
 use mctf::{CtfConfig, GameOptions};
 use rand::Rng;
@@ -215,43 +216,21 @@ pub fn evaluate(
     })
 }
 
-/// Maximum-likelihood classic Elos of `n` algorithms from their match-ups, by cyclic Newton
-/// steps on the concave log-likelihood (each algorithm also holds one virtual tie against a
-/// 1000-rated team).
+/// Maximum-likelihood classic Elos of `n` algorithms from their match-ups, the fixed teams
+/// held at their Elo ([`ratings::fit_with_known`]).
 pub fn fit(n: usize, matchups: &[MatchUp]) -> Vec<f64> {
-    let c = std::f64::consts::LN_10 / 400.0;
-    let mut r = vec![1000.0; n];
-    for _ in 0..500 {
-        let mut largest = 0.0f64;
-        for i in 0..n {
-            let (mut grad, mut hess) = (0.0, 0.0);
-            let mut add = |opp: f64, s: f64| {
-                let p = 1.0 / (1.0 + (c * (opp - r[i])).exp());
-                grad += c * (s - p);
-                hess += c * c * p * (1.0 - p);
-            };
-            add(1000.0, 0.5);
-            for m in matchups {
-                let opp = match m.opponent {
-                    Opponent::Fixed { elo, .. } => elo,
-                    Opponent::Algorithm(b) => r[b],
-                };
-                if m.algorithm == i {
-                    m.scores.iter().for_each(|&s| add(opp, s));
-                } else if m.opponent == Opponent::Algorithm(i) {
-                    let a = r[m.algorithm];
-                    m.scores.iter().for_each(|&s| add(a, 1.0 - s));
-                }
-            }
-            let step = (grad / hess).clamp(-400.0, 400.0);
-            r[i] += step;
-            largest = largest.max(step.abs());
-        }
-        if largest < 1e-9 {
-            break;
-        }
-    }
-    r
+    let records: Vec<Record<'_>> = matchups
+        .iter()
+        .map(|m| Record {
+            entity: m.algorithm,
+            rival: match m.opponent {
+                Opponent::Fixed { elo, .. } => Rival::Known(elo),
+                Opponent::Algorithm(b) => Rival::Entity(b),
+            },
+            scores: &m.scores,
+        })
+        .collect();
+    ratings::fit_with_known(n, &records)
 }
 
 /// 95 % percentile intervals from `resamples` fits to match-ups resampled with replacement.
@@ -293,9 +272,9 @@ mod tests {
     }
 
     #[test]
-    fn the_fit_recovers_known_strengths() {
-        // Algorithm 0 wins 3 in 4 against a 1000 team (expected: about +190, less the pull of
-        // the virtual tie); algorithm 1 wins 1 in 4 against algorithm 0.
+    fn the_intervals_hold_the_fit_and_widen_with_distance_from_the_anchor() {
+        // Algorithm 0 wins 3 in 4 against a 1000 team; algorithm 1 wins 1 in 4 against 0
+        // (the fit itself is tested in `berteam_arena::ratings`).
         let m = vec![
             MatchUp {
                 algorithm: 0,
@@ -312,15 +291,47 @@ mod tests {
             },
         ];
         let r = fit(2, &m);
-        let logit = |p: f64| 400.0 / std::f64::consts::LN_10 * (p / (1.0 - p)).ln();
-        assert!((r[0] - (1000.0 + logit(0.75))).abs() < 5.0, "{r:?}");
-        assert!((r[1] - (r[0] - logit(0.75))).abs() < 5.0, "{r:?}");
+        assert!(r[0] > r[1] && r[0] > 1000.0, "{r:?}");
         let ci = bootstrap(2, &m, 100, Seed(1));
         assert!(ci[0][0] < r[0] && r[0] < ci[0][1], "{ci:?}");
         assert!(
             ci[1][1] - ci[1][0] > ci[0][1] - ci[0][0],
             "1 is anchored only through 0"
         );
+    }
+
+    /// The committed Table 2 (seed 0, 2,000 generations) is what the fit and the bootstrap
+    /// make of its committed match-ups.
+    #[test]
+    fn the_committed_table_is_refitted_from_its_matchups() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/compare/results.json"
+        );
+        let results: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        assert_eq!(results["seeds"], serde_json::json!([0]));
+        let committed: AlgorithmElo =
+            serde_json::from_value(results["evaluations"][0].clone()).unwrap();
+        let n = committed.elo.len();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs();
+        let elo = fit(n, &committed.matchups);
+        assert!(
+            elo.iter().zip(&committed.elo).all(|(a, b)| close(*a, *b)),
+            "{elo:?}"
+        );
+        let seed = Seed(0).derive(30).derive(3);
+        let interval = bootstrap(
+            n,
+            &committed.matchups,
+            EvalConfig::default().bootstrap,
+            seed,
+        );
+        let pairs = interval
+            .iter()
+            .flatten()
+            .zip(committed.interval.iter().flatten());
+        assert!(pairs.all(|(a, b)| close(*a, *b)), "{interval:?}");
     }
 
     #[test]
