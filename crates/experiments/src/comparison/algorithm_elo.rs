@@ -327,7 +327,7 @@ mod tests {
             EvalConfig::default().bootstrap,
             seed,
         );
-        let pairs = interval
+        let mut pairs = interval
             .iter()
             .flatten()
             .zip(committed.interval.iter().flatten());
