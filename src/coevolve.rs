@@ -123,6 +123,9 @@ pub struct CoevolveArgs {
     /// Clones per generation.
     #[arg(long)]
     clone_replacements: Option<usize>,
+    /// Generations between cloning rounds (1: every generation, the research's).
+    #[arg(long)]
+    clone_every: Option<u64>,
     /// Top agents by captain Elo never replaced.
     #[arg(long)]
     elite_protection: Option<usize>,
@@ -276,6 +279,7 @@ impl CoevolveArgs {
             c.breeding.protect_new => self.protect_new,
             c.breeding.mutation_prob => self.mutation_prob,
             c.breeding.clone_replacements => self.clone_replacements,
+            c.breeding.clone_every => self.clone_every,
             c.breeding.elite_protection => self.elite_protection,
             c.team_training.train_freq => self.train_freq,
             c.team_training.batch_size => self.batch_size,

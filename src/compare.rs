@@ -74,6 +74,9 @@ pub struct CompareArgs {
     /// Clones per generation.
     #[arg(long, default_value_t = d().breeding.clone_replacements)]
     clone_replacements: usize,
+    /// Generations between cloning rounds (1: every generation, the research's).
+    #[arg(long, default_value_t = d().breeding.clone_every)]
+    clone_every: u64,
     /// Agents younger than this (generations) are never replaced.
     #[arg(long, default_value_t = d().breeding.protect_new)]
     protect_new: u64,
@@ -204,6 +207,7 @@ impl CompareArgs {
         c.games_per_generation = self.games_per_generation;
         let b = &mut c.breeding;
         b.clone_replacements = self.clone_replacements;
+        b.clone_every = self.clone_every;
         b.protect_new = self.protect_new;
         b.elite_protection = self.elite_protection;
         let t = &mut c.team_training;

@@ -171,6 +171,25 @@ fn same_result_for_any_thread_count_and_after_resume() {
 }
 
 #[test]
+fn cloning_rounds_come_every_clone_every_generations() {
+    let mut config = small();
+    config.breeding.mutation_prob = 0.0;
+    config.breeding.clone_every = 2;
+    // Resumed after generation 3, between two rounds.
+    let one = uninterrupted_and_resumed(&config);
+    let h = one.history();
+    assert!(!h.clones.is_empty(), "breeding ran");
+    assert!(
+        h.clones.iter().all(|c| c.generation % 2 == 0),
+        "{:?}",
+        h.clones
+    );
+    config.breeding.clone_every = 0;
+    let err = CoevolutionRun::new(config).err().unwrap();
+    assert!(err.to_string().contains("clone_every"), "{err}");
+}
+
+#[test]
 fn a_checkpoint_refuses_other_settings_and_damage() {
     let config = small();
     let mut run = CoevolutionRun::new(config.clone()).unwrap();

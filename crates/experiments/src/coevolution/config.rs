@@ -266,12 +266,7 @@ impl CoevolutionConfig {
         {
             return bad("the IPW cap and the buffer half-life must be positive".into());
         }
-        if !(0.0..=1.0).contains(&self.breeding.mutation_prob) {
-            return bad(format!(
-                "mutation_prob must lie in [0, 1], got {}",
-                self.breeding.mutation_prob
-            ));
-        }
+        self.breeding.validate().map_err(CoevolutionError::Config)?;
         if !(self.k_captain.is_finite() && self.k_member.is_finite()) {
             return bad("the Elo steps must be finite".into());
         }

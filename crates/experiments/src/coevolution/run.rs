@@ -409,7 +409,12 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        for r in breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng) {
+        let made = if cfg.clones_due(g) {
+            breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng)
+        } else {
+            Vec::new()
+        };
+        for r in made {
             let seed = Seed(self.config.seed)
                 .derive(CLONE_STREAM)
                 .derive(g as u64)

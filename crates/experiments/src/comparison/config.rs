@@ -243,6 +243,7 @@ impl ComparisonConfig {
                 elite_protection: 1,
                 mutation_prob: 0.0,
                 push_old_rollout: false,
+                clone_every: 1,
             },
             team_training: TeamTrainingConfig {
                 train_freq: 10,
@@ -319,6 +320,7 @@ impl ComparisonConfig {
         if self.generations > 10_000_000 {
             return bad("generations are limited to 10,000,000".into());
         }
+        self.breeding.validate().map_err(ComparisonError::Config)?;
         // The research's comparison runs mutate nothing and push no old rollouts; this run does
         // not implement either, so it refuses them rather than ignore them.
         if self.breeding.mutation_prob != 0.0 || self.breeding.push_old_rollout {

@@ -425,6 +425,9 @@ impl Rules for ComparisonRun {
             bred.behaviour_games = self.measure_behaviour()?;
         }
         let mut order: Vec<usize> = (0..self.config.islands.len()).collect();
+        if !cfg.clones_due(self.generation) {
+            order.clear();
+        }
         order.shuffle(rng);
         let mut left = cfg.clone_replacements;
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();

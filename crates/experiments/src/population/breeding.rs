@@ -26,6 +26,48 @@ pub struct BreedingConfig {
     /// `update_with_old_buffer=True`: off-policy data treated as on-policy, spec §9.17).
     /// Default false.
     pub push_old_rollout: bool,
+    /// Generations between cloning rounds: clones are drawn only in generations `g` with
+    /// `g % clone_every == 0`. Default 1 (every generation, the research's). With
+    /// `protect_new` 1000 and one clone a generation, the research clones in waves (every
+    /// agent becomes eligible at generation 1,000 and most are replaced within about 100
+    /// generations, then none until 2,000); `clone_every` ≈ population spreads the same
+    /// number of clones over the thousand generations.
+    #[serde(
+        default = "every_generation",
+        skip_serializing_if = "is_every_generation"
+    )]
+    pub clone_every: u64,
+}
+
+fn every_generation() -> u64 {
+    1
+}
+
+fn is_every_generation(every: &u64) -> bool {
+    *every == 1
+}
+
+impl BreedingConfig {
+    /// Whether generation `generation` (0-based) has a cloning round.
+    pub fn clones_due(&self, generation: usize) -> bool {
+        (generation as u64).is_multiple_of(self.clone_every.max(1))
+    }
+
+    /// Checks the settings, naming the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.clone_every == 0 {
+            return Err(
+                "clone_every must be at least 1 (1: a cloning round every generation)".into(),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.mutation_prob) {
+            return Err(format!(
+                "mutation_prob must lie in [0, 1], got {}",
+                self.mutation_prob
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for BreedingConfig {
@@ -36,6 +78,7 @@ impl Default for BreedingConfig {
             elite_protection: 3,
             mutation_prob: 0.0,
             push_old_rollout: false,
+            clone_every: 1,
         }
     }
 }
@@ -338,6 +381,24 @@ mod tests {
             }
         }
         assert!(by_kind[0] > 0 && by_kind[1] > 0, "{by_kind:?}");
+    }
+
+    #[test]
+    fn cloning_rounds_are_due_every_clone_every_generations() {
+        let mut c = BreedingConfig::default();
+        assert!(
+            (0..5).all(|g| c.clones_due(g)),
+            "the research: every generation"
+        );
+        c.clone_every = 20;
+        let due: Vec<usize> = (0..61).filter(|&g| c.clones_due(g)).collect();
+        assert_eq!(due, [0, 20, 40, 60]);
+        assert!(c.validate().is_ok());
+        c.clone_every = 0;
+        assert!(c.validate().unwrap_err().contains("clone_every"));
+        // The research's setting is not written, so earlier configs and digests stay.
+        let json = serde_json::to_string(&BreedingConfig::default()).unwrap();
+        assert!(!json.contains("clone_every"), "{json}");
     }
 
     #[test]
