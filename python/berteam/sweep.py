@@ -61,6 +61,17 @@ def run(kind: str, settings: Mapping[str, Any]) -> Dict[str, Any]:
     return json.loads(_core.run_experiment(kind, json.dumps(settings)))
 
 
+def _train_comparison(config: Mapping[str, Any]) -> bytes:
+    """One algorithm of one seed of `compare`, trained: the run as checkpoint bytes."""
+    return _core.train_comparison(json.dumps(config))
+
+
+def _evaluate_comparison(settings: Mapping[str, Any], *runs: bytes) -> Dict[str, Any]:
+    """Table 2 of one seed of `compare` from its trained runs (in the order of its configs)."""
+    configs, table_eval = json.dumps(settings["configs"]), json.dumps(settings["eval"])
+    return json.loads(_core.evaluate_comparison(configs, list(runs), table_eval, settings["seed"]))
+
+
 def sweep(
     kind: str,
     settings: Iterable[Mapping[str, Any]] = ({},),
@@ -70,12 +81,22 @@ def sweep(
 ) -> List[Dict[str, Any]]:
     """Runs every (setting, seed) pair as a Ray task (`ray.init` first, or Ray starts a local
     cluster), each from the defaults of `preset` for `coevolve`; returns `[{"settings": ...,
-    "seed": ..., "results": ...}]` in order."""
+    "seed": ..., "results": ...}]` in order.
+
+    For `compare`, each algorithm of each (setting, seed) trains in its own task and one more
+    task per (setting, seed) plays the evaluation on the trained runs (passed between tasks
+    as checkpoint bytes), so a seed's four algorithms train side by side; the results equal
+    `run("compare", ...)`'s."""
     import ray
 
-    task = ray.remote(num_cpus=num_cpus)(run)
     jobs = [(s, seed, settings_for(kind, s, seed, preset)) for s in settings for seed in seeds]
-    refs = [task.remote(kind, full) for _, _, full in jobs]
+    if kind == "compare":
+        train = ray.remote(num_cpus=num_cpus)(_train_comparison)
+        evaluate = ray.remote(num_cpus=num_cpus)(_evaluate_comparison)
+        refs = [evaluate.remote(full, *[train.remote(c) for c in full["configs"]]) for _, _, full in jobs]
+    else:
+        task = ray.remote(num_cpus=num_cpus)(run)
+        refs = [task.remote(kind, full) for _, _, full in jobs]
     return [
         {"settings": dict(s), "seed": seed, "results": result}
         for (s, seed, _), result in zip(jobs, ray.get(refs))

@@ -837,6 +837,55 @@ fn run_experiment(py: Python<'_>, kind: &str, settings: &str) -> PyResult<String
     }
 }
 
+/// Trains one Table 2 algorithm from its `ComparisonConfig` as JSON (the GIL released); returns
+/// the trained run as checkpoint bytes, for `evaluate_comparison` (a sweep's training task).
+#[pyfunction]
+fn train_comparison<'py>(py: Python<'py>, config: &str) -> PyResult<Bound<'py, PyBytes>> {
+    use berteam_experiments::comparison::{train, ComparisonConfig};
+    let config: ComparisonConfig =
+        serde_json::from_str(config).map_err(|e| value_error(format!("compare settings: {e}")))?;
+    let bytes = py
+        .detach(|| train(&config)?.to_bytes())
+        .map_err(value_error)?;
+    Ok(PyBytes::new(py, &bytes))
+}
+
+/// Table 2 of one seed (JSON, as `run_experiment("compare", ...)` returns) from the trained
+/// runs of `train_comparison` (checkpoint bytes, one per config of `configs`, a JSON list, in
+/// order), the evaluation settings `eval` (JSON) and the evaluation's `seed`.
+#[pyfunction]
+fn evaluate_comparison(
+    py: Python<'_>,
+    configs: &str,
+    runs: Vec<Bound<'_, PyBytes>>,
+    eval: &str,
+    seed: u64,
+) -> PyResult<String> {
+    use berteam_experiments::comparison::{table_of_runs, ComparisonConfig, ComparisonRun};
+    let parse_err = |e: serde_json::Error| value_error(format!("compare settings: {e}"));
+    let configs: Vec<ComparisonConfig> = serde_json::from_str(configs).map_err(parse_err)?;
+    let eval = serde_json::from_str(eval).map_err(parse_err)?;
+    if configs.len() != runs.len() {
+        return Err(value_error(format!(
+            "{} configs for {} trained runs",
+            configs.len(),
+            runs.len()
+        )));
+    }
+    let bytes: Vec<&[u8]> = runs.iter().map(|b| b.as_bytes()).collect();
+    let table = py
+        .detach(|| {
+            let runs = bytes
+                .iter()
+                .zip(&configs)
+                .map(|(b, c)| ComparisonRun::from_bytes(b, c))
+                .collect::<Result<Vec<_>, _>>()?;
+            table_of_runs(&runs, &eval, seed)
+        })
+        .map_err(value_error)?;
+    serde_json::to_string(&table).map_err(value_error)
+}
+
 /// Env steps per second of the simulator alone, one core, uniformly random actions, resets
 /// included (what `berteam bench sim` reports), for the Python benchmark's comparison.
 #[pyfunction]
@@ -901,6 +950,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(selector_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(train_comparison, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_comparison, m)?)?;
     m.add_function(wrap_pyfunction!(rust_steps_per_s, m)?)?;
     m.add("NUM_ACTIONS", NUM_ACTIONS)?;
     Ok(())

@@ -7,6 +7,15 @@ from berteam import sweep as sw
 ray = pytest.importorskip("ray")
 
 TINY_FIXED = {"games": 150, "truth_samples": 1}
+TINY_COMPARE = {
+    "generations": 2,
+    "games_per_generation": 2,
+    "islands": [{"agents": 3, "hidden": [16], "kind": "Ppo"}, {"agents": 3, "hidden": [16], "kind": "Dqn"}],
+    "model": {"num_agents": 6, "d_model": 16, "n_heads": 2, "encoder_layers": 1, "decoder_layers": 1, "d_ff": 32},
+    "team_training": {"train_freq": 1, "batch_size": 16, "minibatch": 8},
+    "game": {"max_time": 60},
+    "eval": {"games_per_pair": 2, "games_per_fixed": 1, "fixed_samples": 1, "bootstrap": 5},
+}
 
 
 def test_settings_merge_and_refuse_unknown_keys():
@@ -19,12 +28,18 @@ def test_settings_merge_and_refuse_unknown_keys():
         sw.run("fixed", sw.settings_for("fixed", {"no_such_key": 1}, 0))
 
 
-def test_a_sweep_on_a_local_cluster_equals_running_in_process():
+def test_sweeps_on_a_local_cluster_equal_running_in_process():
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         results = sw.sweep("fixed", [TINY_FIXED], seeds=[0, 1])
+        # One training task per algorithm and seed, then one evaluation task per seed.
+        tables = sw.sweep("compare", [TINY_COMPARE], seeds=[1])
     finally:
         ray.shutdown()
+    local_table = sw.run("compare", sw.settings_for("compare", TINY_COMPARE, 1))
+    assert tables[0]["results"]["evaluations"] == local_table["evaluations"]
+    assert [r["algorithm"] for r in tables[0]["results"]["rows"]] == [r["algorithm"] for r in local_table["rows"]]
+    assert len(local_table["rows"]) == 4 and local_table["generations"] == 2
     assert [r["seed"] for r in results] == [0, 1]
     for r in results:
         assert len(r["results"]["teams"]) == 28

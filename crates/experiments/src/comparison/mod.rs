@@ -90,27 +90,28 @@ pub fn evaluate_seed(
     Ok((result, times))
 }
 
-/// Runs every config (one seed's algorithms, each to its `generations`) in memory, then the
-/// algorithm Elo, and builds Table 2 (for sweeps: `berteam compare` adds checkpoints and
-/// progress).
-pub fn run_in_memory(
-    configs: &[ComparisonConfig],
+/// Runs one algorithm's config to its `generations` in memory (a sweep's training task; no
+/// checkpoints or progress, which `berteam compare` adds).
+pub fn train(config: &ComparisonConfig) -> Result<ComparisonRun, ComparisonError> {
+    let mut run = ComparisonRun::new(config.clone())?;
+    while !run.finished() {
+        run.step_generation(&|| {})?;
+    }
+    Ok(run)
+}
+
+/// Table 2 of one seed from its trained runs (one per algorithm, in order): the algorithm Elo
+/// on generators derived from `seed`, and the timings.
+pub fn table_of_runs(
+    runs: &[ComparisonRun],
     eval: &EvalConfig,
     seed: u64,
 ) -> Result<report::Table2, ComparisonError> {
-    if configs.is_empty() {
+    if runs.is_empty() {
         return Err(ComparisonError::Config("no algorithm to run".into()));
     }
-    let mut runs = Vec::with_capacity(configs.len());
-    for c in configs {
-        let mut run = ComparisonRun::new(c.clone())?;
-        while !run.finished() {
-            run.step_generation(&|| {})?;
-        }
-        runs.push(run);
-    }
-    let (result, times) = evaluate_seed(&runs, eval, seed, &|| {})?;
-    let algorithms: Vec<Algorithm> = configs.iter().map(|c| c.algorithm).collect();
+    let (result, times) = evaluate_seed(runs, eval, seed, &|| {})?;
+    let algorithms: Vec<Algorithm> = runs.iter().map(|r| r.config().algorithm).collect();
     let generations = runs.iter().map(|r| r.generation()).min().unwrap_or(0);
     Ok(report::table2(
         &algorithms,
@@ -119,4 +120,18 @@ pub fn run_in_memory(
         vec![result],
         &[times],
     ))
+}
+
+/// Runs every config (one seed's algorithms, each to its `generations`) in memory, then the
+/// algorithm Elo, and builds Table 2: [`train`] for each, then [`table_of_runs`].
+pub fn run_in_memory(
+    configs: &[ComparisonConfig],
+    eval: &EvalConfig,
+    seed: u64,
+) -> Result<report::Table2, ComparisonError> {
+    if configs.is_empty() {
+        return Err(ComparisonError::Config("no algorithm to run".into()));
+    }
+    let runs = configs.iter().map(train).collect::<Result<Vec<_>, _>>()?;
+    table_of_runs(&runs, eval, seed)
 }
