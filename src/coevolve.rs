@@ -123,7 +123,7 @@ pub struct CoevolveArgs {
     /// Clones per generation.
     #[arg(long)]
     clone_replacements: Option<usize>,
-    /// Generations between cloning rounds (1: every generation, the research's).
+    /// Make the clones drawn every generation only every K-th (1: every one, the research's).
     #[arg(long)]
     clone_every: Option<u64>,
     /// Top agents by captain Elo never replaced.

@@ -74,7 +74,7 @@ pub struct CompareArgs {
     /// Clones per generation.
     #[arg(long, default_value_t = d().breeding.clone_replacements)]
     clone_replacements: usize,
-    /// Generations between cloning rounds (1: every generation, the research's).
+    /// Make the clones drawn every generation only every K-th (1: every one, the research's).
     #[arg(long, default_value_t = d().breeding.clone_every)]
     clone_every: u64,
     /// Agents younger than this (generations) are never replaced.

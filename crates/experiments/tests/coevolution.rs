@@ -184,6 +184,17 @@ fn cloning_rounds_come_every_clone_every_generations() {
         "{:?}",
         h.clones
     );
+    // The same draws every generation: until a clone is made the run is the research's.
+    let (mut every, mut spread) = (small(), small());
+    every.breeding.protect_new = 100;
+    spread.breeding.protect_new = 100;
+    spread.breeding.clone_every = 3;
+    let run = |c: CoevolutionConfig| {
+        let mut run = CoevolutionRun::new(c).unwrap();
+        run_to_end(&mut run);
+        fingerprint(&run)
+    };
+    assert_eq!(run(every), run(spread));
     config.breeding.clone_every = 0;
     let err = CoevolutionRun::new(config).err().unwrap();
     assert!(err.to_string().contains("clone_every"), "{err}");

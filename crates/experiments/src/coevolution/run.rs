@@ -409,11 +409,9 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        let made = if cfg.clones_due(g) {
-            breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng)
-        } else {
-            Vec::new()
-        };
+        let drawn = breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng);
+        // Drawn every generation, made only when due: the same draws as the research's.
+        let made = drawn.into_iter().filter(|_| cfg.clones_due(g));
         for r in made {
             let seed = Seed(self.config.seed)
                 .derive(CLONE_STREAM)

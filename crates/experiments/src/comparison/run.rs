@@ -425,9 +425,6 @@ impl Rules for ComparisonRun {
             bred.behaviour_games = self.measure_behaviour()?;
         }
         let mut order: Vec<usize> = (0..self.config.islands.len()).collect();
-        if !cfg.clones_due(self.generation) {
-            order.clear();
-        }
         order.shuffle(rng);
         let mut left = cfg.clone_replacements;
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
@@ -440,7 +437,9 @@ impl Rules for ComparisonRun {
             c.clone_replacements = left;
             let made = self.island_clones(&pool, &ages, &c, rng);
             left = left.saturating_sub(made.len());
-            for r in made {
+            // Drawn every generation, made only when due: the same draws as the research's.
+            let due = cfg.clones_due(self.generation);
+            for r in made.into_iter().filter(|_| due) {
                 self.apply_clone(r);
                 bred.clones += 1;
             }

@@ -26,12 +26,14 @@ pub struct BreedingConfig {
     /// `update_with_old_buffer=True`: off-policy data treated as on-policy, spec §9.17).
     /// Default false.
     pub push_old_rollout: bool,
-    /// Generations between cloning rounds: clones are drawn only in generations `g` with
-    /// `g % clone_every == 0`. Default 1 (every generation, the research's). With
-    /// `protect_new` 1000 and one clone a generation, the research clones in waves (every
-    /// agent becomes eligible at generation 1,000 and most are replaced within about 100
-    /// generations, then none until 2,000); `clone_every` ≈ population spreads the same
-    /// number of clones over the thousand generations.
+    /// Generations between cloning rounds: clones are drawn every generation, as the research
+    /// draws them, and made only in generations `g` with `g % clone_every == 0` (a clone drawn
+    /// in another generation is discarded, as one whose target is protected). Default 1
+    /// (every generation, the research's). With `protect_new` 1000 and one clone a
+    /// generation, the research clones in waves (every agent becomes eligible at generation
+    /// 1,000 and most are replaced within about 100 generations, then none until 2,000);
+    /// `clone_every` ≈ population spreads the clones over the thousand generations. The
+    /// draws being the same, a run is identical to the research's until its first clone.
     #[serde(
         default = "every_generation",
         skip_serializing_if = "is_every_generation"
@@ -48,7 +50,7 @@ fn is_every_generation(every: &u64) -> bool {
 }
 
 impl BreedingConfig {
-    /// Whether generation `generation` (0-based) has a cloning round.
+    /// Whether the clones drawn in generation `generation` (0-based) are made.
     pub fn clones_due(&self, generation: usize) -> bool {
         (generation as u64).is_multiple_of(self.clone_every.max(1))
     }
