@@ -181,4 +181,25 @@ fn the_algorithm_elo_plays_every_matchup() {
     for (e, [lo, hi]) in result.elo.iter().zip(&result.interval) {
         assert!(e.is_finite() && lo <= hi, "{e} [{lo}, {hi}]");
     }
+    // Every algorithm's evaluation teams, by island: two members a team in each of its games
+    // (4 against the other algorithm, 28 against the fixed teams); won games count only wins.
+    assert_eq!(result.islands.len(), 2);
+    for (a, use_) in result.islands.iter().enumerate() {
+        assert_eq!(use_.labels, ["PPO[8]", "DQN[8]"]);
+        assert_eq!(use_.played.iter().sum::<usize>(), 2 * (4 + 28));
+        let wins: usize = result
+            .matchups
+            .iter()
+            .map(|m| {
+                let own = m.algorithm == a;
+                let against = m.opponent
+                    == berteam_experiments::comparison::algorithm_elo::Opponent::Algorithm(a);
+                m.scores
+                    .iter()
+                    .filter(|&&s| (own && s == 1.0) || (against && s == 0.0))
+                    .count()
+            })
+            .sum();
+        assert_eq!(use_.won.iter().sum::<usize>(), 2 * wins);
+    }
 }

@@ -82,6 +82,43 @@ pub struct AlgorithmElo {
     pub fixed_elo: Vec<f64>,
     /// Games played (the fixed tournament excluded).
     pub games: usize,
+    /// Per algorithm, its islands' agents in the teams it played and in those that won
+    /// (empty in results written before it was recorded).
+    #[serde(default)]
+    pub islands: Vec<IslandUse>,
+}
+
+/// Which islands an algorithm's evaluation teams came from: member counts per island over
+/// every team it played, and over the teams that won.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IslandUse {
+    /// The islands' labels, e.g. `PPO[64,64]`.
+    pub labels: Vec<String>,
+    /// Members per island, every game.
+    pub played: Vec<usize>,
+    /// Members per island, won games.
+    pub won: Vec<usize>,
+}
+
+impl IslandUse {
+    fn new(run: &ComparisonRun) -> Self {
+        let labels: Vec<String> = run.config().islands.iter().map(|i| i.label()).collect();
+        let n = labels.len();
+        Self {
+            labels,
+            played: vec![0; n],
+            won: vec![0; n],
+        }
+    }
+
+    fn count(&mut self, island_of: &[usize], team: &[usize], score: f64) {
+        for &m in team {
+            self.played[island_of[m]] += 1;
+            if score == 1.0 {
+                self.won[island_of[m]] += 1;
+            }
+        }
+    }
 }
 
 /// Games [`evaluate`] plays for `algorithms` (the fixed tournament excluded).
@@ -164,23 +201,30 @@ pub fn evaluate(
     }
     let mut games = Vec::with_capacity(plan.len());
     let mut blue_is_a = Vec::with_capacity(plan.len());
+    // Each game's sampled teams as agent indices (the algorithm's, its algorithm opponent's).
+    let mut teams: Vec<[Vec<usize>; 2]> = Vec::with_capacity(plan.len());
     for &m in &plan {
         let (a, opp) = (matchups[m].algorithm, matchups[m].opponent);
-        let team_of = |i: usize, rng: &mut mctf::GameRng| -> Result<Vec<Player>, ComparisonError> {
-            let n = runs[i].members().len();
-            draw_team(&cdfs[i], n, k, rng)
-                .into_iter()
-                .map(|m| Ok(runs[i].members()[m].player(game, false)?))
-                .collect()
-        };
-        let ours = team_of(a, &mut rng)?;
-        let theirs = match opp {
-            Opponent::Algorithm(b) => team_of(b, &mut rng)?,
-            Opponent::Fixed { team, .. } => fixed[team]
+        let team_of = |i: usize, rng: &mut mctf::GameRng| {
+            let team = draw_team(&cdfs[i], runs[i].members().len(), k, rng);
+            let players = team
                 .iter()
-                .map(|&x| Player::fixed(x, game))
-                .collect(),
+                .map(|&m| Ok(runs[i].members()[m].player(game, false)?))
+                .collect::<Result<Vec<Player>, ComparisonError>>()?;
+            Ok::<_, ComparisonError>((team, players))
         };
+        let (our_team, ours) = team_of(a, &mut rng)?;
+        let (their_team, theirs) = match opp {
+            Opponent::Algorithm(b) => team_of(b, &mut rng)?,
+            Opponent::Fixed { team, .. } => (
+                Vec::new(),
+                fixed[team]
+                    .iter()
+                    .map(|&x| Player::fixed(x, game))
+                    .collect(),
+            ),
+        };
+        teams.push([our_team, their_team]);
         let blue = rng.random::<bool>();
         games.push(if blue {
             ours.into_iter().chain(theirs).collect()
@@ -197,13 +241,22 @@ pub fn evaluate(
         0,
         on_game,
     )?;
-    for ((&m, (result, _)), blue) in plan.iter().zip(&played).zip(blue_is_a) {
+    let island_of: Vec<Vec<usize>> = runs.iter().map(|r| r.config().island_of()).collect();
+    let mut islands: Vec<IslandUse> = runs.iter().map(|r| IslandUse::new(r)).collect();
+    for (((&m, (result, _)), blue), [ours, theirs]) in
+        plan.iter().zip(&played).zip(blue_is_a).zip(&teams)
+    {
         let s = if blue {
             result.blue_outcome
         } else {
             1.0 - result.blue_outcome
         };
         matchups[m].scores.push(s);
+        let a = matchups[m].algorithm;
+        islands[a].count(&island_of[a], ours, s);
+        if let Opponent::Algorithm(b) = matchups[m].opponent {
+            islands[b].count(&island_of[b], theirs, 1.0 - s);
+        }
     }
     let elo = fit(runs.len(), &matchups);
     let interval = bootstrap(runs.len(), &matchups, config.bootstrap, seed.derive(3));
@@ -213,6 +266,7 @@ pub fn evaluate(
         games: played.len(),
         matchups,
         fixed_elo,
+        islands,
     })
 }
 

@@ -74,20 +74,20 @@ pub enum ComparisonError {
 crate::population::population_errors!(ComparisonError);
 
 /// One seed's part of Table 2: the algorithm Elo of `runs` (played on generators derived from
-/// `seed`) and each run's seconds per generation and per selector update.
+/// `seed`) and each run's summary (timings, decisive training games).
 pub fn evaluate_seed(
     runs: &[ComparisonRun],
     eval: &EvalConfig,
     seed: u64,
     on_game: &(dyn Fn() + Sync),
-) -> Result<(AlgorithmElo, Vec<(f64, f64)>), ComparisonError> {
+) -> Result<(AlgorithmElo, Vec<report::RunSummary>), ComparisonError> {
     let refs: Vec<&ComparisonRun> = runs.iter().collect();
     let result = evaluate(&refs, eval, berteam_arena::Seed(seed).derive(30), on_game)?;
-    let times = runs
+    let summaries = runs
         .iter()
-        .map(|r| report::timings(r.history(), r.config().team_training.train_freq))
+        .map(|r| report::summarize(r.history(), r.config().team_training.train_freq))
         .collect();
-    Ok((result, times))
+    Ok((result, summaries))
 }
 
 /// Runs one algorithm's config to its `generations` in memory (a sweep's training task; no

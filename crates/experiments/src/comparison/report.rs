@@ -3,14 +3,27 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::algorithm_elo::AlgorithmElo;
+use super::algorithm_elo::{AlgorithmElo, IslandUse, Opponent};
 use super::config::Algorithm;
 use super::run::ComparisonStats;
 use crate::stats::std_dev;
 
-/// Mean seconds per generation (games, learning, breeding; not the selector's update) and
-/// per team-selector update of one run's history (`train_freq` generations apart).
-pub fn timings(history: &[ComparisonStats], train_freq: usize) -> (f64, f64) {
+/// Generations per bucket of [`RunSummary::decisive`].
+pub const DECISIVE_BUCKET: usize = 1000;
+
+/// What one run's history says beside the table: its timings and its decisive training games.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Mean seconds per generation: games, learning, breeding; not the selector's update.
+    pub seconds_per_generation: f64,
+    /// Mean seconds per team-selector update (`train_freq` generations apart).
+    pub seconds_per_update: f64,
+    /// Decisive (not tied) training games per [`DECISIVE_BUCKET`] generations.
+    pub decisive: Vec<usize>,
+}
+
+/// The [`RunSummary`] of one run's history.
+pub fn summarize(history: &[ComparisonStats], train_freq: usize) -> RunSummary {
     let n = history.len().max(1) as f64;
     let per_generation = history
         .iter()
@@ -23,7 +36,15 @@ pub fn timings(history: &[ComparisonStats], train_freq: usize) -> (f64, f64) {
         .map(|g| g.seconds[2])
         .collect();
     let per_update = updates.iter().sum::<f64>() / updates.len().max(1) as f64;
-    (per_generation, per_update)
+    let decisive = history
+        .chunks(DECISIVE_BUCKET)
+        .map(|c| c.iter().map(|g| g.games - g.ties).sum())
+        .collect();
+    RunSummary {
+        seconds_per_generation: per_generation,
+        seconds_per_update: per_update,
+        decisive,
+    }
 }
 
 /// One algorithm's row.
@@ -45,6 +66,10 @@ pub struct Row {
     pub seconds_per_generation: f64,
     /// Mean seconds per team-selector update, over seeds.
     pub seconds_per_update: f64,
+    /// Decisive training games per 1,000 generations, per seed (empty in results written
+    /// before it was recorded).
+    #[serde(default)]
+    pub decisive: Vec<Vec<usize>>,
     /// The paper's `A[Elo]`, seconds per epoch and per update, if it reports this algorithm.
     pub paper: Option<(f64, f64, f64)>,
 }
@@ -62,13 +87,13 @@ pub struct Table2 {
     pub evaluations: Vec<AlgorithmElo>,
 }
 
-/// Builds the table from each seed's evaluation and each (seed, algorithm)'s timings.
+/// Builds the table from each seed's evaluation and each (seed, algorithm)'s run summary.
 pub fn table2(
     algorithms: &[Algorithm],
     generations: usize,
     seeds: &[u64],
     evaluations: Vec<AlgorithmElo>,
-    timings: &[Vec<(f64, f64)>],
+    summaries: &[Vec<RunSummary>],
 ) -> Table2 {
     let rows = algorithms
         .iter()
@@ -77,8 +102,11 @@ pub fn table2(
             let elo: Vec<f64> = evaluations.iter().map(|e| e.elo[a]).collect();
             let interval = evaluations.iter().map(|e| e.interval[a]).collect();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-            let gen: Vec<f64> = timings.iter().map(|t| t[a].0).collect();
-            let upd: Vec<f64> = timings.iter().map(|t| t[a].1).collect();
+            let gen: Vec<f64> = summaries
+                .iter()
+                .map(|t| t[a].seconds_per_generation)
+                .collect();
+            let upd: Vec<f64> = summaries.iter().map(|t| t[a].seconds_per_update).collect();
             Row {
                 algorithm: *algorithm,
                 name: algorithm.name(),
@@ -88,6 +116,7 @@ pub fn table2(
                 interval,
                 seconds_per_generation: mean(&gen),
                 seconds_per_update: mean(&upd),
+                decisive: summaries.iter().map(|t| t[a].decisive.clone()).collect(),
                 paper: algorithm.paper(),
             }
         })
@@ -138,7 +167,98 @@ pub fn markdown(t: &Table2) -> String {
             r.name, r.seconds_per_generation, r.seconds_per_update
         );
     }
+    s += &beside_the_table(t);
     s
+}
+
+/// What the table does not show: decisive training games, the record against the fixed
+/// teams, and which islands' agents the evaluation teams came from (sections whose data an
+/// older results file lacks are left out).
+fn beside_the_table(t: &Table2) -> String {
+    let mut s = String::new();
+    if t.rows
+        .iter()
+        .any(|r| r.decisive.iter().any(|d| !d.is_empty()))
+    {
+        s += &format!(
+            "\n## Decisive training games per {DECISIVE_BUCKET} generations\n\n| algorithm |"
+        );
+        for seed in &t.seeds {
+            s += &format!(" seed {seed} |");
+        }
+        s += &format!("\n|---|{}\n", "---|".repeat(t.seeds.len()));
+        for r in &t.rows {
+            let cells: Vec<String> = r.decisive.iter().map(|d| join(d)).collect();
+            s += &format!("| {} | {} |\n", r.name, cells.join(" | "));
+        }
+    }
+    s += "\n## Against the fixed teams (every seed)\n\n| algorithm | won | tied | lost |\n|---|---|---|---|\n";
+    for (a, r) in t.rows.iter().enumerate() {
+        let mut record = [0usize; 3];
+        let fixed = t.evaluations.iter().flat_map(|e| &e.matchups);
+        for m in fixed.filter(|m| m.algorithm == a && matches!(m.opponent, Opponent::Fixed { .. }))
+        {
+            for &score in &m.scores {
+                record[if score == 1.0 {
+                    0
+                } else if score == 0.0 {
+                    2
+                } else {
+                    1
+                }] += 1;
+            }
+        }
+        s += &format!(
+            "| {} | {} | {} | {} |\n",
+            r.name, record[0], record[1], record[2]
+        );
+    }
+    let Some(labels) = t
+        .evaluations
+        .first()
+        .and_then(|e| e.islands.first())
+        .map(|i| &i.labels)
+    else {
+        return s;
+    };
+    s += "\n## Islands in the evaluation teams: share of members in every game / in won games\n\n| algorithm |";
+    for l in labels {
+        s += &format!(" {l} |");
+    }
+    s += &format!("\n|---|{}\n", "---|".repeat(labels.len()));
+    for (a, r) in t.rows.iter().enumerate() {
+        let uses: Vec<&IslandUse> = t
+            .evaluations
+            .iter()
+            .filter_map(|e| e.islands.get(a))
+            .collect();
+        let total = |f: &dyn Fn(&IslandUse) -> &[usize], i: usize| -> usize {
+            uses.iter().map(|u| f(u).get(i).copied().unwrap_or(0)).sum()
+        };
+        let share = |f: &dyn Fn(&IslandUse) -> &[usize], i: usize| {
+            let all: usize = (0..labels.len()).map(|j| total(f, j)).sum();
+            100.0 * total(f, i) as f64 / all.max(1) as f64
+        };
+        let cells: Vec<String> = (0..labels.len())
+            .map(|i| {
+                format!(
+                    "{:.0} % / {:.0} %",
+                    share(&|u| &u.played, i),
+                    share(&|u| &u.won, i)
+                )
+            })
+            .collect();
+        s += &format!("| {} | {} |\n", r.name, cells.join(" | "));
+    }
+    s
+}
+
+fn join(values: &[usize]) -> String {
+    values
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 #[cfg(test)]
@@ -146,10 +266,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn timings_split_generations_from_updates() {
+    fn summaries_split_generations_from_updates_and_count_decisive_games() {
         let g = |generation, seconds| ComparisonStats {
             generation,
             seconds,
+            games: 16,
+            ties: 16 - generation,
             ..ComparisonStats::default()
         };
         let h = [
@@ -157,8 +279,71 @@ mod tests {
             g(1, [1.0, 1.0, 5.0]),
             g(2, [0.0, 1.0, 0.0]),
         ];
-        let (gen, upd) = timings(&h, 2);
-        assert!((gen - 2.0).abs() < 1e-12);
-        assert!((upd - 5.0).abs() < 1e-12);
+        let r = summarize(&h, 2);
+        assert!((r.seconds_per_generation - 2.0).abs() < 1e-12);
+        assert!((r.seconds_per_update - 5.0).abs() < 1e-12);
+        assert_eq!(
+            r.decisive,
+            [3],
+            "0 + 1 + 2 decisive games in the first thousand"
+        );
+    }
+
+    /// The committed 2,000-generation table predates the decisive-game and island records:
+    /// its report has the fixed teams' record and leaves the other two sections out.
+    #[test]
+    fn an_older_results_file_reports_what_it_has() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/compare/results.json"
+        );
+        let t: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        let text = markdown(&t);
+        assert!(text.contains("## Against the fixed teams"), "{text}");
+        assert!(
+            !text.contains("## Decisive") && !text.contains("## Islands"),
+            "{text}"
+        );
+        // 50 games against each of the 28 fixed teams per algorithm, one seed.
+        let row = text
+            .lines()
+            .find(|l| l.starts_with("| BERTeam + coevolution | ") && l.split('|').count() == 6);
+        let cells: Vec<usize> = row
+            .unwrap()
+            .split('|')
+            .skip(2)
+            .take(3)
+            .map(|c| c.trim().parse().unwrap())
+            .collect();
+        assert_eq!(cells.iter().sum::<usize>(), 50 * 28);
+    }
+
+    #[test]
+    fn decisive_games_and_islands_are_reported_per_seed_and_algorithm() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/compare/results.json"
+        );
+        let mut t: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        t.rows
+            .iter_mut()
+            .for_each(|r| r.decisive = vec![vec![12, 345]]);
+        t.evaluations[0].islands = (0..t.rows.len())
+            .map(|_| IslandUse {
+                labels: vec!["PPO[64,64]".into(), "DQN[64,64]".into()],
+                played: vec![30, 10],
+                won: vec![1, 3],
+            })
+            .collect();
+        let text = markdown(&t);
+        assert!(
+            text.contains("| BERTeam + coevolution | 12, 345 |"),
+            "{text}"
+        );
+        assert!(text.contains("| PPO[64,64] | DQN[64,64] |"), "{text}");
+        assert!(
+            text.contains("| MCAA + MAP-Elites | 75 % / 25 % | 25 % / 75 % |"),
+            "{text}"
+        );
     }
 }
