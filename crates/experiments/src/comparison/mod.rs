@@ -101,7 +101,7 @@ pub fn train(config: &ComparisonConfig) -> Result<ComparisonRun, ComparisonError
 }
 
 /// Table 2 of one seed from its trained runs (one per algorithm, in order): the algorithm Elo
-/// on generators derived from `seed`, and the timings.
+/// on generators derived from `seed`, and each run's summary.
 pub fn table_of_runs(
     runs: &[ComparisonRun],
     eval: &EvalConfig,
@@ -129,9 +129,6 @@ pub fn run_in_memory(
     eval: &EvalConfig,
     seed: u64,
 ) -> Result<report::Table2, ComparisonError> {
-    if configs.is_empty() {
-        return Err(ComparisonError::Config("no algorithm to run".into()));
-    }
     let runs = configs.iter().map(train).collect::<Result<Vec<_>, _>>()?;
     table_of_runs(&runs, eval, seed)
 }
