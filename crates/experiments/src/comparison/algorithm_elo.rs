@@ -11,7 +11,7 @@
 
 use berteam_arena::ratings::{self, Record, Rival};
 use berteam_arena::{play_round, Seed};
-use mctf::{CtfConfig, GameOptions};
+use mctf::{CtfConfig, FixedAgent, GameOptions};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -153,8 +153,6 @@ pub fn evaluate(
             "the algorithms were run in different games".into(),
         ));
     }
-    let k = game.team_size;
-    let fixed = fixed_teams(k);
     let fixed_elo = fixed_team_elo(
         game,
         config.fixed_samples,
@@ -164,25 +162,79 @@ pub fn evaluate(
     )?;
     let cdfs = runs
         .iter()
-        .map(|r| {
-            let dist = r.selector().distribution(k)?;
-            let mut acc = 0.0;
-            Ok(dist
-                .probs
-                .iter()
-                .map(|p| {
-                    acc += p;
-                    acc
-                })
-                .collect::<Vec<f64>>())
-        })
-        .collect::<Result<Vec<_>, ComparisonError>>()?;
+        .map(|r| cumulative(r, game.team_size))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (mut matchups, plan) = schedule(runs.len(), &fixed_elo, config);
+    let fixed = fixed_teams(game.team_size);
     let mut rng = seed.derive(1).rng(0);
-    // Every game's match-up, in order.
+    let mut games = Vec::with_capacity(plan.len());
+    let mut drawn = Vec::with_capacity(plan.len());
+    for &m in &plan {
+        let (players, d) = draw_game(runs, &cdfs, &fixed, &matchups[m], game, &mut rng)?;
+        games.push(players);
+        drawn.push(d);
+    }
+    let played = play_round(
+        game,
+        GameOptions::default(),
+        games,
+        seed.derive(2),
+        0,
+        on_game,
+    )?;
+    let island_of: Vec<Vec<usize>> = runs.iter().map(|r| r.config().island_of()).collect();
+    let mut islands: Vec<IslandUse> = runs.iter().map(|r| IslandUse::new(r)).collect();
+    for ((&m, (result, _)), d) in plan.iter().zip(&played).zip(&drawn) {
+        let s = if d.blue_is_a {
+            result.blue_outcome
+        } else {
+            1.0 - result.blue_outcome
+        };
+        matchups[m].scores.push(s);
+        let a = matchups[m].algorithm;
+        islands[a].count(&island_of[a], &d.teams[0], s);
+        if let Opponent::Algorithm(b) = matchups[m].opponent {
+            islands[b].count(&island_of[b], &d.teams[1], 1.0 - s);
+        }
+    }
+    let elo = fit(runs.len(), &matchups);
+    let interval = bootstrap(runs.len(), &matchups, config.bootstrap, seed.derive(3));
+    Ok(AlgorithmElo {
+        elo,
+        interval,
+        games: played.len(),
+        matchups,
+        fixed_elo,
+        islands,
+    })
+}
+
+/// The cumulative distribution of a run's final team distribution (ordered teams of `k`).
+fn cumulative(run: &ComparisonRun, k: usize) -> Result<Vec<f64>, ComparisonError> {
+    let mut acc = 0.0;
+    Ok(run
+        .selector()
+        .distribution(k)?
+        .probs
+        .iter()
+        .map(|p| {
+            acc += p;
+            acc
+        })
+        .collect())
+}
+
+/// Every match-up (each algorithm against the later ones, then against every fixed team) with
+/// no scores yet, and the match-up of each game in playing order.
+fn schedule(
+    algorithms: usize,
+    fixed_elo: &[f64],
+    config: &EvalConfig,
+) -> (Vec<MatchUp>, Vec<usize>) {
     let mut matchups: Vec<MatchUp> = Vec::new();
     let mut plan: Vec<usize> = Vec::new();
-    for a in 0..runs.len() {
-        let opponents = (a + 1..runs.len())
+    for a in 0..algorithms {
+        let opponents = (a + 1..algorithms)
             .map(|b| (Opponent::Algorithm(b), config.games_per_pair))
             .chain(
                 fixed_elo
@@ -199,75 +251,56 @@ pub fn evaluate(
             });
         }
     }
-    let mut games = Vec::with_capacity(plan.len());
-    let mut blue_is_a = Vec::with_capacity(plan.len());
-    // Each game's sampled teams as agent indices (the algorithm's, its algorithm opponent's).
-    let mut teams: Vec<[Vec<usize>; 2]> = Vec::with_capacity(plan.len());
-    for &m in &plan {
-        let (a, opp) = (matchups[m].algorithm, matchups[m].opponent);
-        let team_of = |i: usize, rng: &mut mctf::GameRng| {
-            let team = draw_team(&cdfs[i], runs[i].members().len(), k, rng);
-            let players = team
+    (matchups, plan)
+}
+
+/// What was drawn for one evaluation game besides its players.
+struct DrawnGame {
+    /// The sampled teams as agent indices: the algorithm's, and its opponent's when that is
+    /// an algorithm (empty for a fixed team).
+    teams: [Vec<usize>; 2],
+    /// Whether the algorithm plays blue.
+    blue_is_a: bool,
+}
+
+/// One game of `matchup` (`fixed`: the fixed teams): the algorithm's team, its opponent's, the
+/// side (drawn in that order); the players blue first.
+fn draw_game(
+    runs: &[&ComparisonRun],
+    cdfs: &[Vec<f64>],
+    fixed: &[Vec<FixedAgent>],
+    matchup: &MatchUp,
+    game: &CtfConfig,
+    rng: &mut mctf::GameRng,
+) -> Result<(Vec<Player>, DrawnGame), ComparisonError> {
+    let k = game.team_size;
+    let team_of = |i: usize, rng: &mut mctf::GameRng| {
+        let team = draw_team(&cdfs[i], runs[i].members().len(), k, rng);
+        let players = team
+            .iter()
+            .map(|&m| Ok(runs[i].members()[m].player(game, false)?))
+            .collect::<Result<Vec<Player>, ComparisonError>>()?;
+        Ok::<_, ComparisonError>((team, players))
+    };
+    let (our_team, ours) = team_of(matchup.algorithm, rng)?;
+    let (their_team, theirs) = match matchup.opponent {
+        Opponent::Algorithm(b) => team_of(b, rng)?,
+        Opponent::Fixed { team, .. } => (
+            Vec::new(),
+            fixed[team]
                 .iter()
-                .map(|&m| Ok(runs[i].members()[m].player(game, false)?))
-                .collect::<Result<Vec<Player>, ComparisonError>>()?;
-            Ok::<_, ComparisonError>((team, players))
-        };
-        let (our_team, ours) = team_of(a, &mut rng)?;
-        let (their_team, theirs) = match opp {
-            Opponent::Algorithm(b) => team_of(b, &mut rng)?,
-            Opponent::Fixed { team, .. } => (
-                Vec::new(),
-                fixed[team]
-                    .iter()
-                    .map(|&x| Player::fixed(x, game))
-                    .collect(),
-            ),
-        };
-        teams.push([our_team, their_team]);
-        let blue = rng.random::<bool>();
-        games.push(if blue {
-            ours.into_iter().chain(theirs).collect()
-        } else {
-            theirs.into_iter().chain(ours).collect()
-        });
-        blue_is_a.push(blue);
-    }
-    let played = play_round(
-        game,
-        GameOptions::default(),
-        games,
-        seed.derive(2),
-        0,
-        on_game,
-    )?;
-    let island_of: Vec<Vec<usize>> = runs.iter().map(|r| r.config().island_of()).collect();
-    let mut islands: Vec<IslandUse> = runs.iter().map(|r| IslandUse::new(r)).collect();
-    for (((&m, (result, _)), blue), [ours, theirs]) in
-        plan.iter().zip(&played).zip(blue_is_a).zip(&teams)
-    {
-        let s = if blue {
-            result.blue_outcome
-        } else {
-            1.0 - result.blue_outcome
-        };
-        matchups[m].scores.push(s);
-        let a = matchups[m].algorithm;
-        islands[a].count(&island_of[a], ours, s);
-        if let Opponent::Algorithm(b) = matchups[m].opponent {
-            islands[b].count(&island_of[b], theirs, 1.0 - s);
-        }
-    }
-    let elo = fit(runs.len(), &matchups);
-    let interval = bootstrap(runs.len(), &matchups, config.bootstrap, seed.derive(3));
-    Ok(AlgorithmElo {
-        elo,
-        interval,
-        games: played.len(),
-        matchups,
-        fixed_elo,
-        islands,
-    })
+                .map(|&x| Player::fixed(x, game))
+                .collect(),
+        ),
+    };
+    let blue_is_a = rng.random::<bool>();
+    let players = if blue_is_a {
+        ours.into_iter().chain(theirs).collect()
+    } else {
+        theirs.into_iter().chain(ours).collect()
+    };
+    let teams = [our_team, their_team];
+    Ok((players, DrawnGame { teams, blue_is_a }))
 }
 
 /// Maximum-likelihood classic Elos of `n` algorithms from their match-ups, the fixed teams
