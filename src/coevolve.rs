@@ -126,6 +126,10 @@ pub struct CoevolveArgs {
     /// Make the clones drawn every generation only every K-th (1: every one, the research's).
     #[arg(long)]
     clone_every: Option<u64>,
+    /// The agents BERTeam puts in teams most often that are never replaced (0: none, the
+    /// research's).
+    #[arg(long)]
+    protect_partners: Option<usize>,
     /// Top agents by captain Elo never replaced.
     #[arg(long)]
     elite_protection: Option<usize>,
@@ -280,6 +284,7 @@ impl CoevolveArgs {
             c.breeding.mutation_prob => self.mutation_prob,
             c.breeding.clone_replacements => self.clone_replacements,
             c.breeding.clone_every => self.clone_every,
+            c.breeding.protect_partners => self.protect_partners,
             c.breeding.elite_protection => self.elite_protection,
             c.team_training.train_freq => self.train_freq,
             c.team_training.batch_size => self.batch_size,

@@ -77,6 +77,10 @@ pub struct CompareArgs {
     /// Make the clones drawn every generation only every K-th (1: every one, the research's).
     #[arg(long, default_value_t = d().breeding.clone_every)]
     clone_every: u64,
+    /// The agents the team selector puts in teams most often that are never replaced (0: none,
+    /// the research's).
+    #[arg(long, default_value_t = d().breeding.protect_partners)]
+    protect_partners: usize,
     /// Agents younger than this (generations) are never replaced.
     #[arg(long, default_value_t = d().breeding.protect_new)]
     protect_new: u64,
@@ -208,6 +212,7 @@ impl CompareArgs {
         let b = &mut c.breeding;
         b.clone_replacements = self.clone_replacements;
         b.clone_every = self.clone_every;
+        b.protect_partners = self.protect_partners;
         b.protect_new = self.protect_new;
         b.elite_protection = self.elite_protection;
         let t = &mut c.team_training;

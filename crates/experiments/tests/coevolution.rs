@@ -171,7 +171,7 @@ fn same_result_for_any_thread_count_and_after_resume() {
 }
 
 #[test]
-fn cloning_rounds_come_every_clone_every_generations() {
+fn cloning_rounds_come_every_clone_every_generations_and_partners_can_be_protected() {
     let mut config = small();
     config.breeding.mutation_prob = 0.0;
     config.breeding.clone_every = 2;
@@ -195,6 +195,12 @@ fn cloning_rounds_come_every_clone_every_generations() {
         fingerprint(&run)
     };
     assert_eq!(run(every), run(spread));
+    // Every agent protected as a partner: nothing is cloned.
+    let mut all = small();
+    all.breeding.protect_partners = all.population();
+    let mut run = CoevolutionRun::new(all).unwrap();
+    run_to_end(&mut run);
+    assert!(run.history().clones.is_empty());
     config.breeding.clone_every = 0;
     let err = CoevolutionRun::new(config).err().unwrap();
     assert!(err.to_string().contains("clone_every"), "{err}");

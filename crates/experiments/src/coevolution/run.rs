@@ -240,6 +240,21 @@ impl CoevolutionRun {
     }
 
     /// The slots of the breedable (learning) agents.
+    /// The `count` agents BERTeam's noise-free distribution puts in teams most often.
+    fn favourite_partners(&self, count: usize) -> Result<Vec<usize>, CoevolutionError> {
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let k = self.config.game.team_size;
+        let dist = self.selector.exact_distribution(k, None, None)?;
+        Ok(breeding::favourite_partners(
+            &dist.probs,
+            self.members.len(),
+            k,
+            count,
+        ))
+    }
+
     fn breedable(&self) -> Vec<usize> {
         (0..self.members.len())
             .filter(|&i| self.members[i].learns())
@@ -409,7 +424,16 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        let drawn = breeding::clones(&self.elo.ratings, &ages, &pool, &kinds, &cfg, rng);
+        let partners = self.favourite_partners(cfg.protect_partners)?;
+        let drawn = breeding::clones(
+            &self.elo.ratings,
+            &ages,
+            &pool,
+            &kinds,
+            &partners,
+            &cfg,
+            rng,
+        );
         // Drawn every generation, made only when due: the same draws as the research's.
         let made = drawn.into_iter().filter(|_| cfg.clones_due(g));
         for r in made {

@@ -244,6 +244,7 @@ impl ComparisonConfig {
                 mutation_prob: 0.0,
                 push_old_rollout: false,
                 clone_every: 1,
+                protect_partners: 0,
             },
             team_training: TeamTrainingConfig {
                 train_freq: 10,

@@ -17,8 +17,8 @@ use super::ComparisonError;
 use crate::member::{Member, MemberError};
 use crate::population::behaviour::{aggression, behaviour_opponents};
 use crate::population::breeding::{
-    clones_among, without_elite_by, BreedingConfig, EloSelection, RateSelection, Replacement,
-    Selection,
+    clones_among, favourite_partners, without_elite_by, BreedingConfig, EloSelection,
+    RateSelection, Replacement, Selection,
 };
 use crate::population::engine::{self, run_accessors, Bred, Rules, Streams};
 
@@ -257,7 +257,7 @@ impl ComparisonRun {
     fn island_clones(
         &self,
         pool: &[usize],
-        ages: &[u64],
+        (ages, partners): (&[u64], &[usize]),
         cfg: &BreedingConfig,
         rng: &mut SelectorRng,
     ) -> Vec<Replacement> {
@@ -266,7 +266,8 @@ impl ComparisonRun {
             Fitness::Elo(_) => Box::new(EloSelection(values)),
             Fitness::Rate(_) => Box::new(RateSelection(values)),
         };
-        let not_elite = without_elite_by(raw.as_ref(), pool, cfg.elite_protection);
+        let mut not_elite = without_elite_by(raw.as_ref(), pool, cfg.elite_protection);
+        not_elite.retain(|t| !partners.contains(t));
         let behaviour: Vec<f64> = self
             .slots
             .iter()
@@ -428,6 +429,14 @@ impl Rules for ComparisonRun {
         order.shuffle(rng);
         let mut left = cfg.clone_replacements;
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
+        let partners = match cfg.protect_partners {
+            0 => Vec::new(),
+            count => {
+                let k = self.config.game.team_size;
+                let dist = self.selector.distribution(k)?;
+                favourite_partners(&dist.probs, self.members.len(), k, count)
+            }
+        };
         for island in order {
             if left == 0 {
                 break;
@@ -435,7 +444,7 @@ impl Rules for ComparisonRun {
             let pool = self.island(island);
             let mut c = cfg.clone();
             c.clone_replacements = left;
-            let made = self.island_clones(&pool, &ages, &c, rng);
+            let made = self.island_clones(&pool, (&ages, &partners), &c, rng);
             left = left.saturating_sub(made.len());
             // Drawn every generation, made only when due: the same draws as the research's.
             let due = cfg.clones_due(self.generation);

@@ -39,6 +39,17 @@ pub struct BreedingConfig {
         skip_serializing_if = "is_every_generation"
     )]
     pub clone_every: u64,
+    /// The agents the team selector picks most often (the largest noise-free probability of
+    /// being in its team) that are never replaced, besides the captain-Elo elite. BERTeam can
+    /// put one "partner" in almost every team; cloning over that slot changes every team at
+    /// once while the selector keeps choosing the slot. Default 0 (the research protects only
+    /// the elite).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub protect_partners: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 fn every_generation() -> u64 {
@@ -81,6 +92,7 @@ impl Default for BreedingConfig {
             mutation_prob: 0.0,
             push_old_rollout: false,
             clone_every: 1,
+            protect_partners: 0,
         }
     }
 }
@@ -232,15 +244,18 @@ fn replacements(
 /// the pool's agents of the target's kind (`kinds`, per slot: a PPO agent is never copied over
 /// a DQN agent); a drawn target is replaced only if its age exceeds `protect_new` (so the
 /// realised rate is below `clone_replacements` while agents are young, as in the original).
+/// `protected` slots (e.g. [`favourite_partners`]) are never targets.
 pub fn clones<K: PartialEq>(
     ratings: &[f64],
     ages: &[u64],
     pool: &[usize],
     kinds: &[K],
+    protected: &[usize],
     config: &BreedingConfig,
     rng: &mut impl Rng,
 ) -> Vec<Replacement> {
-    let targets = without_elite(ratings, pool, config.elite_protection);
+    let mut targets = without_elite(ratings, pool, config.elite_protection);
+    targets.retain(|t| !protected.contains(t));
     let probs = |left: &[usize]| softmax(ratings, left, -1.0);
     let targets = draw_without_replacement_by(&probs, targets, config.clone_replacements, rng);
     // Each target's source comes from its own kind (the target itself is always among them).
@@ -256,6 +271,29 @@ pub fn clones<K: PartialEq>(
         })
         .collect();
     replacements(targets, drawn, ages, config)
+}
+
+/// The `count` agents most likely to be in a team under `probs` (a distribution over the
+/// ordered teams of `k` of `n` agents, team `t`'s members the base-`n` digits of `t`), most
+/// likely first (ties by index).
+pub fn favourite_partners(probs: &[f64], n: usize, k: usize, count: usize) -> Vec<usize> {
+    let mut marginal = vec![0.0; n];
+    let mut members = Vec::with_capacity(k);
+    for (t, &p) in probs.iter().enumerate() {
+        members.clear();
+        let mut rest = t;
+        for _ in 0..k {
+            members.push(rest % n);
+            rest /= n;
+        }
+        members.sort_unstable();
+        members.dedup();
+        members.iter().for_each(|&m| marginal[m] += p);
+    }
+    let mut ranked: Vec<usize> = (0..n).collect();
+    ranked.sort_by(|&a, &b| marginal[b].total_cmp(&marginal[a]).then(a.cmp(&b)));
+    ranked.truncate(count);
+    ranked
 }
 
 /// [`clones`] with targets drawn from `targets` (already without the elite and whatever else
@@ -344,6 +382,7 @@ mod tests {
                 &[10; 5],
                 &pool,
                 &[0; 5],
+                &[],
                 &config(1, 0, 1),
                 &mut rng,
             ) {
@@ -375,6 +414,7 @@ mod tests {
                 &[10; 5],
                 &pool,
                 &kinds,
+                &[],
                 &config(2, 0, 0),
                 &mut rng,
             ) {
@@ -404,6 +444,35 @@ mod tests {
     }
 
     #[test]
+    fn favourite_partners_rank_agents_by_their_share_of_teams() {
+        // Three agents, ordered teams of 2 (index 3·a + b): team (2, 2) 0.5, (0, 2) 0.3,
+        // (1, 0) 0.2, so agent 2 is in 0.8 of teams, agent 0 in 0.5, agent 1 in 0.2.
+        let mut probs = vec![0.0; 9];
+        probs[8] = 0.5;
+        probs[2] = 0.3;
+        probs[3] = 0.2;
+        assert_eq!(favourite_partners(&probs, 3, 2, 2), [2, 0]);
+        assert_eq!(favourite_partners(&probs, 3, 2, 5), [2, 0, 1]);
+        // A protected slot is never a target, even as the weakest.
+        let ratings = [0.0, 0.0, 0.0, -9.0];
+        let pool: Vec<usize> = (0..4).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..200 {
+            for r in clones(
+                &ratings,
+                &[9; 4],
+                &pool,
+                &[0; 4],
+                &[3],
+                &config(2, 5, 0),
+                &mut rng,
+            ) {
+                assert_ne!(r.target, 3);
+            }
+        }
+    }
+
+    #[test]
     fn protected_targets_mean_no_replacement() {
         let ratings = [0.0; 4];
         let pool: Vec<usize> = (0..4).collect();
@@ -414,6 +483,7 @@ mod tests {
                 &[age; 4],
                 &pool,
                 &[0; 4],
+                &[],
                 &config(2, 5, 0),
                 &mut rng,
             )
@@ -432,6 +502,7 @@ mod tests {
                 &[9, 0, 9, 0],
                 &pool,
                 &[0; 4],
+                &[],
                 &config(2, 5, 0),
                 &mut rng,
             ) {
