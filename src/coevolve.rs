@@ -427,8 +427,8 @@ fn train(run: &mut CoevolutionRun, folder: &RunFolder, args: &CoevolveArgs) -> R
 }
 
 /// The progress line of generation `g`: the last `window` generations' tie rate and return,
-/// the Elo spread, the clones so far, the latest probe (if one ran in the window) and the
-/// window's mean policy entropy.
+/// the Elo spread, the clones so far, the latest probe (if one ran in the window) with
+/// BERTeam's favourite partner then, and the window's mean policy entropy.
 fn report_line(run: &CoevolutionRun, window: usize, per_gen: f64) -> String {
     let g = run.generation();
     let all = &run.history().generations;
@@ -444,7 +444,19 @@ fn report_line(run: &CoevolutionRun, window: usize, per_gen: f64) -> String {
         .filter(|p| p.generation + window > g)
         .map_or(String::new(), |p| {
             let [w, t, l] = p.record;
-            format!(", probe won/tied/lost {w}/{t}/{l}")
+            let partner = run
+                .history()
+                .partners
+                .last()
+                .filter(|q| q.generation == p.generation);
+            let partner = partner.map_or(String::new(), |q| {
+                format!(
+                    ", BERTeam's partner {} in {:.0} % of teams",
+                    q.agent,
+                    100.0 * q.share
+                )
+            });
+            format!(", probe won/tied/lost {w}/{t}/{l}{partner}")
         });
     let clones = all.iter().map(|s| s.clones).sum::<usize>();
     let entropy: Vec<f64> = run

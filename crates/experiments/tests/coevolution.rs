@@ -333,6 +333,14 @@ fn probes_count_every_game_and_leave_the_run_untouched() {
         assert!((0.0..=1.0).contains(&p.win_rate()));
     }
     assert!(without.history().probes.is_empty());
+    // Each probe logs BERTeam's favourite partner: every team holds at least one of the 8
+    // agents, so the most frequent is in at least 1 / 8 of the teams.
+    let partners = &with.history().partners;
+    assert_eq!(partners.len(), with.history().probes.len());
+    for (q, p) in partners.iter().zip(&with.history().probes) {
+        assert_eq!(q.generation, p.generation);
+        assert!(q.agent < 8 && (0.125 - 1e-9..=1.0 + 1e-9).contains(&q.share), "{q:?}");
+    }
     // The probe draws on streams of its own: training is the same with and without it.
     assert_eq!(member_bytes(&with), member_bytes(&without));
     assert_eq!(with.agent_elo(), without.agent_elo());

@@ -60,10 +60,11 @@ impl CoevolutionRun {
             .generations
             .iter_mut()
             .for_each(|g| g.seconds = [0.0; 3]);
-        // The clone and entropy logs are derived from the state (they came after the digest
-        // was defined).
+        // The clone, entropy and partner logs are derived from the state (they came after the
+        // digest was defined).
         timeless.clones.clear();
         timeless.policy_entropy.clear();
+        timeless.partners.clear();
         let header = Header {
             config: self.config.clone(),
             slots: self.slots.clone(),

@@ -69,7 +69,7 @@ use thiserror::Error;
 pub use crate::member::Member;
 pub use analysis::{Analysis, AnalysisConfig, OccurrenceStats};
 pub use config::{CoevolutionConfig, Preset};
-pub use run::{CloneEvent, CoevolutionRun, GenerationStats, History, Probe, Snapshot};
+pub use run::{CloneEvent, CoevolutionRun, GenerationStats, History, Partner, Probe, Snapshot};
 
 /// Why a coevolution run stopped.
 #[derive(Debug, Error)]

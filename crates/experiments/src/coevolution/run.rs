@@ -133,6 +133,22 @@ pub struct History {
     /// existed have it from their resume on).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub policy_entropy: Vec<(usize, f64)>,
+    /// At every probe, the agent BERTeam's noise-free distribution puts in teams most often and
+    /// that probability: a partner in nearly every team is what a clone over its slot breaks
+    /// (a log: the state digest leaves it out).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub partners: Vec<Partner>,
+}
+
+/// BERTeam's favourite partner at one generation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Partner {
+    /// The generation (as the probe's).
+    pub generation: usize,
+    /// The agent.
+    pub agent: usize,
+    /// Its probability of being in a team.
+    pub share: f64,
 }
 
 /// A run in progress: everything needed to continue it exactly.
@@ -348,6 +364,15 @@ impl CoevolutionRun {
             generation: self.generation,
             teams,
             record,
+        });
+        let k = self.config.game.team_size;
+        let dist = self.selector.exact_distribution(k, None, None)?;
+        let share = breeding::team_shares(&dist.probs, self.members.len(), k);
+        let agent = breeding::favourite_partners(&dist.probs, self.members.len(), k, 1)[0];
+        self.history.partners.push(Partner {
+            generation: self.generation,
+            agent,
+            share: share[agent],
         });
         Ok(())
     }

@@ -273,11 +273,10 @@ pub fn clones<K: PartialEq>(
     replacements(targets, drawn, ages, config)
 }
 
-/// The `count` agents most likely to be in a team under `probs` (a distribution over the
-/// ordered teams of `k` of `n` agents, team `t`'s members the base-`n` digits of `t`), most
-/// likely first (ties by index).
-pub fn favourite_partners(probs: &[f64], n: usize, k: usize, count: usize) -> Vec<usize> {
-    let mut marginal = vec![0.0; n];
+/// Each agent's probability of being in a team under `probs` (a distribution over the ordered
+/// teams of `k` of `n` agents, team `t`'s members the base-`n` digits of `t`).
+pub fn team_shares(probs: &[f64], n: usize, k: usize) -> Vec<f64> {
+    let mut share = vec![0.0; n];
     let mut members = Vec::with_capacity(k);
     for (t, &p) in probs.iter().enumerate() {
         members.clear();
@@ -288,10 +287,17 @@ pub fn favourite_partners(probs: &[f64], n: usize, k: usize, count: usize) -> Ve
         }
         members.sort_unstable();
         members.dedup();
-        members.iter().for_each(|&m| marginal[m] += p);
+        members.iter().for_each(|&m| share[m] += p);
     }
+    share
+}
+
+/// The `count` agents most likely to be in a team under `probs` ([`team_shares`]), most likely
+/// first (ties by index).
+pub fn favourite_partners(probs: &[f64], n: usize, k: usize, count: usize) -> Vec<usize> {
+    let share = team_shares(probs, n, k);
     let mut ranked: Vec<usize> = (0..n).collect();
-    ranked.sort_by(|&a, &b| marginal[b].total_cmp(&marginal[a]).then(a.cmp(&b)));
+    ranked.sort_by(|&a, &b| share[b].total_cmp(&share[a]).then(a.cmp(&b)));
     ranked.truncate(count);
     ranked
 }
@@ -453,6 +459,11 @@ mod tests {
         probs[3] = 0.2;
         assert_eq!(favourite_partners(&probs, 3, 2, 2), [2, 0]);
         assert_eq!(favourite_partners(&probs, 3, 2, 5), [2, 0, 1]);
+        let share = team_shares(&probs, 3, 2);
+        assert!(share
+            .iter()
+            .zip([0.5, 0.2, 0.8])
+            .all(|(a, b)| (a - b).abs() < 1e-12));
         // A protected slot is never a target, even as the weakest.
         let ratings = [0.0, 0.0, 0.0, -9.0];
         let pool: Vec<usize> = (0..4).collect();
