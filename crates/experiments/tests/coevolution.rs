@@ -339,7 +339,10 @@ fn probes_count_every_game_and_leave_the_run_untouched() {
     assert_eq!(partners.len(), with.history().probes.len());
     for (q, p) in partners.iter().zip(&with.history().probes) {
         assert_eq!(q.generation, p.generation);
-        assert!(q.agent < 8 && (0.125 - 1e-9..=1.0 + 1e-9).contains(&q.share), "{q:?}");
+        assert!(
+            q.agent < 8 && (0.125 - 1e-9..=1.0 + 1e-9).contains(&q.share),
+            "{q:?}"
+        );
     }
     // The probe draws on streams of its own: training is the same with and without it.
     assert_eq!(member_bytes(&with), member_bytes(&without));

@@ -131,6 +131,29 @@ fn every_algorithm_is_the_same_for_any_thread_count_and_after_resume() {
 }
 
 #[test]
+fn breeding_honours_clone_every_and_protected_partners() {
+    for algorithm in [Algorithm::TABLE2[0], Algorithm::TABLE2[3]] {
+        let name = algorithm.name();
+        let mut config = small(algorithm);
+        config.breeding.clone_every = 2;
+        let mut run = ComparisonRun::new(config.clone()).unwrap();
+        run_to_end(&mut run);
+        let clones: Vec<usize> = run.history().iter().map(|g| g.clones).collect();
+        assert!(clones.iter().sum::<usize>() > 0, "{name}: {clones:?}");
+        assert!(
+            clones.iter().skip(1).step_by(2).all(|&c| c == 0),
+            "{name}: {clones:?}"
+        );
+        // Every agent a protected partner: no clone at all.
+        config.breeding.clone_every = 1;
+        config.breeding.protect_partners = config.population();
+        let mut run = ComparisonRun::new(config).unwrap();
+        run_to_end(&mut run);
+        assert!(run.history().iter().all(|g| g.clones == 0), "{name}");
+    }
+}
+
+#[test]
 fn damaged_or_mismatched_checkpoints_are_refused() {
     let config = small(Algorithm::TABLE2[1]);
     let mut run = ComparisonRun::new(config.clone()).unwrap();
