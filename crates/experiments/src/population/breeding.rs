@@ -376,22 +376,26 @@ mod tests {
         }
     }
 
+    /// [`clones`] over every agent of `ratings`, all of one kind.
+    fn clones_of_one_kind(
+        ratings: &[f64],
+        ages: &[u64],
+        protected: &[usize],
+        config: &BreedingConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Replacement> {
+        let pool: Vec<usize> = (0..ratings.len()).collect();
+        let kinds = vec![0; ratings.len()];
+        clones(ratings, ages, &pool, &kinds, protected, config, rng)
+    }
+
     #[test]
     fn weak_agents_are_replaced_by_strong_ones_and_the_elite_never() {
         let ratings = [2.0, 1.0, 0.0, -1.0, -2.0];
-        let pool: Vec<usize> = (0..5).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let (mut target_counts, mut source_counts) = ([0usize; 5], [0usize; 5]);
         for _ in 0..4000 {
-            for r in clones(
-                &ratings,
-                &[10; 5],
-                &pool,
-                &[0; 5],
-                &[],
-                &config(1, 0, 1),
-                &mut rng,
-            ) {
+            for r in clones_of_one_kind(&ratings, &[10; 5], &[], &config(1, 0, 1), &mut rng) {
                 target_counts[r.target] += 1;
                 source_counts[r.source] += 1;
             }
@@ -466,18 +470,9 @@ mod tests {
             .all(|(a, b)| (a - b).abs() < 1e-12));
         // A protected slot is never a target, even as the weakest.
         let ratings = [0.0, 0.0, 0.0, -9.0];
-        let pool: Vec<usize> = (0..4).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for _ in 0..200 {
-            for r in clones(
-                &ratings,
-                &[9; 4],
-                &pool,
-                &[0; 4],
-                &[3],
-                &config(2, 5, 0),
-                &mut rng,
-            ) {
+            for r in clones_of_one_kind(&ratings, &[9; 4], &[3], &config(2, 5, 0), &mut rng) {
                 assert_ne!(r.target, 3);
             }
         }
@@ -486,21 +481,11 @@ mod tests {
     #[test]
     fn protected_targets_mean_no_replacement() {
         let ratings = [0.0; 4];
-        let pool: Vec<usize> = (0..4).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let mut clones_at = |age| {
-            clones(
-                &ratings,
-                &[age; 4],
-                &pool,
-                &[0; 4],
-                &[],
-                &config(2, 5, 0),
-                &mut rng,
-            )
-        };
-        assert!(clones_at(5).is_empty(), "age must exceed protect_new");
-        let old = clones_at(6);
+        let c = config(2, 5, 0);
+        let young = clones_of_one_kind(&ratings, &[5; 4], &[], &c, &mut rng);
+        assert!(young.is_empty(), "age must exceed protect_new");
+        let old = clones_of_one_kind(&ratings, &[6; 4], &[], &c, &mut rng);
         assert_eq!(old.len(), 2);
         assert_ne!(
             old[0].target, old[1].target,
@@ -508,15 +493,7 @@ mod tests {
         );
         // Some agents old enough, some not: only old targets are replaced.
         for _ in 0..200 {
-            for r in clones(
-                &ratings,
-                &[9, 0, 9, 0],
-                &pool,
-                &[0; 4],
-                &[],
-                &config(2, 5, 0),
-                &mut rng,
-            ) {
+            for r in clones_of_one_kind(&ratings, &[9, 0, 9, 0], &[], &c, &mut rng) {
                 assert!(r.target == 0 || r.target == 2);
             }
         }
