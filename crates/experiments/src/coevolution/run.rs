@@ -449,7 +449,11 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        let partners = self.favourite_partners(cfg.protect_partners)?;
+        // The partners matter only once some agent can be replaced (skipping them before is
+        // exact: the draws are the same, and every drawn target is refused).
+        let replaceable = ages.iter().any(|&a| a > cfg.protect_new);
+        let partners =
+            self.favourite_partners(if replaceable { cfg.protect_partners } else { 0 })?;
         let drawn = breeding::clones(
             &self.elo.ratings,
             &ages,

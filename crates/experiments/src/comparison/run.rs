@@ -429,7 +429,11 @@ impl Rules for ComparisonRun {
         order.shuffle(rng);
         let mut left = cfg.clone_replacements;
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
+        // The partners matter only once some agent can be replaced (skipping them before is
+        // exact: the draws are the same, and every drawn target is refused).
+        let replaceable = ages.iter().any(|&a| a > cfg.protect_new);
         let partners = match cfg.protect_partners {
+            _ if !replaceable => Vec::new(),
             0 => Vec::new(),
             count => {
                 let k = self.config.game.team_size;
