@@ -22,9 +22,6 @@ import ray
 
 from berteam.sweep import sweep
 
-NAMES = {"Berteam": "BERTeam", "Mcaa": "MCAA", "Fitness": "coevolution", "NicheProtected": "MAP-Elites",
-         "GridArchive": "MAP-Elites grid"}
-
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,10 +50,7 @@ def main():
                    "tables": [r["results"] for r in out]}, f)
     print(f"{len(args.seeds)} seeds x 4 algorithms, {args.generations} generations: {wall:.0f} s")
     for r in out:
-        cells = []
-        for row in r["results"]["rows"]:
-            a = row["algorithm"]
-            cells.append(f'{NAMES[a["selector"]]} + {NAMES[a["breeder"]]}: {row["elo"][0]:.0f}')
+        cells = [f'{row["name"]}: {row["elo"][0]:.0f}' for row in r["results"]["rows"]]
         print(f'seed {r["seed"]}: ' + ", ".join(cells))
 
 

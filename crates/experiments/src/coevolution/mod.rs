@@ -18,9 +18,9 @@
 //!    PPO agent takes in the records of its copies, in game and seat order, running a PPO
 //!    update each time its rollout buffer reaches `n_steps`. Agents are independent, so they
 //!    absorb in parallel, with exactly the result of the sequential order.
-//! 4. **Breeding** ([`breeding`](crate::population::breeding), §5.5): `conservative_breed` — at most `clone_replacements`
-//!    clones of strong agents over weak ones, none younger than `protect_new`, never the
-//!    elite; a clone copies weights, Adam state and rollout buffer and takes its source's Elo;
+//! 4. **Breeding** ([`breeding`](crate::population::breeding), §5.5): `conservative_breed` —
+//!    at most `clone_replacements` clones of strong agents over weak ones, none younger than
+//!    `protect_new`, never the elite; a clone copies weights, Adam state and rollout buffer and takes its source's Elo;
 //!    then the ratings are re-centred and every agent ages by one; then mutation.
 //! 5. **BERTeam update** every `train_freq` generations.
 //!

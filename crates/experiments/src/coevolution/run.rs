@@ -255,22 +255,13 @@ impl CoevolutionRun {
         &self.history
     }
 
-    /// The slots of the breedable (learning) agents.
-    /// The `count` agents BERTeam's noise-free distribution puts in teams most often.
-    fn favourite_partners(&self, count: usize) -> Result<Vec<usize>, CoevolutionError> {
-        if count == 0 {
-            return Ok(Vec::new());
-        }
+    /// BERTeam's noise-free distribution over ordered teams.
+    fn team_probs(&self) -> Result<Vec<f64>, CoevolutionError> {
         let k = self.config.game.team_size;
-        let dist = self.selector.exact_distribution(k, None, None)?;
-        Ok(breeding::favourite_partners(
-            &dist.probs,
-            self.members.len(),
-            k,
-            count,
-        ))
+        Ok(self.selector.exact_distribution(k, None, None)?.probs)
     }
 
+    /// The slots of the breedable (learning) agents.
     fn breedable(&self) -> Vec<usize> {
         (0..self.members.len())
             .filter(|&i| self.members[i].learns())
@@ -366,9 +357,8 @@ impl CoevolutionRun {
             record,
         });
         let k = self.config.game.team_size;
-        let dist = self.selector.exact_distribution(k, None, None)?;
-        let share = breeding::team_shares(&dist.probs, self.members.len(), k);
-        let agent = breeding::favourite_partners(&dist.probs, self.members.len(), k, 1)[0];
+        let share = breeding::team_shares(&self.team_probs()?, self.members.len(), k);
+        let agent = breeding::favourite_partners(&share, 1)[0];
         self.history.partners.push(Partner {
             generation: self.generation,
             agent,
@@ -449,11 +439,8 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        // The partners matter only once some agent can be replaced (skipping them before is
-        // exact: the draws are the same, and every drawn target is refused).
-        let replaceable = ages.iter().any(|&a| a > cfg.protect_new);
-        let partners =
-            self.favourite_partners(if replaceable { cfg.protect_partners } else { 0 })?;
+        let k = self.config.game.team_size;
+        let partners = cfg.protected_partners(&ages, k, || self.team_probs())?;
         let drawn = breeding::clones(
             &self.elo.ratings,
             &ages,

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::run::ComparisonRun;
 use super::ComparisonError;
 use crate::member::Player;
-use crate::population::fixed_teams::{fixed_team_elo, fixed_teams};
+use crate::population::fixed_teams::{fixed_team_elo, fixed_teams, own_outcome};
 
 /// The evaluation's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -185,11 +185,7 @@ pub fn evaluate(
     let island_of: Vec<Vec<usize>> = runs.iter().map(|r| r.config().island_of()).collect();
     let mut islands: Vec<IslandUse> = runs.iter().map(|r| IslandUse::new(r)).collect();
     for ((&m, (result, _)), d) in plan.iter().zip(&played).zip(&drawn) {
-        let s = if d.blue_is_a {
-            result.blue_outcome
-        } else {
-            1.0 - result.blue_outcome
-        };
+        let s = own_outcome(result.blue_outcome, d.blue_is_a);
         matchups[m].scores.push(s);
         let a = matchups[m].algorithm;
         islands[a].count(&island_of[a], &d.teams[0], s);

@@ -110,7 +110,7 @@ pub fn table_of_runs(
     if runs.is_empty() {
         return Err(ComparisonError::Config("no algorithm to run".into()));
     }
-    let (result, times) = evaluate_seed(runs, eval, seed, &|| {})?;
+    let (result, summaries) = evaluate_seed(runs, eval, seed, &|| {})?;
     let algorithms: Vec<Algorithm> = runs.iter().map(|r| r.config().algorithm).collect();
     let generations = runs.iter().map(|r| r.generation()).min().unwrap_or(0);
     Ok(report::table2(
@@ -118,7 +118,7 @@ pub fn table_of_runs(
         generations,
         &[seed],
         vec![result],
-        &[times],
+        &[summaries],
     ))
 }
 

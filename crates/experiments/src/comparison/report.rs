@@ -3,9 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::algorithm_elo::{AlgorithmElo, IslandUse, Opponent};
+use super::algorithm_elo::{AlgorithmElo, Opponent};
 use super::config::Algorithm;
 use super::run::ComparisonStats;
+use crate::population::fixed_teams::record_index;
 use crate::stats::std_dev;
 
 /// Generations per bucket of [`RunSummary::decisive`].
@@ -175,78 +176,77 @@ pub fn markdown(t: &Table2) -> String {
 /// teams, and which islands' agents the evaluation teams came from (sections whose data an
 /// older results file lacks are left out).
 fn beside_the_table(t: &Table2) -> String {
-    let mut s = String::new();
-    if t.rows
-        .iter()
-        .any(|r| r.decisive.iter().any(|d| !d.is_empty()))
-    {
-        s += &format!(
-            "\n## Decisive training games per {DECISIVE_BUCKET} generations\n\n| algorithm |"
-        );
-        for seed in &t.seeds {
-            s += &format!(" seed {seed} |");
-        }
-        s += &format!("\n|---|{}\n", "---|".repeat(t.seeds.len()));
-        for r in &t.rows {
-            let cells: Vec<String> = r.decisive.iter().map(|d| join(d)).collect();
-            s += &format!("| {} | {} |\n", r.name, cells.join(" | "));
-        }
+    decisive_section(t) + &fixed_record_section(t) + &islands_section(t)
+}
+
+/// Decisive training games per [`DECISIVE_BUCKET`] generations, per seed and algorithm.
+fn decisive_section(t: &Table2) -> String {
+    if t.rows.iter().all(|r| r.decisive.iter().all(Vec::is_empty)) {
+        return String::new();
     }
-    s += "\n## Against the fixed teams (every seed)\n\n| algorithm | won | tied | lost |\n|---|---|---|---|\n";
+    let mut s =
+        format!("\n## Decisive training games per {DECISIVE_BUCKET} generations\n\n| algorithm |");
+    for seed in &t.seeds {
+        s += &format!(" seed {seed} |");
+    }
+    s += &format!("\n|---|{}\n", "---|".repeat(t.seeds.len()));
+    for r in &t.rows {
+        let cells: Vec<String> = r.decisive.iter().map(|d| join(d)).collect();
+        s += &format!("| {} | {} |\n", r.name, cells.join(" | "));
+    }
+    s
+}
+
+/// Each algorithm's won / tied / lost against the fixed teams, over every seed.
+fn fixed_record_section(t: &Table2) -> String {
+    let mut s = String::from(
+        "\n## Against the fixed teams (every seed)\n\n| algorithm | won | tied | lost |\n|---|---|---|---|\n",
+    );
     for (a, r) in t.rows.iter().enumerate() {
         let mut record = [0usize; 3];
-        let fixed = t.evaluations.iter().flat_map(|e| &e.matchups);
-        for m in fixed.filter(|m| m.algorithm == a && matches!(m.opponent, Opponent::Fixed { .. }))
+        let matchups = t.evaluations.iter().flat_map(|e| &e.matchups);
+        for m in
+            matchups.filter(|m| m.algorithm == a && matches!(m.opponent, Opponent::Fixed { .. }))
         {
-            for &score in &m.scores {
-                record[if score == 1.0 {
-                    0
-                } else if score == 0.0 {
-                    2
-                } else {
-                    1
-                }] += 1;
-            }
+            m.scores
+                .iter()
+                .for_each(|&score| record[record_index(score)] += 1);
         }
-        s += &format!(
-            "| {} | {} | {} | {} |\n",
-            r.name, record[0], record[1], record[2]
-        );
+        let [won, tied, lost] = record;
+        s += &format!("| {} | {won} | {tied} | {lost} |\n", r.name);
     }
+    s
+}
+
+/// Each island's share of the members of every evaluation team and of the winning ones, per
+/// algorithm over every seed.
+fn islands_section(t: &Table2) -> String {
     let Some(labels) = t
         .evaluations
         .first()
         .and_then(|e| e.islands.first())
         .map(|i| &i.labels)
     else {
-        return s;
+        return String::new();
     };
-    s += "\n## Islands in the evaluation teams: share of members in every game / in won games\n\n| algorithm |";
+    let mut s = String::from(
+        "\n## Islands in the evaluation teams: share of members in every game / in won games\n\n| algorithm |",
+    );
     for l in labels {
         s += &format!(" {l} |");
     }
     s += &format!("\n|---|{}\n", "---|".repeat(labels.len()));
     for (a, r) in t.rows.iter().enumerate() {
-        let uses: Vec<&IslandUse> = t
-            .evaluations
-            .iter()
-            .filter_map(|e| e.islands.get(a))
-            .collect();
-        let total = |f: &dyn Fn(&IslandUse) -> &[usize], i: usize| -> usize {
-            uses.iter().map(|u| f(u).get(i).copied().unwrap_or(0)).sum()
-        };
-        let share = |f: &dyn Fn(&IslandUse) -> &[usize], i: usize| {
-            let all: usize = (0..labels.len()).map(|j| total(f, j)).sum();
-            100.0 * total(f, i) as f64 / all.max(1) as f64
+        let (mut played, mut won) = (vec![0usize; labels.len()], vec![0usize; labels.len()]);
+        for u in t.evaluations.iter().filter_map(|e| e.islands.get(a)) {
+            played.iter_mut().zip(&u.played).for_each(|(p, x)| *p += x);
+            won.iter_mut().zip(&u.won).for_each(|(w, x)| *w += x);
+        }
+        let percent = |counts: &[usize], i: usize| {
+            100.0 * counts[i] as f64 / counts.iter().sum::<usize>().max(1) as f64
         };
         let cells: Vec<String> = (0..labels.len())
-            .map(|i| {
-                format!(
-                    "{:.0} % / {:.0} %",
-                    share(&|u| &u.played, i),
-                    share(&|u| &u.won, i)
-                )
-            })
+            .map(|i| format!("{:.0} % / {:.0} %", percent(&played, i), percent(&won, i)))
             .collect();
         s += &format!("| {} | {} |\n", r.name, cells.join(" | "));
     }
@@ -264,6 +264,7 @@ fn join(values: &[usize]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::comparison::algorithm_elo::IslandUse;
 
     #[test]
     fn summaries_split_generations_from_updates_and_count_decisive_games() {

@@ -17,8 +17,8 @@ use super::ComparisonError;
 use crate::member::{Member, MemberError};
 use crate::population::behaviour::{aggression, behaviour_opponents};
 use crate::population::breeding::{
-    clones_among, favourite_partners, without_elite_by, BreedingConfig, EloSelection,
-    RateSelection, Replacement, Selection,
+    clones_among, without_elite_by, BreedingConfig, EloSelection, RateSelection, Replacement,
+    Selection,
 };
 use crate::population::engine::{self, run_accessors, Bred, Rules, Streams};
 
@@ -429,18 +429,11 @@ impl Rules for ComparisonRun {
         order.shuffle(rng);
         let mut left = cfg.clone_replacements;
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
-        // The partners matter only once some agent can be replaced (skipping them before is
-        // exact: the draws are the same, and every drawn target is refused).
-        let replaceable = ages.iter().any(|&a| a > cfg.protect_new);
-        let partners = match cfg.protect_partners {
-            _ if !replaceable => Vec::new(),
-            0 => Vec::new(),
-            count => {
-                let k = self.config.game.team_size;
-                let dist = self.selector.distribution(k)?;
-                favourite_partners(&dist.probs, self.members.len(), k, count)
-            }
-        };
+        let k = self.config.game.team_size;
+        let partners =
+            cfg.protected_partners(&ages, k, || self.selector.distribution(k).map(|d| d.probs))?;
+        // Drawn every generation, made only when due: the same draws as the research's.
+        let due = cfg.clones_due(self.generation);
         for island in order {
             if left == 0 {
                 break;
@@ -450,8 +443,6 @@ impl Rules for ComparisonRun {
             c.clone_replacements = left;
             let made = self.island_clones(&pool, (&ages, &partners), &c, rng);
             left = left.saturating_sub(made.len());
-            // Drawn every generation, made only when due: the same draws as the research's.
-            let due = cfg.clones_due(self.generation);
             for r in made.into_iter().filter(|_| due) {
                 self.apply_clone(r);
                 bred.clones += 1;

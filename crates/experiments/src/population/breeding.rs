@@ -66,6 +66,25 @@ impl BreedingConfig {
         (generation as u64).is_multiple_of(self.clone_every.max(1))
     }
 
+    /// The slots [`clones`] must not target this generation as the team selector's favourite
+    /// partners ([`protect_partners`](Self::protect_partners) of them), from the selector's
+    /// noise-free distribution over ordered teams of `k` (`probs`, asked for only when
+    /// needed). None before any agent is older than `protect_new`: every drawn target is
+    /// refused then anyway, and the draws do not depend on the protected slots, so skipping
+    /// the distribution changes nothing.
+    pub fn protected_partners<E>(
+        &self,
+        ages: &[u64],
+        k: usize,
+        probs: impl FnOnce() -> Result<Vec<f64>, E>,
+    ) -> Result<Vec<usize>, E> {
+        if self.protect_partners == 0 || ages.iter().all(|&a| a <= self.protect_new) {
+            return Ok(Vec::new());
+        }
+        let share = team_shares(&probs()?, ages.len(), k);
+        Ok(favourite_partners(&share, self.protect_partners))
+    }
+
     /// Checks the settings, naming the first bad one.
     pub fn validate(&self) -> Result<(), String> {
         if self.clone_every == 0 {
@@ -292,11 +311,9 @@ pub fn team_shares(probs: &[f64], n: usize, k: usize) -> Vec<f64> {
     share
 }
 
-/// The `count` agents most likely to be in a team under `probs` ([`team_shares`]), most likely
-/// first (ties by index).
-pub fn favourite_partners(probs: &[f64], n: usize, k: usize, count: usize) -> Vec<usize> {
-    let share = team_shares(probs, n, k);
-    let mut ranked: Vec<usize> = (0..n).collect();
+/// The `count` agents with the largest [`team_shares`] `share`, largest first (ties by index).
+pub fn favourite_partners(share: &[f64], count: usize) -> Vec<usize> {
+    let mut ranked: Vec<usize> = (0..share.len()).collect();
     ranked.sort_by(|&a, &b| share[b].total_cmp(&share[a]).then(a.cmp(&b)));
     ranked.truncate(count);
     ranked
@@ -461,9 +478,9 @@ mod tests {
         probs[8] = 0.5;
         probs[2] = 0.3;
         probs[3] = 0.2;
-        assert_eq!(favourite_partners(&probs, 3, 2, 2), [2, 0]);
-        assert_eq!(favourite_partners(&probs, 3, 2, 5), [2, 0, 1]);
         let share = team_shares(&probs, 3, 2);
+        assert_eq!(favourite_partners(&share, 2), [2, 0]);
+        assert_eq!(favourite_partners(&share, 5), [2, 0, 1]);
         assert!(share
             .iter()
             .zip([0.5, 0.2, 0.8])
