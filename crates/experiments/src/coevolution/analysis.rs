@@ -33,7 +33,7 @@ use crate::population::fixed_teams::{
 };
 use crate::population::Scoring;
 use crate::report::{compensate, occurrence_of};
-use crate::stats::spearman;
+use crate::stats::{pearson, spearman};
 
 /// The research's bar for a strong team (classic Elo), counted in `count_above_950` and
 /// `mass_above_950`.
@@ -152,10 +152,76 @@ pub struct Analysis {
     pub best_beats: Vec<Vec<usize>>,
     /// Fixed teams rated at or above it.
     pub best_trails: Vec<Vec<usize>>,
+    /// How repeatable the teams' Elo is (measured with `trials` ≥ 2; absent with one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reliability: Option<Reliability>,
     /// Games played for the analysis.
     pub games: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
+}
+
+/// The split-half repeatability of the teams' true Elo: the trials are split in two halves
+/// (even and odd trial numbers; with an odd count the last trial is left out), each team is
+/// rated from each half alone, and the two ratings are compared across the teams. The
+/// reliability of the full estimate follows by Spearman–Brown; its square root bounds the
+/// correlation any selector's occurrence can have with the estimates (noise is not
+/// predictable), which puts the Spearman target in scale.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reliability {
+    /// Trials in each half.
+    pub trials_per_half: usize,
+    /// Pearson correlation of the halves' ratings over the teams.
+    pub split_half: f64,
+    /// Spearman correlation of the halves' ratings.
+    pub split_half_spearman: f64,
+    /// Reliability of the estimate from all trials (Spearman–Brown), `k·r / (1 + (k − 1)·r)`
+    /// with `k` = trials / trials per half.
+    pub full: f64,
+}
+
+impl Reliability {
+    /// The largest correlation any predictor of true strength can have with the estimates:
+    /// `√full` (0 when the estimates are not repeatable at all).
+    pub fn ceiling(&self) -> f64 {
+        self.full.max(0.0).sqrt()
+    }
+}
+
+/// Rates each team from two disjoint halves of its `trials` games per pairing (`scores[i]`
+/// holds team `i`'s games, pairing-major: game `j` is trial `j % trials`). `None` with one
+/// trial, or when the ratings do not vary.
+fn reliability(
+    scores: &[Vec<(f64, f64)>],
+    trials: usize,
+    rate: impl Fn(&[(f64, f64)]) -> f64,
+) -> Option<Reliability> {
+    let half = trials / 2;
+    if half == 0 {
+        return None;
+    }
+    let rate_half = |s: &[(f64, f64)], keep: usize| {
+        let games: Vec<(f64, f64)> = s
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| j % trials < 2 * half && j % trials % 2 == keep)
+            .map(|(_, &g)| g)
+            .collect();
+        rate(&games)
+    };
+    let even: Vec<f64> = scores.iter().map(|s| rate_half(s, 0)).collect();
+    let odd: Vec<f64> = scores.iter().map(|s| rate_half(s, 1)).collect();
+    let r = pearson(&even, &odd);
+    if !r.is_finite() {
+        return None;
+    }
+    let k = trials as f64 / half as f64;
+    Some(Reliability {
+        trials_per_half: half,
+        split_half: r,
+        split_half_spearman: spearman(&even, &odd),
+        full: k * r / (1.0 + (k - 1.0) * r),
+    })
 }
 
 fn linear_fit(x: &[f64], y: &[f64]) -> ([f64; 2], f64) {
@@ -264,25 +330,33 @@ impl CoevolutionRun {
         let dist = self.selector().exact_distribution(k, None, None)?;
         let occurrence = occurrence_of(&dist, &teams);
         let compensated = compensate(&teams, &occurrence);
-        let rows: Vec<TeamRow> = teams
-            .iter()
-            .enumerate()
-            .map(|(i, team)| {
-                let mut record = [0usize; 3];
-                let scores: Vec<(f64, f64)> = (0..per_team)
+        let rate = |s: &[(f64, f64)]| match config.scoring {
+            Scoring::Mle => fit_against_known(s),
+            Scoring::Research => online_rating(s),
+        };
+        let scores: Vec<Vec<(f64, f64)>> = (0..teams.len())
+            .map(|i| {
+                (0..per_team)
                     .map(|j| {
                         let g = i * per_team + j;
                         let s = own_outcome(played[g].0.blue_outcome, blue_side[g]);
-                        record[record_index(s)] += 1;
                         (fixed_elo[j / config.trials], s)
                     })
-                    .collect();
+                    .collect()
+            })
+            .collect();
+        let rows: Vec<TeamRow> = teams
+            .iter()
+            .zip(&scores)
+            .enumerate()
+            .map(|(i, (team, s))| {
+                let mut record = [0usize; 3];
+                for &(_, outcome) in s {
+                    record[record_index(outcome)] += 1;
+                }
                 TeamRow {
                     team: team.clone(),
-                    elo: match config.scoring {
-                        Scoring::Mle => fit_against_known(&scores),
-                        Scoring::Research => online_rating(&scores),
-                    },
+                    elo: rate(s),
                     occurrence: occurrence[i],
                     compensated: compensated[i],
                     team_type: team_type(team, &agg),
@@ -334,8 +408,58 @@ impl CoevolutionRun {
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,
+            reliability: reliability(&scores, config.trials, rate),
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    fn mean_score(s: &[(f64, f64)]) -> f64 {
+        s.iter().map(|&(_, x)| x).sum::<f64>() / s.len() as f64
+    }
+
+    #[test]
+    fn repeatable_ratings_have_reliability_one_and_the_odd_trial_is_left_out() {
+        // Three trials against two fixed teams: trials 0 and 1 agree, trial 2 contradicts them.
+        let scores: Vec<Vec<(f64, f64)>> = (0..20)
+            .map(|i| {
+                let s = i as f64 / 20.0;
+                (0..6)
+                    .map(|j| (1000.0, if j % 3 == 2 { 1.0 - s } else { s }))
+                    .collect()
+            })
+            .collect();
+        let r = reliability(&scores, 3, mean_score).expect("ratings vary");
+        assert_eq!(r.trials_per_half, 1);
+        assert!((r.split_half - 1.0).abs() < 1e-12, "{r:?}");
+        assert!((r.full - 1.0).abs() < 1e-12, "{r:?}");
+        assert!((r.ceiling() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pure_noise_has_no_reliability_and_spearman_brown_lengthens_the_halves() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        // 2,000 equal teams, 4 trials against 28 fixed teams, outcomes a fair coin.
+        let scores: Vec<Vec<(f64, f64)>> = (0..2000)
+            .map(|_| {
+                (0..28 * 4)
+                    .map(|_| (1000.0, f64::from(u8::from(rng.random_bool(0.5)))))
+                    .collect()
+            })
+            .collect();
+        let r = reliability(&scores, 4, fit_against_known).expect("ratings vary");
+        assert_eq!(r.trials_per_half, 2);
+        assert!(r.split_half.abs() < 0.1, "{r:?}");
+        assert!((r.full - 2.0 * r.split_half / (1.0 + r.split_half)).abs() < 1e-12);
+        // One trial: nothing to split.
+        assert!(reliability(&scores, 1, fit_against_known).is_none());
     }
 }

@@ -34,6 +34,26 @@ fn stats_row(out: &mut String, name: &str, s: &OccurrenceStats) {
     );
 }
 
+/// How far the true-Elo estimates can be trusted to rank teams.
+fn repeatability(a: &Analysis) -> String {
+    match &a.reliability {
+        None => "Repeatability of these ratings: not measured (one game per pairing; \
+                 `--trials 2` or more measures it)."
+            .to_string(),
+        Some(r) => format!(
+            "Repeatability of these ratings: rated from two disjoint halves of the trials ({} \
+             each), the teams' ratings correlate {:.3} (Spearman {:.3}); the reliability of the \
+             full estimate is {:.3} (Spearman–Brown), so no selector's occurrence can correlate \
+             with these ratings beyond about {:.2}.",
+            r.trials_per_half,
+            r.split_half,
+            r.split_half_spearman,
+            r.full,
+            r.ceiling()
+        ),
+    }
+}
+
 /// The report: clusters, team-type mass, true-Elo statistics, the best team.
 pub fn markdown(a: &Analysis) -> String {
     let mut o = String::new();
@@ -84,6 +104,7 @@ pub fn markdown(a: &Analysis) -> String {
     let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
+    let _ = writeln!(o, "\n{}", repeatability(a));
     let is_argmax = a.plain.most_probable == a.best_team;
     let _ = writeln!(
         o,
@@ -108,4 +129,39 @@ pub fn markdown(a: &Analysis) -> String {
          stronger than every fixed team without agent 2."
     );
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every committed Figure 2 report is what `markdown` writes for its committed results.
+    #[test]
+    fn the_committed_reports_are_rendered_from_their_results() {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/coevolve");
+        let mut checked = 0;
+        for run in [
+            "capture/seed-0",
+            "capture/seed-1",
+            "capture/seed-2",
+            "recorded",
+        ] {
+            for suffix in ["", "-research"] {
+                let results = docs.join(format!("{run}/results{suffix}.json"));
+                if !results.exists() {
+                    continue;
+                }
+                let text = std::fs::read_to_string(&results).expect("readable results");
+                let analysis: Analysis = serde_json::from_str(&text).expect("an analysis");
+                let report = docs.join(format!("{run}/figure2{suffix}.md"));
+                let committed = std::fs::read_to_string(&report).expect("its report");
+                assert_eq!(markdown(&analysis), committed, "{}", report.display());
+                checked += 1;
+            }
+        }
+        assert_eq!(
+            checked, 7,
+            "three capture seeds on two scales and the recorded run"
+        );
+    }
 }
