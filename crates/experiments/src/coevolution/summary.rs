@@ -39,6 +39,10 @@ pub struct SeedTargets {
     pub most_probable_rank: usize,
     /// Spearman correlation of BERTeam's occurrence with true Elo.
     pub spearman: f64,
+    /// The most any selector's occurrence could correlate with these ratings, from their
+    /// measured repeatability (analyses with `--trials` ≥ 2 only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spearman_ceiling: Option<f64>,
     /// BERTeam's mass on Balanced teams (one aggressive member; 2v2 only, else `None`).
     pub balanced_share: Option<f64>,
 }
@@ -63,6 +67,7 @@ impl SeedTargets {
                 .all(|t| t.contains(&HARD_ATTACKER)),
             most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
             spearman: analysis.plain.spearman,
+            spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
             balanced_share: (analysis.type_names.len() == 3).then(|| analysis.plain.type_mass[1]),
         }
     }
@@ -150,6 +155,13 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
         "correlated",
         numeric(&|r| Some(r.spearman), 3),
     );
+    if runs.iter().any(|r| r.spearman_ceiling.is_some()) {
+        row(
+            "the ratings' ceiling on that correlation (their repeatability)",
+            "—",
+            numeric(&|r| r.spearman_ceiling, 3),
+        );
+    }
     row(
         "BERTeam's mass on Balanced teams (≥ 0.73)",
         "0.73",
@@ -174,7 +186,7 @@ mod tests {
 
     #[test]
     fn a_run_without_team_types_shows_a_dash() {
-        let run = |label: &str, balanced| SeedTargets {
+        let run = |label: &str, balanced: Option<f64>| SeedTargets {
             label: label.into(),
             generation: 10,
             decisive_share: 0.5,
@@ -183,11 +195,16 @@ mod tests {
             beats_all_without_hard_attacker: true,
             most_probable_rank: 7,
             spearman: 0.25,
+            spearman_ceiling: balanced.map(|_| 0.8),
             balanced_share: balanced,
         };
         let table = markdown(&[run("a", Some(0.5)), run("b", None)]);
         assert!(table.contains("| 0.73 | 0.500 | — | 0.500 ± "), "{table}");
         assert!(table.contains("| 1 | 7 | 7 | 0 of 2 within 5 |"), "{table}");
         assert!(table.contains("| no | yes | yes | 2 of 2 |"), "{table}");
+        assert!(
+            table.contains("(their repeatability) | — | 0.800 | — | 0.800 ± "),
+            "{table}"
+        );
     }
 }
