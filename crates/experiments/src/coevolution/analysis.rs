@@ -164,9 +164,9 @@ pub struct Analysis {
 /// The split-half repeatability of the teams' true Elo: the trials are split in two halves
 /// (even and odd trial numbers; with an odd count the last trial is left out), each team is
 /// rated from each half alone, and the two ratings are compared across the teams. The
-/// reliability of the full estimate follows by Spearman–Brown; its square root bounds the
-/// correlation any selector's occurrence can have with the estimates (noise is not
-/// predictable), which puts the Spearman target in scale.
+/// reliability of the full estimate follows by Spearman–Brown; its square root is about the
+/// largest correlation any selector's occurrence can have with the estimates (classical test
+/// theory: the noise is not predictable), which puts the Spearman target in scale.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reliability {
     /// Trials in each half.
