@@ -8,8 +8,9 @@ use crate::network_args::NetworkArgs;
 use anyhow::{Context, Result};
 use berteam_experiments::coevolution::analysis::analysis_games;
 use berteam_experiments::coevolution::summary::{self, SeedTargets};
+use berteam_experiments::coevolution::timeline;
 use berteam_experiments::coevolution::{
-    report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, Preset,
+    report, AnalysisConfig, CoevolutionConfig, CoevolutionRun, History, Preset,
 };
 use berteam_experiments::plots;
 use berteam_experiments::population::Scoring;
@@ -547,6 +548,16 @@ pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
         )?;
     }
     print!("{text}");
+    Ok(())
+}
+
+/// `berteam coevolve-history`: each run's history in blocks of `every` generations.
+pub fn history(runs: &[PathBuf], every: usize) -> Result<()> {
+    for dir in runs {
+        let history: History = read_json(&dir.join("history.json"))?;
+        let blocks = timeline::blocks(&history, every);
+        println!("## {}\n\n{}", dir.display(), timeline::markdown(&blocks));
+    }
     Ok(())
 }
 

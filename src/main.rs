@@ -55,6 +55,16 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// A coevolution run's history in blocks of generations: decisive games, clones, probes,
+    /// BERTeam's partner, policy entropy, aggression and time (the study's tables).
+    CoevolveHistory {
+        /// Run folders, each holding the history.json of `coevolve`.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Generations per block.
+        #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+        every: u64,
+    },
     /// The paper's Table 2: BERTeam or MCAA with coevolution or MAP-Elites on islands of PPO
     /// and DQN agents, rated by algorithm Elo.
     Compare(Box<compare::CompareArgs>),
@@ -123,6 +133,7 @@ fn main() -> ExitCode {
         Command::TrainPpo(args) => train_ppo::run(&args),
         Command::Coevolve(args) => coevolve::run(&args),
         Command::CoevolveSummary { runs, out } => coevolve::summary(&runs, out.as_deref()),
+        Command::CoevolveHistory { runs, every } => coevolve::history(&runs, every as usize),
         Command::Compare(args) => compare::run(&args),
         Command::Play {
             blue,

@@ -883,3 +883,23 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/run/results.json"));
 }
+
+#[test]
+fn coevolve_history_prints_a_runs_blocks_and_names_bad_input() {
+    let run = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/coevolve/capture/seed-2");
+    let out = berteam(&["coevolve-history", run, "--every", "4000"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    // Two blocks of the committed 8,000-generation run: 9,372 + 3,841 + 4,081 + 5,975 and the rest.
+    assert!(text.contains("| 0–3999 | 23269 of 100000 |"), "{text}");
+    assert!(text.contains("| 4000–7999 | 22889 of 100000 |"), "{text}");
+    let out = berteam(&["coevolve-history", run, "--every", "0"]);
+    assert!(!out.status.success());
+    let out = berteam(&["coevolve-history", "/no/such/run"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/run/history.json"));
+}

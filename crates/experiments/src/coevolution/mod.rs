@@ -63,6 +63,7 @@ pub mod config;
 pub mod report;
 pub mod run;
 pub mod summary;
+pub mod timeline;
 
 use thiserror::Error;
 
