@@ -26,6 +26,10 @@ pub struct Block {
     pub probe: Option<[usize; 3]>,
     /// BERTeam's favourite partner at that probe.
     pub partner: Option<Partner>,
+    /// The first generation in the block whose breeding cloned over the slot of the partner
+    /// BERTeam had when the block began (its last probe at or before the start): the partner
+    /// log shows the same slot afterwards, with another policy in it.
+    pub partner_replaced: Option<usize>,
     /// Mean policy entropy (nats) over the block's generations with PPO updates.
     pub entropy: Option<f64>,
     /// Aggressive agents and all agents at the block's end, where a snapshot was taken.
@@ -55,6 +59,14 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
                 .map(|&(_, e)| e)
                 .collect();
             let snapshot = history.snapshots.iter().find(|s| s.generation == end);
+            let partner_before = history.partners.iter().rfind(|p| p.generation <= start);
+            let partner_replaced = partner_before.and_then(|p| {
+                history
+                    .clones
+                    .iter()
+                    .find(|c| (start..end).contains(&c.generation) && c.target == p.agent)
+                    .map(|c| c.generation)
+            });
             Block {
                 start,
                 end,
@@ -71,6 +83,7 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
                     .iter()
                     .find(|p| p.generation == end)
                     .copied(),
+                partner_replaced,
                 entropy: (!entropies.is_empty())
                     .then(|| entropies.iter().sum::<f64>() / entropies.len() as f64),
                 aggressive: snapshot.map(|s| {
@@ -108,7 +121,9 @@ pub fn markdown(blocks: &[Block]) -> String {
             b.probe
                 .map_or_else(dash, |[w, t, l]| format!("{w} / {t} / {l}")),
             b.partner
-                .map_or_else(dash, |p| format!("{} ({:.2})", p.agent, p.share)),
+                .map_or_else(dash, |p| format!("{} ({:.2})", p.agent, p.share))
+                + &b.partner_replaced
+                    .map_or_else(String::new, |g| format!(", its slot cloned over at {g}")),
             b.entropy.map_or_else(dash, |e| format!("{e:.3}")),
             b.aggressive
                 .map_or_else(dash, |(a, n)| format!("{a} of {n}")),
@@ -150,6 +165,19 @@ mod tests {
         assert_eq!(b.iter().map(|b| b.clones).sum::<usize>(), 349);
         // Snapshots every 500 generations: one at each block's end.
         assert!(b.iter().all(|b| b.aggressive.is_some_and(|(_, n)| n == 50)));
+    }
+
+    /// The late clones over the partner's slot that the study found in two arms.
+    #[test]
+    fn a_clone_over_the_partners_slot_is_flagged() {
+        for (run, block, generation) in [("study/dqn-s0", 14, 1483), ("study/k15np-s0", 13, 1363)] {
+            let b = blocks(&committed(run), 100);
+            assert_eq!(b[block].partner_replaced, Some(generation), "{run}");
+            let flagged = b.iter().filter(|b| b.partner_replaced.is_some()).count();
+            assert_eq!(flagged, 1, "{run}: the partner's slot was cloned over once");
+            let row = format!("its slot cloned over at {generation}");
+            assert!(markdown(&b).contains(&row), "{run}");
+        }
     }
 
     #[test]
