@@ -145,6 +145,9 @@ mod tests {
             "capture/seed-1",
             "capture/seed-2",
             "recorded",
+            "study/k15np-s0",
+            "study/k15np-s1",
+            "study/fixed-s0",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -160,8 +163,8 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 7,
-            "three capture seeds on two scales and the recorded run"
+            checked, 10,
+            "three capture seeds on two scales, the recorded run, the study's three analyses"
         );
     }
 }
