@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
-use crate::population::behaviour::{aggression, team_type, type_names, AGGRESSION_THRESHOLD};
+use crate::population::behaviour::{aggression, is_aggressive, team_type, type_names};
 use crate::population::fixed_teams::{
     fixed_team_elo, fixed_teams, games_against_fixed, own_outcome, record_index,
 };
@@ -389,7 +389,7 @@ impl CoevolutionRun {
                     kind: m.label(),
                     captain_elo: captain_elo[i],
                     aggression: agg[i],
-                    aggressive: agg[i] > AGGRESSION_THRESHOLD,
+                    aggressive: is_aggressive(agg[i]),
                     age: self.slots()[i].age,
                 })
                 .collect(),

@@ -68,6 +68,13 @@ pub struct GenerationStats {
     pub seconds: [f64; 3],
 }
 
+impl GenerationStats {
+    /// Games not tied.
+    pub fn decisive(&self) -> usize {
+        self.games - self.ties
+    }
+}
+
 /// Aggression and BERTeam's team-type mass at one generation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {

@@ -10,7 +10,7 @@ use std::fmt::Write;
 use serde::{Deserialize, Serialize};
 
 use super::analysis::Analysis;
-use super::run::History;
+use super::run::{GenerationStats, History};
 use crate::stats::std_dev;
 
 /// The generations the decisive-game share is measured over (the last ones of a run).
@@ -53,7 +53,7 @@ impl SeedTargets {
         let g = &history.generations;
         let last = &g[g.len().saturating_sub(LAST_GENERATIONS)..];
         let games: usize = last.iter().map(|s| s.games).sum();
-        let decisive: usize = last.iter().map(|s| s.games - s.ties).sum();
+        let decisive: usize = last.iter().map(GenerationStats::decisive).sum();
         let mp_elo = analysis.plain.most_probable_elo;
         Self {
             label: label.to_string(),

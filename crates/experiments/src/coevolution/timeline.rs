@@ -6,8 +6,8 @@ use std::fmt::Write;
 
 use serde::Serialize;
 
-use super::run::{History, Partner};
-use crate::population::behaviour::AGGRESSION_THRESHOLD;
+use super::run::{GenerationStats, History, Partner};
+use crate::population::behaviour::is_aggressive;
 
 /// One block of consecutive generations.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -71,7 +71,7 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
                 start,
                 end,
                 games: chunk.iter().map(|g| g.games).sum(),
-                decisive: chunk.iter().map(|g| g.games - g.ties).sum(),
+                decisive: chunk.iter().map(GenerationStats::decisive).sum(),
                 clones: chunk.iter().map(|g| g.clones).sum(),
                 probe: history
                     .probes
@@ -87,7 +87,7 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
                 entropy: (!entropies.is_empty())
                     .then(|| entropies.iter().sum::<f64>() / entropies.len() as f64),
                 aggressive: snapshot.map(|s| {
-                    let aggressive = s.aggression.iter().filter(|&&a| a > AGGRESSION_THRESHOLD);
+                    let aggressive = s.aggression.iter().filter(|&&a| is_aggressive(a));
                     (aggressive.count(), s.aggression.len())
                 }),
                 type_mass: snapshot.map(|s| s.type_mass.clone()),

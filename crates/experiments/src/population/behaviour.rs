@@ -80,10 +80,15 @@ pub fn aggression<'a>(
         .collect())
 }
 
+/// Whether an agent of this aggression is in the aggressive cluster.
+pub fn is_aggressive(aggression: f64) -> bool {
+    aggression > AGGRESSION_THRESHOLD
+}
+
 /// The type of a team: its number of aggressive members.
 pub fn team_type(team: &[usize], aggression: &[f64]) -> usize {
     team.iter()
-        .filter(|&&a| aggression[a] > AGGRESSION_THRESHOLD)
+        .filter(|&&a| is_aggressive(aggression[a]))
         .count()
 }
 
