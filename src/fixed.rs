@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
 use anyhow::{bail, Result};
+use berteam_arena::unordered_teams;
 use berteam_experiments::{
     compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
 };
@@ -13,6 +14,7 @@ use berteam_selector::TrainBackend;
 use mctf::FixedAgent;
 
 use crate::driver::{drive, Cadence, RunFolder, Steps, CHECKPOINT};
+use crate::teams::load_config;
 use crate::tournament::{progress, set_threads};
 
 /// The library's defaults (one source of truth; clap shows them in `--help`).
@@ -88,6 +90,11 @@ pub struct FixedArgs {
     /// Games per pairing and side in the true-strength tournament.
     #[arg(long, default_value_t = d().truth_samples)]
     truth_samples: usize,
+    /// A JSON file of game settings (keys of `mctf::CtfConfig`, e.g. {"team_size": 3,
+    /// "flag_keepout": 10}) for the training games and the true-strength tournament; its
+    /// team size is BERTeam's. Default: the research's game.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 /// `--berteam-backend` values.
@@ -105,8 +112,8 @@ enum IpwArg {
 }
 
 impl FixedArgs {
-    fn config(&self) -> FixedConfig {
-        FixedConfig {
+    fn config(&self) -> Result<FixedConfig> {
+        Ok(FixedConfig {
             games: self.games,
             games_per_epoch: self.games_per_epoch,
             seed: self.seed,
@@ -131,7 +138,8 @@ impl FixedArgs {
             },
             model: self.network.config(FixedAgent::ALL.len()),
             truth_samples: self.truth_samples,
-        }
+            game: load_config(self.config.as_deref())?,
+        })
     }
 }
 
@@ -167,7 +175,7 @@ impl Steps for FixedRun {
 /// Runs (or resumes) the experiment and writes every output.
 pub fn run(args: &FixedArgs) -> Result<()> {
     set_threads(args.threads)?;
-    let config = args.config();
+    let config = args.config()?;
     config.validate()?;
     let folder = RunFolder::lock(&args.out)?;
     let started = Instant::now();
@@ -188,10 +196,13 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     let cadence = Cadence::Every(Duration::from_secs_f64(args.checkpoint_seconds));
     drive(&mut run, &folder, cadence, "epochs", |_, _| {})?;
 
-    let truth_games = 28 * 28 * config.truth_samples;
-    let bar = progress(truth_games as u64, "true strength");
+    let teams = unordered_teams(FixedAgent::ALL.len(), config.team_size()).len();
+    let bar = progress(
+        (teams * teams * config.truth_samples) as u64,
+        "true strength",
+    );
     let t0 = Instant::now();
-    let truth = true_strength(config.truth_samples, config.seed, &|| bar.inc(1))?;
+    let truth = true_strength(&config, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let tournament_seconds = t0.elapsed().as_secs_f64();
     let results = compare(
@@ -200,8 +211,8 @@ pub fn run(args: &FixedArgs) -> Result<()> {
         tournament_seconds,
         started.elapsed().as_secs_f64(),
     )?;
-    if results.teams.len() != 28 {
-        bail!("expected 28 teams, got {}", results.teams.len());
+    if results.teams.len() != teams {
+        bail!("expected {teams} teams, got {}", results.teams.len());
     }
 
     let table = markdown(&results);

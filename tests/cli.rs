@@ -285,8 +285,38 @@ fn fixed_writes_every_output_and_resumes() {
 }
 
 #[test]
+fn fixed_plays_the_game_of_its_config() {
+    let out = tmp("fixed-three");
+    let game = out.with_extension("json");
+    std::fs::write(&game, r#"{"team_size": 3, "max_time": 30}"#).unwrap();
+    let dir = out.to_str().unwrap();
+    let extra = ["--config", game.to_str().unwrap(), "--games", "50"];
+    let run = berteam(&[&small_fixed(dir)[..], &extra, &["--min-outcome", "0.25"]].concat());
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let teams = v["teams"].as_array().unwrap();
+    assert_eq!(teams.len(), 84, "every unordered team of three");
+    assert!(teams
+        .iter()
+        .all(|t| t["team"].as_array().unwrap().len() == 3));
+    assert_eq!(v["truth_games"], 84 * 84);
+}
+
+#[test]
 fn fixed_rejects_bad_settings() {
     let dir = tmp("fixed-bad");
+    let write = |name: &str, json: &str| {
+        let path = dir.with_extension(name);
+        std::fs::write(&path, json).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let zero_team = write("zero.json", r#"{"team_size": 0}"#);
+    let unknown_key = write("unknown.json", r#"{"flag_keepout_radius": 3}"#);
     let dir = dir.to_str().unwrap();
     for (args, needle) in [
         (
@@ -298,6 +328,9 @@ fn fixed_rejects_bad_settings() {
             vec!["--min-outcome", "1.5"],
             "min_outcome must lie in [0, 1)",
         ),
+        (vec!["--config", &zero_team], "team_size"),
+        (vec!["--config", &unknown_key], "flag_keepout_radius"),
+        (vec!["--config", "/no/such/game.json"], "cannot read config"),
     ] {
         let out = berteam(&[&["fixed", "--out", dir][..], &args[..]].concat());
         assert!(!out.status.success(), "{args:?} must fail");

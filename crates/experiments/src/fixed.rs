@@ -11,6 +11,10 @@
 //! unordered team's with [`IpwTeam::Unordered`]). Every 10 epochs one BERTeam update (1024 samples in minibatches
 //! of 256). The buffer's age decay has a half-life of capacity/8 pushes.
 //!
+//! The game is [`FixedConfig::game`] (the research's by default) for the training games and
+//! the true-strength tournament alike, and its team size is the size of BERTeam's teams (the
+//! research has only teams of two: 28 unordered teams of the seven agents, 84 of three).
+//!
 //! One deviation: the original also pushes a second copy of every winning team with its
 //! players' observation sequences (spec §4.1) and trains the LSTM input on them, although
 //! nothing in this experiment queries BERTeam with observations. Here only the copy without
@@ -121,6 +125,11 @@ pub struct FixedConfig {
     pub model: BerteamConfig,
     /// Games per pairing and side in the true-strength tournament. Default 5.
     pub truth_samples: usize,
+    /// The game, for the training games and the true-strength tournament alike; its
+    /// `team_size` is the size of the teams BERTeam builds. Default: the research's
+    /// (`CtfConfig::default()`: teams of 2, keepout 5).
+    #[serde(default)]
+    pub game: CtfConfig,
 }
 
 impl Default for FixedConfig {
@@ -144,6 +153,7 @@ impl Default for FixedConfig {
             backend: TrainBackend::Native,
             model: BerteamConfig::new(FixedAgent::ALL.len()),
             truth_samples: 5,
+            game: CtfConfig::default(),
         }
     }
 }
@@ -183,7 +193,15 @@ impl FixedConfig {
         if self.truth_samples == 0 {
             return bad("truth_samples must be at least 1");
         }
+        self.game
+            .validate()
+            .map_err(|e| FixedError::Config(format!("game: {e}")))?;
         self.model.validate().map_err(FixedError::Config)
+    }
+
+    /// Members of a team: the game's team size.
+    pub fn team_size(&self) -> usize {
+        self.game.team_size
     }
 
     /// Number of epochs (the last one may have fewer games).
@@ -224,7 +242,6 @@ pub struct FixedRun {
     games_played: usize,
     history: History,
     timings: Timings,
-    sim: CtfConfig,
 }
 
 impl FixedRun {
@@ -261,7 +278,6 @@ impl FixedRun {
             games_played: 0,
             history: History::default(),
             timings: Timings::default(),
-            sim: CtfConfig::default(),
         };
         run.record(None)?;
         Ok(run)
@@ -308,14 +324,15 @@ impl FixedRun {
     }
 
     fn record(&mut self, loss: Option<f32>) -> Result<(), FixedError> {
-        let dist = self.selector.exact_distribution(2, None, None)?;
+        let k = self.config.team_size();
+        let dist = self.selector.exact_distribution(k, None, None)?;
         self.history.games.push(self.games_played);
         self.history
             .unordered
             .push(dist.unordered().into_iter().map(|(_, p)| p).collect());
         self.history
             .empty_marginal
-            .push(self.selector.empty_team_marginal(2)?);
+            .push(self.selector.empty_team_marginal(k)?);
         if let Some(l) = loss {
             self.history.loss.push(l);
         }
@@ -336,10 +353,11 @@ impl FixedRun {
         let start = Instant::now();
         let ages = vec![self.epoch as f64; n];
         let noise = NoiseModel::from_ages(&ages, self.config.noise_half_life);
-        let sampler = self.selector.exact_distribution(2, Some(&noise), None)?;
+        let k = self.config.team_size();
+        let sampler = self.selector.exact_distribution(k, Some(&noise), None)?;
         let teams = self
             .selector
-            .sample(2 * games, 2, None, Some(&noise), &mut self.rng)?;
+            .sample(2 * games, k, None, Some(&noise), &mut self.rng)?;
         self.timings.training += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
@@ -349,12 +367,12 @@ impl FixedRun {
             .map(|g| {
                 let members = teams[2 * g].members.iter().chain(&teams[2 * g + 1].members);
                 members
-                    .map(|&a| FixedAgent::ALL[a].policy(&self.sim))
+                    .map(|&a| FixedAgent::ALL[a].policy(&self.config.game))
                     .collect()
             })
             .collect();
         let results = play_round(
-            &self.sim,
+            &self.config.game,
             GameOptions::default(),
             seats,
             game_seed,
@@ -364,7 +382,7 @@ impl FixedRun {
         self.timings.simulation += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let all_teams = (n as f64).powi(2);
+        let all_teams = (n as f64).powi(k as i32);
         for (g, (result, _)) in results.iter().enumerate() {
             let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
             let s = result.blue_outcome;
@@ -465,7 +483,6 @@ impl FixedRun {
             games_played: header.games_played,
             history: header.history,
             timings: header.timings,
-            sim: CtfConfig::default(),
         })
     }
 }
@@ -479,7 +496,7 @@ pub fn run_in_memory(config: FixedConfig) -> Result<crate::FixedResults, FixedEr
         run.step_epoch()?;
     }
     let t0 = std::time::Instant::now();
-    let truth = crate::true_strength(run.config().truth_samples, run.config().seed, &|| {})?;
+    let truth = crate::true_strength(run.config(), &|| {})?;
     let tournament = t0.elapsed().as_secs_f64();
     crate::compare(&run, &truth, tournament, started.elapsed().as_secs_f64())
 }

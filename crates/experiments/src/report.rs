@@ -4,10 +4,10 @@ use std::fmt::Write;
 
 use berteam_arena::{summarize, FixedRoster, Roster, Seed, Tournament};
 use berteam_selector::TeamDistribution;
-use mctf::{CtfConfig, FixedAgent};
+use mctf::FixedAgent;
 use serde::Serialize;
 
-use crate::fixed::{FixedError, FixedRun, Timings, TRUTH_STREAM};
+use crate::fixed::{FixedConfig, FixedError, FixedRun, Timings, TRUTH_STREAM};
 use crate::stats::{kendall_tau_b, spearman, top_k_overlap};
 
 /// One row of the table: a team, its true strength and what BERTeam makes of it.
@@ -35,7 +35,7 @@ pub struct TeamRow {
 /// Everything the experiment reports (`results.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FixedResults {
-    /// All 28 teams, by true rank.
+    /// Every unordered team (28 of two members), by true rank.
     pub teams: Vec<TeamRow>,
     /// Spearman correlation between true Elo and occurrence.
     pub spearman: f64,
@@ -88,20 +88,19 @@ pub struct TrueStrength {
     pub games: usize,
 }
 
-/// True strength of every unordered team of the seven agents: each against each, both sides,
-/// `samples` games per pairing and side, fitted by maximum-likelihood Bradley–Terry (ties
-/// count half).
+/// True strength of every unordered team of the seven agents in the run's game: each against
+/// each, both sides, `truth_samples` games per pairing and side, fitted by maximum-likelihood
+/// Bradley–Terry (ties count half).
 pub fn true_strength(
-    samples: usize,
-    seed: u64,
+    config: &FixedConfig,
     on_game: &(dyn Fn() + Sync),
 ) -> Result<TrueStrength, FixedError> {
     let roster = FixedRoster(FixedAgent::ALL.to_vec());
     let t = Tournament::round_robin(
         roster.len(),
-        samples,
-        Seed(seed).derive(TRUTH_STREAM),
-        CtfConfig::default(),
+        config.truth_samples,
+        Seed(config.seed).derive(TRUTH_STREAM),
+        config.game.clone(),
     );
     let records = t.run(&roster, on_game)?;
     let summary =
@@ -121,7 +120,9 @@ pub fn compare(
     wall_seconds: f64,
 ) -> Result<FixedResults, FixedError> {
     let (teams, true_elo) = (&truth.teams, &truth.elo);
-    let dist = run.selector().exact_distribution(2, None, None)?;
+    let dist = run
+        .selector()
+        .exact_distribution(run.config().team_size(), None, None)?;
     let occurrence = occurrence_of(&dist, teams);
     let compensated = compensate(teams, &occurrence);
     let (true_rank, berteam_rank, compensated_rank) =

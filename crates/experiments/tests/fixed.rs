@@ -75,7 +75,7 @@ fn short_run_is_consistent_and_thread_independent() {
         assert!((m.iter().sum::<f64>() - 1.0).abs() < 1e-5);
     }
     assert!(one.selector().buffer().len() > 20, "wins were stored");
-    let truth = true_strength(1, config.seed, &|| {}).unwrap();
+    let truth = true_strength(&config, &|| {}).unwrap();
     assert_eq!((truth.teams.len(), truth.games), (28, 784));
     let results = compare(&one, &truth, 0.0, 0.0).unwrap();
     assert!((results.teams.iter().map(|t| t.occurrence).sum::<f64>() - 1.0).abs() < 1e-9);
@@ -132,4 +132,61 @@ fn the_buffer_half_life_follows_the_capacity_unless_set() {
     json["capacity"] = 800.into();
     let from_file: FixedConfig = serde_json::from_value(json).unwrap();
     assert_eq!(from_file.buffer_half_life(), 100.0);
+}
+
+/// The game setting reaches every part: teams of three in the training games, BERTeam's
+/// distributions, the true-strength tournament and the comparison; a checkpoint of another
+/// game is refused, and an old settings file without a game gets the research's.
+#[test]
+fn the_game_setting_is_honoured_everywhere() {
+    let game = mctf::CtfConfig {
+        team_size: 3,
+        max_time: 30.0,
+        ..mctf::CtfConfig::default()
+    };
+    // 30-second games rarely end in a capture: ties are stored too, so the buffer fills.
+    let config = FixedConfig {
+        games: 100,
+        min_outcome: 0.25,
+        game: game.clone(),
+        ..short()
+    };
+    let run = play(&config, 2);
+    let teams_of_three = 84; // multisets of 3 of 7 agents
+    for d in &run.history().unordered {
+        assert_eq!(d.len(), teams_of_three);
+        assert!((d.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    }
+    let stored = run.selector().buffer().items();
+    assert!(!stored.is_empty(), "ties were stored");
+    assert!(stored.iter().all(|item| item.team.len() == 3));
+    let truth = true_strength(&config, &|| {}).unwrap();
+    assert_eq!(truth.teams.len(), teams_of_three);
+    assert_eq!(truth.games, teams_of_three * teams_of_three);
+    let results = compare(&run, &truth, 0.0, 0.0).unwrap();
+    let mut ranks: Vec<usize> = results.teams.iter().map(|t| t.berteam_rank).collect();
+    ranks.sort_unstable();
+    assert_eq!(ranks, (1..=teams_of_three).collect::<Vec<_>>());
+
+    let bytes = run.to_bytes().unwrap();
+    let research_game = FixedConfig {
+        game: mctf::CtfConfig::default(),
+        ..config.clone()
+    };
+    assert!(FixedRun::from_bytes(&bytes, &research_game).is_err());
+    assert!(FixedRun::from_bytes(&bytes, &config).is_ok());
+
+    let mut json = serde_json::to_value(FixedConfig::default()).unwrap();
+    json.as_object_mut().unwrap().remove("game");
+    let from_file: FixedConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(from_file.game, mctf::CtfConfig::default());
+    let bad = FixedConfig {
+        game: mctf::CtfConfig {
+            team_size: 0,
+            ..game
+        },
+        ..config
+    };
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("team_size"), "{err}");
 }
