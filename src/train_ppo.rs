@@ -8,7 +8,7 @@ use berteam_experiments::{plots, Teammate, TrainPpoConfig, TrainPpoReport};
 use mctf::FixedAgent;
 
 use crate::driver::{drive, Cadence, RunFolder, Steps, CHECKPOINT};
-use crate::teams::{describe, parse_agents, parse_team, parse_widths};
+use crate::teams::{describe, load_config, parse_agents, parse_team, parse_widths};
 use crate::tournament::set_threads;
 
 /// The run's options; PPO's are stable-baselines3's defaults.
@@ -25,7 +25,8 @@ pub struct TrainPpoArgs {
     /// The opposing fixed team, e.g. `0,3` (easy attacker and easy defender).
     #[arg(long, default_value = "0,3")]
     opponents: String,
-    /// The teammate: `self` (the agent plays both members) or a fixed agent's index.
+    /// The teammate: `self` (the agent plays every member of its team) or a fixed agent's
+    /// index (every other member).
     #[arg(long, default_value = "self")]
     teammate: String,
     /// Env steps of training.
@@ -97,11 +98,16 @@ pub struct TrainPpoArgs {
     /// Hidden widths of both networks, e.g. `64,64` (the research also uses `96,96`).
     #[arg(long, default_value = "64,64")]
     hidden: String,
+    /// A JSON file of game settings (keys of `mctf::CtfConfig`); with another `team_size`,
+    /// `--opponents` names that many agents and the teammate fills the other seats.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 impl TrainPpoArgs {
     fn config(&self) -> Result<TrainPpoConfig> {
-        let opponents = parse_team(&self.opponents, "--opponents", 2)?;
+        let game = load_config(self.config.as_deref())?;
+        let opponents = parse_team(&self.opponents, "--opponents", game.team_size)?;
         let teammate = match self.teammate.as_str() {
             "self" => Teammate::Itself,
             other => {
@@ -114,6 +120,8 @@ impl TrainPpoArgs {
         };
         let hidden = parse_widths(&self.hidden, "--hidden")?;
         let mut config = TrainPpoConfig::new(opponents, teammate);
+        config.ppo.net.obs_len = game.obs_len();
+        config.game = game;
         config.env_steps = self.steps;
         config.seed = self.seed;
         config.games_per_round = self.games_per_round;

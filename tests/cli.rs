@@ -341,6 +341,47 @@ fn fixed_rejects_bad_settings() {
 }
 
 #[test]
+fn train_ppo_plays_the_game_of_its_config() {
+    let out = tmp("train-ppo-three");
+    let game = out.with_extension("json");
+    std::fs::write(&game, r#"{"team_size": 3, "max_time": 60}"#).unwrap();
+    let (game, dir) = (game.to_str().unwrap(), out.to_str().unwrap());
+    let common = [
+        "train-ppo",
+        "--config",
+        game,
+        "--steps",
+        "600",
+        "--n-steps",
+        "256",
+    ];
+    let small = [
+        "--games-per-round",
+        "2",
+        "--window",
+        "2",
+        "--eval-games",
+        "2",
+        "--out",
+        dir,
+    ];
+    let o = berteam(&[&common[..], &["--opponents", "0,3,5"], &small].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(v["config"]["game"]["team_size"], 3);
+    // 60 s is too short to reach a flag: both evaluation games last all 60 steps.
+    assert_eq!(v["untrained"]["env_steps"], 2 * 60);
+    assert!(v["updates"].as_u64().unwrap() >= 1);
+    let o = berteam(&[&common[..], &["--opponents", "0,3"], &small].concat());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("a team has 3 members"),
+        "{err}"
+    );
+}
+
+#[test]
 fn train_ppo_writes_a_curve_and_does_not_depend_on_threads() {
     let run = |threads: &str| {
         let out = tmp(&format!("train-ppo-{threads}"));

@@ -1,7 +1,9 @@
 //! Training one PPO agent against a fixed team (`berteam train-ppo`): does PPO learn Marine CTF?
 //!
-//! The agent plays member 0 of its team; its teammate is itself (a second actor on the same
-//! weights, both recording) or a fixed agent. It plays blue in even games and red in odd ones.
+//! The agent plays member 0 of its team; its teammates (`team_size − 1` of them, one in the
+//! research's 2v2 game) are itself (more actors on the same weights, all recording) or copies of
+//! one fixed agent. It plays blue in even games and red in odd ones. The game is
+//! [`TrainPpoConfig::game`] (the research's by default).
 //! Games run in rounds of `games_per_round` in parallel on the weights from the start of the
 //! round, each on its own generator; the records then go to the agent in game order, so the run
 //! does not depend on the thread count. Before and after training, `eval_games` games on frozen
@@ -56,8 +58,11 @@ pub struct TrainPpoConfig {
     pub window: usize,
     /// Games of the before and after evaluations. Default 300.
     pub eval_games: usize,
-    /// PPO settings (SB3 defaults).
+    /// PPO settings (SB3 defaults); the networks' input is the game's observation.
     pub ppo: PpoConfig,
+    /// The game. Default: the research's (`CtfConfig::default()`, 2v2).
+    #[serde(default)]
+    pub game: CtfConfig,
 }
 
 impl TrainPpoConfig {
@@ -72,13 +77,28 @@ impl TrainPpoConfig {
             window: 100,
             eval_games: 300,
             ppo: PpoConfig::mctf(),
+            game: CtfConfig::default(),
         }
     }
 
     fn validate(&self) -> Result<(), TrainPpoError> {
         let bad = |m: &str| Err(TrainPpoError::Config(m.into()));
-        if self.opponents.len() != 2 {
-            return bad("the opposing team has 2 members");
+        self.game
+            .validate()
+            .map_err(|e| TrainPpoError::Config(format!("game: {e}")))?;
+        if self.opponents.len() != self.game.team_size {
+            return Err(TrainPpoError::Config(format!(
+                "the opposing team has {} members (the game's team size), got {}",
+                self.game.team_size,
+                self.opponents.len()
+            )));
+        }
+        if self.ppo.net.obs_len != self.game.obs_len() {
+            return Err(TrainPpoError::Config(format!(
+                "the PPO networks read {} observation values, the game gives {}",
+                self.ppo.net.obs_len,
+                self.game.obs_len()
+            )));
         }
         if self.env_steps > 10_000_000_000 || self.games_per_round > 100_000 {
             return bad("env steps are limited to 1e10 and games per round to 100,000");
@@ -179,20 +199,17 @@ fn play_games(
     first: u64,
     count: u64,
 ) -> Result<Vec<GameOutcome>, TrainPpoError> {
-    let game_cfg = CtfConfig::default();
+    let game_cfg = &config.game;
     let mut games = Vec::with_capacity(count as usize);
     for g in first..first + count {
-        let own = vec![
-            Player::Ppo(agent.actor(false)?),
-            match config.teammate {
+        let mut own = vec![Player::Ppo(agent.actor(false)?)];
+        for _ in 1..game_cfg.team_size {
+            own.push(match config.teammate {
                 Teammate::Itself => Player::Ppo(agent.actor(false)?),
-                Teammate::Fixed(a) => Player::fixed(a, &game_cfg),
-            },
-        ];
-        let theirs = config
-            .opponents
-            .iter()
-            .map(|&a| Player::fixed(a, &game_cfg));
+                Teammate::Fixed(a) => Player::fixed(a, game_cfg),
+            });
+        }
+        let theirs = config.opponents.iter().map(|&a| Player::fixed(a, game_cfg));
         games.push(if g % 2 == 0 {
             own.into_iter().chain(theirs).collect()
         } else {
@@ -203,7 +220,7 @@ fn play_games(
         reward: RewardFn::CustomRew2,
         ..GameOptions::default()
     };
-    let played = play_round(&game_cfg, options, games, seed, first, &|| {})?;
+    let played = play_round(game_cfg, options, games, seed, first, &|| {})?;
     Ok(played
         .into_iter()
         .enumerate()
