@@ -23,15 +23,45 @@ fn fixed_team(t: &[usize]) -> String {
 fn stats_row(out: &mut String, name: &str, s: &OccurrenceStats) {
     let _ = writeln!(
         out,
-        "| {name} | {:.0} | {} ({:.3}) | {:.0} | {:.3} | {:.3} | {:.3} |",
+        "| {name} | {:.0} | {} ({:.3}) | {:.0} | {:.3} | {} | {} |",
         s.expected_elo,
         team(&s.most_probable),
         s.most_probable_p,
         s.most_probable_elo,
         s.mass_above_950 + 0.0,
-        s.spearman,
-        s.r2
+        Num(s.spearman),
+        Num(s.r2)
     );
+}
+
+/// A statistic, or "—" where it is undefined (a rank correlation when every team has the
+/// same true Elo, as in a game too short for any capture).
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.is_finite() {
+            write!(f, "{:.3}", self.0)
+        } else {
+            f.write_str("—")
+        }
+    }
+}
+
+/// Most fixed teams a sentence lists by name; longer lists (large teams give hundreds of
+/// fixed teams) end in a count.
+const LISTED: usize = 16;
+
+/// `teams` named, the first [`LISTED`] of them then how many more.
+fn fixed_team_list(teams: &[Vec<usize>]) -> String {
+    if teams.is_empty() {
+        return "none".to_string();
+    }
+    let mut names: Vec<String> = teams.iter().take(LISTED).map(|t| fixed_team(t)).collect();
+    if teams.len() > LISTED {
+        names.push(format!("and {} more", teams.len() - LISTED));
+    }
+    names.join(", ")
 }
 
 /// How far the true-Elo estimates can be trusted to rank teams.
@@ -113,15 +143,7 @@ pub fn markdown(a: &Analysis) -> String {
         if is_argmax { "is" } else { "is not" },
         a.best_beats.len(),
         a.fixed_teams.len(),
-        if a.best_trails.is_empty() {
-            "none".to_string()
-        } else {
-            a.best_trails
-                .iter()
-                .map(|t| fixed_team(t))
-                .collect::<Vec<_>>()
-                .join(", ")
-        }
+        fixed_team_list(&a.best_trails)
     );
     let _ = writeln!(
         o,
@@ -134,6 +156,19 @@ pub fn markdown(a: &Analysis) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn undefined_statistics_and_long_lists_stay_readable() {
+        assert_eq!(Num(f64::NAN).to_string(), "—");
+        assert_eq!(Num(0.1234).to_string(), "0.123");
+        assert_eq!(fixed_team_list(&[]), "none");
+        let two = fixed_team_list(&[vec![0, 2], vec![2, 5]]);
+        assert_eq!(two, "{0 att easy, 2 att hard}, {2 att hard, 5 def hard}");
+        let many: Vec<Vec<usize>> = (0..20).map(|i| vec![i % 7, 6]).collect();
+        let listed = fixed_team_list(&many);
+        assert!(listed.ends_with(", and 4 more"), "{listed}");
+        assert_eq!(listed.matches('{').count(), LISTED);
+    }
 
     /// Every committed Figure 2 report is what `markdown` writes for its committed results.
     #[test]
