@@ -51,7 +51,11 @@ pub enum ConfigError {
     Parse(String),
     /// A value is valid in principle but far beyond what a game can use: refused up front
     /// instead of running for hours (or for ever).
-    #[error("config: `{field}` {value:e} is above this implementation's limit of {limit:e}")]
+    #[error(
+        "config: `{field}` {} is above this implementation's limit of {}",
+        plain(*value),
+        plain(*limit)
+    )]
     TooLarge {
         /// The offending field.
         field: &'static str,
@@ -60,6 +64,18 @@ pub enum ConfigError {
         /// The largest value accepted.
         limit: f64,
     },
+}
+
+/// A number as a user wrote it: whole numbers in digits (`1000`), others as Rust prints
+/// them, very large or small ones in exponent form (`1e300`).
+fn plain(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{v:.0}")
+    } else if v != 0.0 && !(1e-4..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
 }
 
 /// The largest values a config may hold (each at least 100× the research's).
@@ -373,6 +389,22 @@ impl CtfConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn limits_are_named_in_the_numbers_a_user_writes() {
+        let big = CtfConfig {
+            team_size: 1000,
+            ..CtfConfig::default()
+        };
+        let err = big.validate().unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "config: `team_size` 1000 is above this implementation's limit of 32"
+        );
+        assert_eq!(plain(1e300), "1e300");
+        assert_eq!(plain(2.5), "2.5");
+        assert_eq!(plain(1e-9), "1e-9");
+    }
 
     #[test]
     fn defaults_are_the_research_values() {
