@@ -49,11 +49,27 @@ def settings_for(
     if kind == "fixed":
         return _merge(base, {**overrides, "seed": seed})
     if kind == "coevolve":
-        config = _merge(base["config"], {**overrides.get("config", {}), "seed": seed})
+        given = overrides.get("config", {})
+        config = _fit_inputs(_merge(base["config"], {**given, "seed": seed}), given)
         return {"config": config, "analysis": _merge(base["analysis"], overrides.get("analysis", {}))}
     per_config = {k: v for k, v in overrides.items() if k != "eval"}
-    configs = [_merge(c, {**per_config, "seed": seed}) for c in base["configs"]]
+    configs = [_fit_inputs(_merge(c, {**per_config, "seed": seed}), per_config) for c in base["configs"]]
     return {"configs": configs, "eval": _merge(base["eval"], overrides.get("eval", {})), "seed": seed}
+
+
+def _fit_inputs(config: Dict[str, Any], given: Mapping[str, Any]) -> Dict[str, Any]:
+    """Sets the learners' observation length to the game's when the overrides change the game
+    but name no length themselves (as the CLI does from `--config`): another team size gives
+    another observation (`21 + 8·(2k − 1)` values)."""
+    if "game" not in given:
+        return config
+    length = _core.Game(json.dumps(config["game"]), "custom_rew2").obs_len
+    ppo, dqn = given.get("ppo", {}), given.get("dqn") or {}
+    if isinstance(config.get("ppo"), dict) and "obs_len" not in ppo.get("net", {}):
+        config["ppo"]["net"]["obs_len"] = length
+    if isinstance(config.get("dqn"), dict) and "obs_len" not in dqn:
+        config["dqn"]["obs_len"] = length
+    return config
 
 
 def run(kind: str, settings: Mapping[str, Any]) -> Dict[str, Any]:

@@ -18,3 +18,21 @@ def test_coevolve_defaults_come_from_the_presets():
         sw.defaults("coevolve", preset="nope")
     with pytest.raises(ValueError, match="presets are coevolve's"):
         sw.defaults("fixed", preset="recorded")
+
+
+def test_a_game_of_other_team_sizes_reaches_every_experiment():
+    three = {"team_size": 3, "max_time": 20}
+    coevolve = sw.settings_for("coevolve", {"config": {"game": three}}, seed=0)["config"]
+    assert coevolve["ppo"]["net"]["obs_len"] == 21 + 8 * 5
+    compare = sw.settings_for("compare", {"game": three}, seed=0)["configs"]
+    assert {(c["ppo"]["net"]["obs_len"], c["dqn"]["obs_len"]) for c in compare} == {(61, 61)}
+    named = sw.settings_for("coevolve", {"config": {"game": three, "ppo": {"net": {"obs_len": 45}}}}, 0)
+    with pytest.raises(ValueError, match="45"):
+        sw.run("coevolve", named)  # a length named by hand is kept, and refused
+    table = sw.run("fixed", sw.settings_for("fixed", {"games": 25, "truth_samples": 1, "min_outcome": 0.25, "game": three}, 0))
+    assert len(table["teams"]) == 84 and all(len(t["team"]) == 3 for t in table["teams"])
+    model = {"num_agents": 4, "d_model": 16, "n_heads": 2, "encoder_layers": 1, "decoder_layers": 1, "d_ff": 32}
+    tiny = {"ppo_agents": 4, "model": model, "generations": 1, "game": three, "snapshot_every": 0, "probe_every": 0}
+    small = {"trials": 1, "fixed_samples": 1}
+    analysis = sw.run("coevolve", sw.settings_for("coevolve", {"config": tiny, "analysis": small}, 0))
+    assert len(analysis["fixed_teams"]) == 84
