@@ -4,10 +4,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use crate::network_args::NetworkArgs;
-use anyhow::{bail, Result};
-use berteam_arena::unordered_teams;
+use anyhow::Result;
 use berteam_experiments::{
-    compare, markdown, plots, true_strength, FixedConfig, FixedRun, IpwTeam,
+    compare, markdown, plots, true_strength, truth_games, FixedConfig, FixedRun, IpwTeam,
 };
 use berteam_io::write_atomic;
 use berteam_selector::TrainBackend;
@@ -196,11 +195,7 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     let cadence = Cadence::Every(Duration::from_secs_f64(args.checkpoint_seconds));
     drive(&mut run, &folder, cadence, "epochs", |_, _| {})?;
 
-    let teams = unordered_teams(FixedAgent::ALL.len(), config.team_size()).len();
-    let bar = progress(
-        (teams * teams * config.truth_samples) as u64,
-        "true strength",
-    );
+    let bar = progress(truth_games(&config) as u64, "true strength");
     let t0 = Instant::now();
     let truth = true_strength(&config, &|| bar.inc(1))?;
     bar.finish_and_clear();
@@ -211,10 +206,6 @@ pub fn run(args: &FixedArgs) -> Result<()> {
         tournament_seconds,
         started.elapsed().as_secs_f64(),
     )?;
-    if results.teams.len() != teams {
-        bail!("expected {teams} teams, got {}", results.teams.len());
-    }
-
     let table = markdown(&results);
     write_atomic(&args.out.join("table1.md"), table.as_bytes())?;
     write_atomic(

@@ -29,7 +29,9 @@ pub mod stats;
 pub mod train_ppo;
 
 pub use fixed::{FixedConfig, FixedError, FixedRun, History, IpwTeam};
-pub use report::{compare, markdown, true_strength, FixedResults, TeamRow, TrueStrength};
+pub use report::{
+    compare, markdown, true_strength, truth_games, FixedResults, TeamRow, TrueStrength,
+};
 pub use train_ppo::{
     train_ppo, Outcomes, Teammate, TrainPpoConfig, TrainPpoError, TrainPpoReport, TrainPpoRun,
 };

@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use berteam_arena::{summarize, FixedRoster, Roster, Seed, Tournament};
+use berteam_arena::{summarize, FixedRoster, Seed, Tournament};
 use berteam_selector::TeamDistribution;
 use mctf::FixedAgent;
 use serde::Serialize;
@@ -96,12 +96,7 @@ pub fn true_strength(
     on_game: &(dyn Fn() + Sync),
 ) -> Result<TrueStrength, FixedError> {
     let roster = FixedRoster(FixedAgent::ALL.to_vec());
-    let t = Tournament::round_robin(
-        roster.len(),
-        config.truth_samples,
-        Seed(config.seed).derive(TRUTH_STREAM),
-        config.game.clone(),
-    );
+    let t = truth_tournament(config);
     let records = t.run(&roster, on_game)?;
     let summary =
         summarize(&t, &roster, &records).map_err(|e| FixedError::Config(e.to_string()))?;
@@ -110,6 +105,20 @@ pub fn true_strength(
         elo: summary.iter().map(|s| s.elo).collect(),
         games: records.len(),
     })
+}
+
+/// Games [`true_strength`] plays (for a progress bar).
+pub fn truth_games(config: &FixedConfig) -> usize {
+    truth_tournament(config).num_games()
+}
+
+fn truth_tournament(config: &FixedConfig) -> Tournament {
+    Tournament::round_robin(
+        FixedAgent::ALL.len(),
+        config.truth_samples,
+        Seed(config.seed).derive(TRUTH_STREAM),
+        config.game.clone(),
+    )
 }
 
 /// Builds the comparison from a finished run and the true strengths.
