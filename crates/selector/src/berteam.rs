@@ -950,6 +950,45 @@ mod tests {
     }
 
     #[test]
+    fn native_probabilities_of_repeated_rows_equal_every_rows_bit_for_bit() {
+        let sel = burn_selector(7, 64, 9);
+        let native = NativeNet::from_burn(&sel.config, &sel.model).unwrap();
+        let layout = crate::native::layout::Layout::new(&sel.config);
+        let mask = sel.mask_id();
+        let mut rng = SelectorRng::seed_from_u64(4);
+        // Around the small-product bound (rows · k near 4) and well above it.
+        for (rows, k, kinds) in [
+            (3, 2, 1),
+            (2, 2, 2),
+            (5, 1, 1),
+            (3, 3, 2),
+            (50, 2, 3),
+            (40, 3, 6),
+        ] {
+            let shapes: Vec<Vec<i64>> = (0..kinds)
+                .map(|_| {
+                    (0..k)
+                        .map(|_| match rng.random_range(0..3) {
+                            0 => mask,
+                            _ => rng.random_range(0..7),
+                        })
+                        .collect()
+                })
+                .collect();
+            let tokens: Vec<i64> = (0..rows)
+                .flat_map(|_| shapes[rng.random_range(0..kinds)].clone())
+                .collect();
+            let every = crate::native::pass::probabilities(&layout, native.params(), &tokens, k);
+            let distinct = native.probabilities(&tokens, k);
+            assert_eq!(
+                every.iter().map(|p| p.to_bits()).collect::<Vec<_>>(),
+                distinct.iter().map(|p| p.to_bits()).collect::<Vec<_>>(),
+                "{rows} rows of {k}, {kinds} distinct"
+            );
+        }
+    }
+
+    #[test]
     fn native_steps_track_burns_and_evaluate_alike() {
         let (n, k, count) = (6, 2, 48);
         let mut burn = burn_selector(n, 64, 5);

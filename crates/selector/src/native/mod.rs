@@ -130,7 +130,46 @@ impl NativeNet {
 
     /// Per-position probabilities over agents for `tokens` (`[rows][k]`), evaluation mode:
     /// `[rows][k][N]`.
+    ///
+    /// Each distinct row is evaluated once: a sample's teams all start empty and share their
+    /// partial teams after a few members, so most rows repeat. A row's result does not depend
+    /// on the other rows of the pass, except through which kernel a product of the rows takes
+    /// ([`berteam_kernels::matmul::FEW_ROWS`]), so the distinct rows are padded (with copies of
+    /// the first) to keep every product on the side of that bound that all rows would take:
+    /// the result is the same, bit for bit, as evaluating every row.
     pub fn probabilities(&self, tokens: &[i64], k: usize) -> Vec<f32> {
-        pass::probabilities(&self.layout, &self.params, tokens, k)
+        let (mut distinct, of_row) = distinct_rows(tokens, k);
+        let rows = tokens.len() / k.max(1);
+        if distinct.len() == tokens.len() {
+            return pass::probabilities(&self.layout, &self.params, tokens, k);
+        }
+        let few = berteam_kernels::matmul::FEW_ROWS;
+        while rows * k > few && distinct.len() <= few {
+            distinct.extend_from_within(..k);
+        }
+        let probs = pass::probabilities(&self.layout, &self.params, &distinct, k);
+        let width = k * self.layout.agents;
+        of_row
+            .iter()
+            .flat_map(|&d| &probs[d * width..(d + 1) * width])
+            .copied()
+            .collect()
     }
+}
+
+/// The distinct rows of `tokens` (`[rows][k]`), in order of first appearance, and for each
+/// row the index of its distinct row.
+fn distinct_rows(tokens: &[i64], k: usize) -> (Vec<i64>, Vec<usize>) {
+    let mut index: std::collections::HashMap<&[i64], usize> = std::collections::HashMap::new();
+    let mut distinct = Vec::new();
+    let of_row = tokens
+        .chunks_exact(k.max(1))
+        .map(|row| {
+            *index.entry(row).or_insert_with(|| {
+                distinct.extend_from_slice(row);
+                distinct.len() / k - 1
+            })
+        })
+        .collect();
+    (distinct, of_row)
 }
