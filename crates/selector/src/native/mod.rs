@@ -139,12 +139,11 @@ impl NativeNet {
     /// the result is the same, bit for bit, as evaluating every row.
     pub fn probabilities(&self, tokens: &[i64], k: usize) -> Vec<f32> {
         let (mut distinct, of_row) = distinct_rows(tokens, k);
-        let rows = tokens.len() / k.max(1);
         if distinct.len() == tokens.len() {
             return pass::probabilities(&self.layout, &self.params, tokens, k);
         }
         let few = berteam_kernels::matmul::FEW_ROWS;
-        while rows * k > few && distinct.len() <= few {
+        while tokens.len() > few && distinct.len() <= few {
             distinct.extend_from_within(..k);
         }
         let probs = pass::probabilities(&self.layout, &self.params, &distinct, k);
@@ -165,9 +164,10 @@ fn distinct_rows(tokens: &[i64], k: usize) -> (Vec<i64>, Vec<usize>) {
     let of_row = tokens
         .chunks_exact(k.max(1))
         .map(|row| {
+            let next = index.len();
             *index.entry(row).or_insert_with(|| {
                 distinct.extend_from_slice(row);
-                distinct.len() / k - 1
+                next
             })
         })
         .collect();
