@@ -7,13 +7,15 @@
 //!   x86-64 target (SSE2), so kernels are written as loops the compiler vectorises; they never
 //!   use fused multiply-add and keep one operation order in every lane, so every build gives
 //!   bit-identical results.
-//! * [`matmul`](mod@matmul) is a row-major single-precision matrix product on `matrixmultiply`'s SGEMM
-//!   (its own runtime-selected AVX-512 / AVX2 kernels), one thread per call.
+//! * [`matmul`](mod@matmul) is a row-major single-precision matrix product with the bits of
+//!   `matrixmultiply`'s SGEMM (fused multiply-adds where its runtime-selected AVX-512 and
+//!   AVX2 + FMA kernels use them) without its packing, one thread per call.
 //! * [`mlp`]: the learners' multi-layer perceptron (forward and backward on flat parameters),
 //!   [`adam`]: Adam on flat vectors, [`grad`]: gradient-norm clipping, [`tanh`]: a vectorisable
 //!   `tanh` and softmax exponentials. PPO and DQN both build on them.
 
 pub mod adam;
+mod gemm;
 pub mod grad;
 pub mod matmul;
 pub mod mlp;

@@ -1,7 +1,7 @@
-//! Row-major single-precision matrix products on `matrixmultiply`'s SGEMM (kernels chosen at
-//! run time: AVX-512, AVX2 + FMA, …), one thread per call: the callers parallelise over the
-//! halves of a minibatch instead. (On the development machine it ran these shapes at 130–140
-//! GFLOP/s a core, against 90 for the `gemm` crate's default build.)
+//! Row-major single-precision matrix products with `matrixmultiply`'s SGEMM arithmetic
+//! (fused multiply-adds chosen at run time as it chooses them), computed without its packing
+//! (`crate::gemm`), one thread per call: the callers parallelise over the halves of a
+//! minibatch instead.
 
 /// Whether an operand is used as stored or transposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -96,43 +96,7 @@ pub fn matmul(
         crate::dispatch!(few_rows(c, a, b, op_b, (m, k, n)));
         return;
     }
-    if k == 0 {
-        if !accumulate {
-            c[..m * n].fill(0.0);
-        }
-        return;
-    }
-    // (row stride, column stride) of each operand.
-    let (a_rs, a_cs) = match op_a {
-        Op::N => (k as isize, 1),
-        Op::T => (1, m as isize),
-    };
-    let (b_rs, b_cs) = match op_b {
-        Op::N => (n as isize, 1),
-        Op::T => (1, k as isize),
-    };
-    // SAFETY: the asserts above make every element the strides reach lie inside its slice:
-    // `a` is read at `i·a_rs + p·a_cs < m·k` for i < m, p < k (either layout), `b` at
-    // `p·b_rs + j·b_cs < k·n`, `c` at `i·n + j < m·n`; `c` is a `&mut` borrow, so it does not
-    // alias `a` or `b`. With β = 0 `c` is only written.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            a_rs,
-            a_cs,
-            b.as_ptr(),
-            b_rs,
-            b_cs,
-            if accumulate { 1.0 } else { 0.0 },
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
-    }
+    crate::gemm::product(c, a, op_a, b, op_b, (m, k, n), accumulate);
 }
 
 #[cfg(test)]

@@ -9,6 +9,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dispatch;
+use crate::gemm::product;
+use crate::matmul::Op;
 use crate::tanh::tanh_in_place;
 
 /// Offsets of one layer's parameters in the flat vector.
@@ -154,27 +156,15 @@ impl Mlp {
                 y.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
             }
             // y[batch][out] += input[batch][in] · W[in][out]
-            // SAFETY: `input` is `[batch][n_in]` (acts[0] checked above, later ones built
-            // here), `y` is `[batch][n_out]` (built just above), and `check_params` made sure
-            // `params[s.w..]` holds the `n_in × n_out` weights.
-            unsafe {
-                matrixmultiply::sgemm(
-                    batch,
-                    s.n_in,
-                    s.n_out,
-                    1.0,
-                    input.as_ptr(),
-                    s.n_in as isize,
-                    1,
-                    self.params[s.w..].as_ptr(),
-                    s.n_out as isize,
-                    1,
-                    1.0,
-                    y.as_mut_ptr(),
-                    s.n_out as isize,
-                    1,
-                );
-            }
+            product(
+                y,
+                input,
+                Op::N,
+                &self.params[s.w..],
+                Op::N,
+                (batch, s.n_in, s.n_out),
+                true,
+            );
             if l + 1 < self.layers() {
                 match self.activation {
                     Activation::Tanh => tanh_in_place(y),
@@ -191,7 +181,7 @@ impl Mlp {
         let batch = cache.batch;
         self.check_params();
         assert_eq!(grad.len(), self.params.len(), "gradient shape");
-        // The sgemm calls below read these shapes without checking them.
+        // Checked here so that another network's cache fails with a message.
         assert_eq!(
             cache.acts.len(),
             self.sizes.len(),
@@ -207,27 +197,15 @@ impl Mlp {
             let s = self.layer(l);
             let input = &cache.acts[l];
             // ∂W[in][out] = inputᵀ · d
-            // SAFETY: `input` is `[batch][n_in]` and `d` `[batch][n_out]` (both checked above
-            // or built below), and `grad` has the layout of `params` (checked), so
-            // `grad[s.w..]` holds `n_in × n_out` values.
-            unsafe {
-                matrixmultiply::sgemm(
-                    s.n_in,
-                    batch,
-                    s.n_out,
-                    1.0,
-                    input.as_ptr(),
-                    1,
-                    s.n_in as isize,
-                    d.as_ptr(),
-                    s.n_out as isize,
-                    1,
-                    0.0,
-                    grad[s.w..].as_mut_ptr(),
-                    s.n_out as isize,
-                    1,
-                );
-            }
+            product(
+                &mut grad[s.w..],
+                input,
+                Op::T,
+                &d,
+                Op::N,
+                (s.n_in, batch, s.n_out),
+                false,
+            );
             let db = &mut grad[s.b..s.b + s.n_out];
             db.fill(0.0);
             for row in d.chunks_exact(s.n_out) {
@@ -240,26 +218,15 @@ impl Mlp {
             // ReLU · [h > 0].
             d_prev.clear();
             d_prev.resize(batch * s.n_in, 0.0);
-            // SAFETY: `d` is `[batch][n_out]`, `d_prev` was sized `[batch][n_in]` just above,
-            // and `params[s.w..]` holds the weights (checked).
-            unsafe {
-                matrixmultiply::sgemm(
-                    batch,
-                    s.n_out,
-                    s.n_in,
-                    1.0,
-                    d.as_ptr(),
-                    s.n_out as isize,
-                    1,
-                    self.params[s.w..].as_ptr(),
-                    1,
-                    s.n_out as isize,
-                    0.0,
-                    d_prev.as_mut_ptr(),
-                    s.n_in as isize,
-                    1,
-                );
-            }
+            product(
+                &mut d_prev,
+                &d,
+                Op::N,
+                &self.params[s.w..],
+                Op::T,
+                (batch, s.n_out, s.n_in),
+                false,
+            );
             match self.activation {
                 Activation::Tanh => dispatch!(tanh_grad(&mut d_prev, input)),
                 Activation::Relu => dispatch!(relu_grad(&mut d_prev, input)),
