@@ -12,12 +12,13 @@ pub enum Op {
     T,
 }
 
-/// Up to this many rows (with `a` as stored), a product is computed row by row without
-/// SGEMM, whose packing of the whole right operand costs more than the product itself for so
-/// few rows (a single-row product of a 128 × 384 weight spent 80 % of its time packing).
-/// Either path gives each output row a value that does not depend on the other rows; the two
-/// paths differ in the last bits, so a caller that evaluates fewer rows and wants the same
-/// bits keeps each product on the same side of this bound.
+/// Up to this many rows (with `a` as stored), a product is computed row by row in plain
+/// loops (separate multiplies and adds; dot products for `Op::T`), a path kept from when
+/// products went through SGEMM, whose packing of the whole right operand cost more than the
+/// product itself for so few rows. Either path gives each output row a value that does not
+/// depend on the other rows; the two paths differ in the last bits, so a caller that
+/// evaluates fewer rows and wants the same bits keeps each product on the same side of this
+/// bound.
 pub const FEW_ROWS: usize = 4;
 
 /// `c[i] += a[i]·op(b)` for each of the `m` rows: with `b` as stored, a sum of `b`'s rows

@@ -82,7 +82,7 @@ impl Mlp {
     }
 
     /// Panics unless `params` has exactly the length `sizes` implies (the fields are public;
-    /// the passes' SGEMM calls rely on it).
+    /// the passes' products rely on it).
     fn check_params(&self) {
         let n: usize = self.sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
         assert!(self.sizes.len() >= 2, "an MLP has at least one layer");

@@ -3,7 +3,7 @@
 //! population of 50.
 //!
 //! * [`mlp`] (from `berteam-kernels`, shared with DQN): the networks' forward and backward
-//!   passes, hand-written in `f32` on `matrixmultiply`'s SGEMM (batched) and a vectorised
+//!   passes, hand-written in `f32` on its matrix products (batched) and a vectorised
 //!   matrix–vector loop (one sample); Adam (`AdamState`) and gradient clipping live there too;
 //! * [`init`]: SB3's orthogonal initialisation;
 //! * [`rollout`]: the rollout buffer and GAE; [`ppo`]: the update;

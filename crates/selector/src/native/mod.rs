@@ -1,6 +1,6 @@
 //! BERTeam's training and inference in plain `f32`, without burn's autodiff: the network's
 //! parameters in one flat vector ([`layout`]), hand-written forward and backward passes
-//! ([`blocks`], [`pass`]) on `matrixmultiply`'s SGEMM, and Adam with burn's update
+//! ([`blocks`], [`pass`]) on `berteam-kernels`' matrix products, and Adam with burn's update
 //! rule ([`adam`]).
 //!
 //! It computes the same function as the burn model of [`crate::model`] (same parameters, the
