@@ -3,15 +3,24 @@
 //! `sgemm` computes every output element as one multiply-add chain over `k` in order, from
 //! zero, in blocks of [`KC`] (each block's chain added to the output, the first one to
 //! `β·C`), with fused multiply-adds when the CPU has them (its AVX-512, AVX2 + FMA and NEON
-//! kernels) and separate ones otherwise. With `α = 1` and `β ∈ {0, 1}` its edge tiles and
-//! full tiles round alike, so the result does not depend on its tiling: any loop that
-//! forms the same chains gives the same bits. This one forms them row by row straight from
-//! the operands, without copying both into panels first — for the learners' small
-//! matrices (tens of rows and columns) that packing cost about as much as the product
-//! (`BENCHMARKS.md`, "Matrix products without packing"). Tested bit for bit against `sgemm`.
+//! kernels) and separate ones otherwise. With `α = 1` and `β ∈ {0, 1}` the result does not
+//! depend on its tiling but for the sign of a zero: its AVX2 + FMA kernel ends a tile with
+//! `fma(1, chain, β·C)`, which turns a chain of −0 into +0 wherever `β·C` is +0 (every
+//! element at `β = 0`; at `β = 1` the elements of its masked edge tiles, which it computes at
+//! `β = 0` and then adds), and its other kernels keep the chain's sign. Any loop that forms
+//! the same chains and repeats that epilogue gives the same bits. This one forms them in
+//! register tiles straight from the operands, without copying both into panels first: for
+//! the learners' small matrices (tens of rows and columns) that packing cost about as much as
+//! the product (`BENCHMARKS.md`, "Matrix products without packing"). Tested bit for bit
+//! against `sgemm`.
 
 use crate::matmul::Op;
 use std::cell::RefCell;
+
+#[cfg(target_arch = "x86")]
+use std::arch::x86 as arch;
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64 as arch;
 
 /// `matrixmultiply`'s `k` block for `f32` (`S_KC`, its default build): chains are this long at
 /// most, then added to the output.
@@ -23,8 +32,8 @@ thread_local! {
 }
 
 /// `c[m][n] = op(a)·op(b)`, or `c += op(a)·op(b)` with `accumulate`, with the bits of
-/// `matrixmultiply::sgemm(α = 1, β = accumulate as 0/1)`; layouts as [`crate::matmul`]. The
-/// caller has checked the slices' lengths (`a ≥ m·k`, `b ≥ k·n`, `c ≥ m·n`).
+/// `matrixmultiply::sgemm(α = 1, β = accumulate as 0/1)`; layouts as [`crate::matmul`].
+/// Panics if a slice is shorter than its shape or a shape's size overflows.
 pub(crate) fn product(
     c: &mut [f32],
     a: &[f32],
@@ -37,8 +46,15 @@ pub(crate) fn product(
     product_with(fused_dispatch, c, a, op_a, b, op_b, shape, accumulate);
 }
 
-/// A kernel: `c[m][n] (+)= a·b` for `b` row-major `[k][n]` (`n` given), `accumulate` last.
+/// A kernel: `c[m][n] (+)= a·b` for `b` row-major `[k][n]` (`n` given), `accumulate` last;
+/// `c` holds at least `a.m × n` values and `b` `a.k × n`.
 type Kernel = fn(&mut [f32], &Left, &[f32], usize, bool);
+
+/// `x·y`, panicking with the shape's name when it overflows `usize`.
+fn size(x: usize, y: usize, what: &str) -> usize {
+    x.checked_mul(y)
+        .unwrap_or_else(|| panic!("{what} of {x} × {y} overflows usize"))
+}
 
 /// [`product`] through `kernel`: the empty cases, `a`'s layout, and `b` made row-major.
 #[allow(clippy::too_many_arguments)]
@@ -52,32 +68,26 @@ fn product_with(
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
 ) {
-    if m == 0 || n == 0 {
+    let (mk, kn, mn) = (
+        size(m, k, "left operand"),
+        size(k, n, "right operand"),
+        size(m, n, "output"),
+    );
+    let (a, b, c) = (&a[..mk], &b[..kn], &mut c[..mn]);
+    if mn == 0 {
         return;
     }
     if k == 0 {
         if !accumulate {
-            c[..m * n].fill(0.0);
+            c.fill(0.0);
         }
         return;
     }
-    let (rs, cs) = match op_a {
-        Op::N => (k, 1),
-        Op::T => (1, m),
-    };
-    let a = Left {
-        values: &a[..m * k],
-        rs,
-        cs,
-        m,
-        k,
-    };
-    let c = &mut c[..m * n];
+    let a = Left::new(a, op_a, m, k);
     match op_b {
-        Op::N => kernel(c, &a, &b[..k * n], n, accumulate),
+        Op::N => kernel(c, &a, b, n, accumulate),
         Op::T => TRANSPOSED.with_borrow_mut(|bt| {
-            bt.resize(k * n, 0.0);
-            let b = &b[..k * n];
+            bt.resize(kn, 0.0);
             for (p, row) in bt.chunks_exact_mut(n).enumerate() {
                 for (j, out) in row.iter_mut().enumerate() {
                     *out = b[j * k + p];
@@ -88,7 +98,9 @@ fn product_with(
     }
 }
 
-/// The left operand `op(a)`, `[m][k]`: element `(i, p)` at `i·rs + p·cs`.
+/// The left operand `op(a)`, `[m][k]`: element `(i, p)` at `i·rs + p·cs`, where
+/// `(rs, cs)` is `(k, 1)` (as stored) or `(1, m)` (transposed) and `values` holds exactly
+/// `m·k` elements, so every `(i, p)` with `i < m`, `p < k` lies inside.
 pub(crate) struct Left<'a> {
     values: &'a [f32],
     rs: usize,
@@ -97,27 +109,44 @@ pub(crate) struct Left<'a> {
     k: usize,
 }
 
-impl Left<'_> {
+impl<'a> Left<'a> {
+    /// `values` (exactly `m·k` of them) as `op(a)`.
+    fn new(values: &'a [f32], op: Op, m: usize, k: usize) -> Self {
+        assert_eq!(Some(values.len()), m.checked_mul(k), "left operand shape");
+        let (rs, cs) = match op {
+            Op::N => (k, 1),
+            Op::T => (1, m),
+        };
+        Self {
+            values,
+            rs,
+            cs,
+            m,
+            k,
+        }
+    }
+
     /// Element `(i, p)`.
     ///
     /// # Safety
-    /// `i < m` and `p < k` (`values` holds `m·k` elements, checked when `Left` is built).
+    /// `i < m` and `p < k` (then `i·rs + p·cs < m·k`, the length checked by [`Left::new`]).
     #[inline(always)]
     unsafe fn at(&self, i: usize, p: usize) -> f32 {
         debug_assert!(i < self.m && p < self.k);
-        *self.values.get_unchecked(i * self.rs + p * self.cs)
+        // SAFETY: in bounds by the contract above.
+        unsafe { *self.values.get_unchecked(i * self.rs + p * self.cs) }
     }
 }
 
 /// Runs the product with fused multiply-adds exactly when `sgemm` would (AVX-512F, AVX2 with
-/// FMA, or an AArch64 CPU, whose NEON kernel fuses), through the vector kernels compiled for
-/// the x86 features; otherwise in plain loops.
+/// FMA, or an AArch64 CPU, whose NEON kernel fuses), with the epilogue of the kernel `sgemm`
+/// picks, through the vector kernels compiled for the x86 features; otherwise in plain loops.
 fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool) {
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, checked just above; `c` is `[m][n]` and `b`
-            // `[k][n]` for the `m × k` of `a` (sliced so by `product`).
+            // SAFETY: the CPU supports AVX-512F, checked just above; the shapes are the
+            // kernel's contract, which `product_with` upholds.
             return unsafe { avx512::blocks(c, a, b, n, accumulate) };
         }
         if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
@@ -133,20 +162,23 @@ fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool
     }
 }
 
-/// The vector kernel's body, for one instruction set: `lanes`-wide registers, `zero`,
-/// `splat`, `fma` (`a·b + c` rounded once), `add`, and `load` / `store` of the first `w`
-/// lanes at a pointer (`w ≤ lanes`), all `#[target_feature]` functions of the module using it.
+/// The vector kernel's body, for one instruction set. The module using it defines `zero`,
+/// `splat`, `fma` (`a·b + c` rounded once), `add`, `load` / `store` of the first `w ≤ LANES`
+/// lanes at a pointer, and `finish` (the kernel's epilogue on a finished chain), all
+/// `#[target_feature]` functions of the module's features.
 macro_rules! vector_kernel {
     ($feature:literal, $lanes:expr, $rows:expr, $vector:ty) => {
+        /// `f32` lanes of a register.
         const LANES: usize = $lanes;
         /// Rows a tile computes together (their chains share the loads of `b`'s rows); the
         /// accumulators are `ROWS × 2` registers.
         const ROWS: usize = $rows;
 
-        /// [`super::blocks`] in `LANES`-wide registers: tiles of `ROWS` rows × two registers.
+        /// [`super::blocks`] in `LANES`-wide registers: tiles of `ROWS` rows (then 4, then
+        /// 1 for the last rows) × two registers.
         ///
         /// # Safety
-        /// The CPU has the module's features; `c` holds `a.m × n` values and `b` `a.k × n`.
+        /// The CPU has the module's features. (The shapes are checked here.)
         #[target_feature(enable = $feature)]
         pub(super) unsafe fn blocks(
             c: &mut [f32],
@@ -155,6 +187,7 @@ macro_rules! vector_kernel {
             n: usize,
             accumulate: bool,
         ) {
+            // What every pointer offset below relies on.
             assert!(c.len() >= a.m * n && b.len() >= a.k * n, "product shapes");
             let (c, b) = (c.as_mut_ptr(), b.as_ptr());
             let mut add_c = accumulate;
@@ -162,21 +195,28 @@ macro_rules! vector_kernel {
                 let ps = (p0, (p0 + KC).min(a.k));
                 let mut i = 0;
                 while i + ROWS <= a.m {
-                    row_tiles::<ROWS>(c, a, b, n, i, ps, add_c);
+                    // SAFETY: rows i..i + ROWS < m; shapes checked above.
+                    unsafe { row_tiles::<ROWS>(c, a, b, n, i, ps, add_c) };
                     i += ROWS;
                 }
-                while i + 4 <= a.m {
-                    row_tiles::<4>(c, a, b, n, i, ps, add_c);
+                while ROWS > 4 && i + 4 <= a.m {
+                    // SAFETY: rows i..i + 4 < m; shapes checked above.
+                    unsafe { row_tiles::<4>(c, a, b, n, i, ps, add_c) };
                     i += 4;
                 }
                 for i in i..a.m {
-                    row_tiles::<1>(c, a, b, n, i, ps, add_c);
+                    // SAFETY: row i < m; shapes checked above.
+                    unsafe { row_tiles::<1>(c, a, b, n, i, ps, add_c) };
                 }
                 add_c = true;
             }
         }
 
         /// `R` rows from `i`, over `k` in `ps`, in tiles of two registers (one at a narrow end).
+        ///
+        /// # Safety
+        /// The CPU has the module's features; `i + R ≤ a.m`, `ps` within `0..a.k`, `c` holds
+        /// `a.m × n` values and `b` `a.k × n`.
         #[target_feature(enable = $feature)]
         #[inline]
         unsafe fn row_tiles<const R: usize>(
@@ -191,17 +231,25 @@ macro_rules! vector_kernel {
             let mut j = 0;
             while j < n {
                 let width = (n - j).min(2 * LANES);
-                if width > LANES {
-                    tile::<R, 2>(c, a, b, n, (i, j, width), ps, add_c);
-                } else {
-                    tile::<R, 1>(c, a, b, n, (i, j, width), ps, add_c);
+                // SAFETY: columns j..j + width ≤ n; the rest is this function's contract.
+                unsafe {
+                    if width > LANES {
+                        tile::<R, 2>(c, a, b, n, (i, j, width), ps, add_c);
+                    } else {
+                        tile::<R, 1>(c, a, b, n, (i, j, width), ps, add_c);
+                    }
                 }
                 j += width;
             }
         }
 
-        /// One tile: rows `i..i + R`, columns `j..j + width` (`width ≤ H·LANES`); each element's
-        /// chain from zero over `ps`, then stored or (`add_c`) added to `c`.
+        /// One tile: rows `i..i + R`, columns `j..j + width` (`width ≤ H·LANES`, and more
+        /// than `(H − 1)·LANES`); each element's chain from zero over `ps`, then stored or
+        /// (`add_c`) added to `c`.
+        ///
+        /// # Safety
+        /// The CPU has the module's features; `i + R ≤ a.m`, `j + width ≤ n`, `ps` within
+        /// `0..a.k`, `c` holds `a.m × n` values and `b` `a.k × n`.
         #[target_feature(enable = $feature)]
         #[inline]
         unsafe fn tile<const R: usize, const H: usize>(
@@ -221,12 +269,13 @@ macro_rules! vector_kernel {
             for p in p0..p1 {
                 let mut bv: [$vector; H] = [zero(); H];
                 for h in 0..H {
-                    // In bounds: p < k and j + h·LANES + w[h] ≤ n.
-                    bv[h] = load(b.add(p * n + j + h * LANES), w[h]);
+                    // SAFETY: p < k and j + h·LANES + w[h] ≤ j + width ≤ n, so the lanes read
+                    // lie in `b`'s k × n values.
+                    bv[h] = unsafe { load(b.add(p * n + j + h * LANES), w[h]) };
                 }
                 for (r, acc) in acc.iter_mut().enumerate() {
-                    // In bounds: i + r < m (a whole tile of rows) and p < k.
-                    let x = splat(a.at(i + r, p));
+                    // SAFETY: i + r < i + R ≤ m and p < k.
+                    let x = splat(unsafe { a.at(i + r, p) });
                     for h in 0..H {
                         acc[h] = fma(x, bv[h], acc[h]);
                     }
@@ -234,99 +283,160 @@ macro_rules! vector_kernel {
             }
             for (r, acc) in acc.iter().enumerate() {
                 for h in 0..H {
-                    // In bounds: i + r < m and j + h·LANES + w[h] ≤ n.
-                    let out = c.add((i + r) * n + j + h * LANES);
-                    let v = if add_c {
-                        add(load(out, w[h]), acc[h])
-                    } else {
-                        acc[h]
-                    };
-                    store(out, w[h], v);
+                    let (row, col) = (i + r, j + h * LANES);
+                    let chain = finish(acc[h], (row, col), (a.m, n), add_c);
+                    // SAFETY: row < m and col + w[h] ≤ n, so the lanes touched lie in `c`'s
+                    // m × n values.
+                    unsafe {
+                        let out = c.add(row * n + col);
+                        let v = if add_c {
+                            add(load(out, w[h]), chain)
+                        } else {
+                            chain
+                        };
+                        store(out, w[h], v);
+                    }
                 }
             }
         }
     };
 }
 
-/// The AVX-512F kernel: 16 lanes, masked loads and stores at the edges.
-#[cfg(target_arch = "x86_64")]
+/// The AVX-512F kernel: 16 lanes, masked loads and stores at the edges; `sgemm`'s AVX-512
+/// epilogue keeps a chain's sign (`α·chain`, `β·C + α·chain`).
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 mod avx512 {
+    use super::arch::*;
     use super::{Left, KC};
-    use std::arch::x86_64::*;
 
     vector_kernel!("avx512f", 16, 8, __m512);
 
+    /// All lanes +0.
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn zero() -> __m512 {
         _mm512_setzero_ps()
     }
+    /// `x` in every lane.
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn splat(x: f32) -> __m512 {
         _mm512_set1_ps(x)
     }
+    /// `a·b + c`, rounded once.
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn fma(a: __m512, b: __m512, c: __m512) -> __m512 {
         _mm512_fmadd_ps(a, b, c)
     }
+    /// `a + b`.
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn add(a: __m512, b: __m512) -> __m512 {
         _mm512_add_ps(a, b)
     }
+    /// The chain as it is: `sgemm`'s AVX-512 kernel multiplies it by `α = 1`.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn finish(chain: __m512, _at: (usize, usize), _shape: (usize, usize), _add: bool) -> __m512 {
+        chain
+    }
     /// The first `w ≤ 16` values at `p` (the other lanes zero).
+    ///
+    /// # Safety
+    /// `p..p + w` are readable `f32`s.
     #[target_feature(enable = "avx512f")]
     #[inline]
     unsafe fn load(p: *const f32, w: usize) -> __m512 {
-        if w == LANES {
-            _mm512_loadu_ps(p)
-        } else {
-            _mm512_maskz_loadu_ps(((1u32 << w) - 1) as __mmask16, p)
+        // SAFETY: the contract above; the masked load reads only the first `w` lanes.
+        unsafe {
+            if w == LANES {
+                _mm512_loadu_ps(p)
+            } else {
+                _mm512_maskz_loadu_ps(((1u32 << w) - 1) as __mmask16, p)
+            }
         }
     }
     /// Writes the first `w ≤ 16` lanes of `v` at `p`.
+    ///
+    /// # Safety
+    /// `p..p + w` are writable `f32`s.
     #[target_feature(enable = "avx512f")]
     #[inline]
     unsafe fn store(p: *mut f32, w: usize, v: __m512) {
-        if w == LANES {
-            _mm512_storeu_ps(p, v)
-        } else {
-            _mm512_mask_storeu_ps(p, ((1u32 << w) - 1) as __mmask16, v)
+        // SAFETY: the contract above; the masked store writes only the first `w` lanes.
+        unsafe {
+            if w == LANES {
+                _mm512_storeu_ps(p, v)
+            } else {
+                _mm512_mask_storeu_ps(p, ((1u32 << w) - 1) as __mmask16, v)
+            }
         }
     }
 }
 
-/// The AVX2 + FMA kernel: 8 lanes, masked loads and stores at the edges.
-#[cfg(target_arch = "x86_64")]
+/// The AVX2 + FMA kernel: 8 lanes, masked loads and stores at the edges, and the epilogue of
+/// `sgemm`'s AVX2 kernel (tiles of 8 × 8 from the origin): `chain + 0` where `β·C` is +0.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 mod avx2 {
+    use super::arch::*;
     use super::{Left, KC};
-    use std::arch::x86_64::*;
 
     vector_kernel!("avx2,fma", 8, 4, __m256);
 
+    /// `sgemm`'s AVX2 kernels' tile: 8 rows × 8 columns.
+    const TILE: usize = 8;
+
+    /// All lanes +0.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn zero() -> __m256 {
         _mm256_setzero_ps()
     }
+    /// `x` in every lane.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn splat(x: f32) -> __m256 {
         _mm256_set1_ps(x)
     }
+    /// `a·b + c`, rounded once.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn fma(a: __m256, b: __m256, c: __m256) -> __m256 {
         _mm256_fmadd_ps(a, b, c)
     }
+    /// `a + b`.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn add(a: __m256, b: __m256) -> __m256 {
         _mm256_add_ps(a, b)
     }
-    /// Lanes `< w` set (all bits), the rest clear: the mask of `maskload` / `maskstore`.
+    /// `sgemm`'s AVX2 epilogue on the chain of the 8 columns from `col` of row `row` in an
+    /// `m × n` output: `fma(1, chain, β·C)`, then stored (`!add`), or, in a full 8 × 8 tile,
+    /// added to `C` as `fma(1, chain, C)` (`add`): the chain plus +0 (turning −0 into +0)
+    /// except in a full tile with `add`, where it is added to `C` as it is (plus −0: no change).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn finish(
+        chain: __m256,
+        (row, col): (usize, usize),
+        (m, n): (usize, usize),
+        add: bool,
+    ) -> __m256 {
+        if !add || row >= m - m % TILE {
+            return _mm256_add_ps(chain, _mm256_setzero_ps());
+        }
+        // Lanes `< full` lie in full tiles: −0 there, +0 in the edge tile.
+        let full = (n - n % TILE).saturating_sub(col).min(LANES);
+        let keep = _mm256_blendv_ps(
+            _mm256_setzero_ps(),
+            _mm256_set1_ps(-0.0),
+            _mm256_castsi256_ps(mask(full)),
+        );
+        _mm256_add_ps(chain, keep)
+    }
+    /// Lanes `< w` set (all bits), the rest clear: the mask of `maskload` / `maskstore`
+    /// (`w ≤ 8`, so the `i32` comparison is exact).
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn mask(w: usize) -> __m256i {
@@ -337,29 +447,43 @@ mod avx2 {
         )
     }
     /// The first `w ≤ 8` values at `p` (the other lanes zero).
+    ///
+    /// # Safety
+    /// `p..p + w` are readable `f32`s.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     unsafe fn load(p: *const f32, w: usize) -> __m256 {
-        if w == LANES {
-            _mm256_loadu_ps(p)
-        } else {
-            _mm256_maskload_ps(p, mask(w))
+        // SAFETY: the contract above; the masked load reads only the first `w` lanes.
+        unsafe {
+            if w == LANES {
+                _mm256_loadu_ps(p)
+            } else {
+                _mm256_maskload_ps(p, mask(w))
+            }
         }
     }
     /// Writes the first `w ≤ 8` lanes of `v` at `p`.
+    ///
+    /// # Safety
+    /// `p..p + w` are writable `f32`s.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     unsafe fn store(p: *mut f32, w: usize, v: __m256) {
-        if w == LANES {
-            _mm256_storeu_ps(p, v)
-        } else {
-            _mm256_maskstore_ps(p, mask(w), v)
+        // SAFETY: the contract above; the masked store writes only the first `w` lanes.
+        unsafe {
+            if w == LANES {
+                _mm256_storeu_ps(p, v)
+            } else {
+                _mm256_maskstore_ps(p, mask(w), v)
+            }
         }
     }
 }
 
 /// `a·b` into `c` (`b` row-major `[k][n]`), `k` in blocks of [`KC`] as `sgemm` splits it: the
-/// plain-loop version, for CPUs without the vector kernels (and, fused, to test them).
+/// plain-loop version, for CPUs without the vector kernels (fused on AArch64; and, fused, to
+/// test the AVX-512 kernel, whose epilogue it shares). A chain of separate multiply-adds from
+/// +0 is never −0, so no epilogue of `sgemm`'s unfused kernels changes it.
 fn blocks<const FUSED: bool>(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool) {
     let mut add = accumulate;
     for p0 in (0..a.k).step_by(KC) {
@@ -393,24 +517,25 @@ fn madd<const FUSED: bool>(x: f32, w: f32, s: f32) -> f32 {
 mod tests {
     use super::*;
 
+    /// `matrixmultiply::sgemm` with `matmul`'s layouts, `α = 1` and `β = accumulate`.
     fn reference(
         c: &mut [f32],
         a: &[f32],
-        op_a: Op,
-        b: &[f32],
-        op_b: Op,
+        ops: (Op, Op),
         (m, k, n): (usize, usize, usize),
         accumulate: bool,
+        b: &[f32],
     ) {
-        let (a_rs, a_cs) = match op_a {
+        let (a_rs, a_cs) = match ops.0 {
             Op::N => (k as isize, 1),
             Op::T => (1, m as isize),
         };
-        let (b_rs, b_cs) = match op_b {
+        let (b_rs, b_cs) = match ops.1 {
             Op::N => (n as isize, 1),
             Op::T => (1, k as isize),
         };
-        // SAFETY: the slices are exactly [m·k], [k·n], [m·n] and the strides stay inside.
+        assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n);
+        // SAFETY: the slices hold [m·k], [k·n], [m·n] (checked) and the strides stay inside.
         unsafe {
             matrixmultiply::sgemm(
                 m,
@@ -431,8 +556,9 @@ mod tests {
         }
     }
 
-    /// A small deterministic generator of values of mixed signs and magnitudes.
-    fn values(len: usize, seed: u64) -> Vec<f32> {
+    /// A deterministic generator of values of mixed signs and magnitudes, times `scale`
+    /// (`1e-23` makes products underflow, so chains end in ±0 and subnormals).
+    fn values(len: usize, seed: u64, scale: f32) -> Vec<f32> {
         let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
         (0..len)
             .map(|_| {
@@ -440,16 +566,49 @@ mod tests {
                 s ^= s >> 7;
                 s ^= s << 17;
                 let unit = (s >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
-                unit * (1.0 + (s & 7) as f32)
+                unit * (1.0 + (s & 7) as f32) * scale
             })
             .collect()
     }
 
-    /// Every kernel this CPU can run, each forming the chains `sgemm` forms here (fused
-    /// where it has AVX-512F or AVX2 + FMA); `dispatch` is what `product` uses.
+    /// Whether `matrixmultiply` may use a feature: its `MMTEST_FEATURE` testing hook (read
+    /// when it is compiled, as here) restricts it to the features named.
+    fn allowed(feature: &str) -> bool {
+        match option_env!("MMTEST_FEATURE") {
+            None | Some("") => true,
+            Some(list) => list.split(',').any(|f| f == feature),
+        }
+    }
+
+    /// The kernels this CPU can run that must equal `sgemm` here: those with the epilogue of
+    /// the kernel `sgemm` picks (its `detect`, `MMTEST_FEATURE` included); `dispatch`, what
+    /// `product` uses, whenever `sgemm` is unrestricted.
     fn kernels() -> Vec<(&'static str, Kernel)> {
-        let mut kernels: Vec<(&str, Kernel)> = vec![("dispatch", fused_dispatch)];
-        #[cfg(not(target_arch = "x86_64"))]
+        let mut kernels: Vec<(&str, Kernel)> = Vec::new();
+        if option_env!("MMTEST_FEATURE").is_none() {
+            kernels.push(("dispatch", fused_dispatch));
+        }
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            let avx512 = allowed("avx512f") && has!("avx512f");
+            let avx2 = !avx512 && allowed("fma") && allowed("avx2") && has!("fma") && has!("avx2");
+            if avx512 {
+                // SAFETY: the CPU has AVX-512F; `product_with` passes the kernel's shapes.
+                kernels.push(("avx512", |c, a, b, n, acc| unsafe {
+                    avx512::blocks(c, a, b, n, acc)
+                }));
+                kernels.push(("plain fused", blocks::<true>));
+            } else if avx2 {
+                // SAFETY: the CPU has AVX2 and FMA; shapes as above.
+                kernels.push(("avx2", |c, a, b, n, acc| unsafe {
+                    avx2::blocks(c, a, b, n, acc)
+                }));
+            } else {
+                kernels.push(("plain", blocks::<false>));
+            }
+        }
+        #[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
         kernels.push((
             "plain",
             if cfg!(target_arch = "aarch64") {
@@ -458,37 +617,15 @@ mod tests {
                 blocks::<false>
             },
         ));
-        #[cfg(target_arch = "x86_64")]
-        {
-            let fused = std::arch::is_x86_feature_detected!("avx512f")
-                || std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma");
-            kernels.push((
-                "plain",
-                if fused {
-                    blocks::<true>
-                } else {
-                    blocks::<false>
-                },
-            ));
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F; `product_with` passes `[m][n]` and `[k][n]`.
-                kernels.push(("avx512", |c, a, b, n, acc| unsafe {
-                    avx512::blocks(c, a, b, n, acc)
-                }));
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: the CPU has AVX2 and FMA; shapes as above.
-                kernels.push(("avx2", |c, a, b, n, acc| unsafe {
-                    avx2::blocks(c, a, b, n, acc)
-                }));
-            }
-        }
         kernels
     }
 
+    /// Every kernel of [`kernels`] equals `sgemm` bit for bit: all four layouts, with and
+    /// without accumulation, `k` across the 256 blocks, both vector widths' edges, values
+    /// whose chains end in ±0 added to outputs holding −0, and an output longer than the
+    /// product whose tail must stay untouched. (Run with `MMTEST_FEATURE=avx2,fma`, `avx` or
+    /// `sse2` and another `CARGO_TARGET_DIR` to check the AVX2 and unfused kernels on an
+    /// AVX-512 machine.)
     #[test]
     fn equals_sgemm_bit_for_bit() {
         let shapes = [
@@ -502,28 +639,71 @@ mod tests {
             (3, 600, 16),
             (70, 257, 33),
             (9, 1, 40),
+            (17, 256, 9),
+            (12, 512, 24),
+            (11, 7, 23),
         ];
         for (s, &(m, k, n)) in shapes.iter().enumerate() {
-            let (a, b) = (values(m * k, 2 * s as u64), values(k * n, 2 * s as u64 + 1));
-            let init = values(m * n, 99 + s as u64);
-            for op_a in [Op::N, Op::T] {
-                for op_b in [Op::N, Op::T] {
+            for scale in [1.0, 1e-23] {
+                let seed = 2 * s as u64 + (scale < 1.0) as u64 * 100;
+                let (a, b) = (values(m * k, seed, scale), values(k * n, seed + 1, scale));
+                let mut init = values(m * n + 5, 99 + seed, 1.0);
+                for v in init.iter_mut().step_by(3) {
+                    *v = -0.0;
+                }
+                for ops in [
+                    (Op::N, Op::N),
+                    (Op::N, Op::T),
+                    (Op::T, Op::N),
+                    (Op::T, Op::T),
+                ] {
                     for accumulate in [false, true] {
                         let mut want = init.clone();
-                        reference(&mut want, &a, op_a, &b, op_b, (m, k, n), accumulate);
+                        reference(&mut want, &a, ops, (m, k, n), accumulate, &b);
                         for (path, kernel) in kernels() {
                             let mut got = init.clone();
-                            let shape = (m, k, n);
+                            let (shape, (op_a, op_b)) = ((m, k, n), ops);
                             product_with(kernel, &mut got, &a, op_a, &b, op_b, shape, accumulate);
                             let same = want
                                 .iter()
                                 .zip(&got)
                                 .all(|(x, y)| x.to_bits() == y.to_bits());
-                            assert!(same, "{path} {m}×{k}×{n} {op_a:?}{op_b:?} +{accumulate}");
+                            assert!(
+                                same,
+                                "{path} {m}×{k}×{n} {ops:?} +{accumulate} scale {scale}"
+                            );
                         }
                     }
                 }
             }
         }
+    }
+
+    #[test]
+    fn empty_products_and_overflowing_shapes() {
+        let mut c = vec![7.0f32; 6];
+        product(&mut c, &[], Op::N, &[], Op::N, (2, 0, 3), false);
+        assert_eq!(c, vec![0.0; 6], "k = 0 without accumulating writes +0");
+        let mut c = vec![7.0f32; 6];
+        product(&mut c, &[], Op::N, &[], Op::T, (2, 0, 3), true);
+        assert_eq!(c, vec![7.0; 6]);
+        product(&mut c, &[], Op::T, &[1.0; 12], Op::N, (0, 4, 3), false);
+        assert_eq!(c, vec![7.0; 6], "an empty output is left alone");
+        let huge = std::panic::catch_unwind(|| {
+            let mut c = Vec::new();
+            product(
+                &mut c,
+                &[],
+                Op::N,
+                &[],
+                Op::N,
+                (1 << 33, 1 << 31, 1 << 33),
+                false,
+            );
+        });
+        assert!(
+            huge.is_err(),
+            "a shape whose size overflows must panic, not wrap"
+        );
     }
 }

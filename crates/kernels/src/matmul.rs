@@ -65,7 +65,8 @@ fn dot(x: &[f32], y: &[f32]) -> f32 {
 
 /// `c[m][n] = op(a)·op(b)` (or `c += op(a)·op(b)` with `accumulate`), where `op(a)` is
 /// `[m][k]` and `op(b)` `[k][n]`; `a` is stored `[m][k]` (`Op::N`) or `[k][m]` (`Op::T`), `b`
-/// `[k][n]` or `[n][k]`. Panics if a slice is shorter than its shape.
+/// `[k][n]` or `[n][k]`. Panics if a slice is shorter than its shape (or a shape's size
+/// overflows `usize`).
 #[allow(clippy::too_many_arguments)]
 pub fn matmul(
     c: &mut [f32],
@@ -76,14 +77,18 @@ pub fn matmul(
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
 ) {
-    assert!(c.len() >= m * n, "output [{m}][{n}] of length {}", c.len());
     assert!(
-        a.len() >= m * k,
+        c.len() >= m.saturating_mul(n),
+        "output [{m}][{n}] of length {}",
+        c.len()
+    );
+    assert!(
+        a.len() >= m.saturating_mul(k),
         "left operand [{m}][{k}] of length {}",
         a.len()
     );
     assert!(
-        b.len() >= k * n,
+        b.len() >= k.saturating_mul(n),
         "right operand [{k}][{n}] of length {}",
         b.len()
     );
