@@ -266,38 +266,65 @@ fn relu_grad(d: &mut [f32], h: &[f32]) {
 
 /// `y[o] += Σ_i x[i] · w[i][o]`, accumulated over `i` in order (vectorised across `o`).
 ///
-/// Outputs go in blocks of 32, then 16, then one by one, each block's sums held in registers
-/// over the whole input.
+/// Outputs go in blocks of 64, then one block of the 48, 32 or 16 left, each block's sums
+/// held in registers over the whole input; a last single output (17 actions, one value)
+/// rides along in the last block's pass, more are summed one by one after it. The chains of
+/// a pass are independent, so their additions overlap instead of waiting on each other; each
+/// output's sum is the same sequence of operations whatever the blocking.
 #[inline(always)]
 fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
     let n_out = y.len();
     let mut o = 0;
-    while o + 32 <= n_out {
-        axpy_block::<32>(&mut y[o..o + 32], x, w, o, n_out);
-        o += 32;
+    while o + 64 <= n_out {
+        axpy_block::<64, 0>(y, x, w, o);
+        o += 64;
     }
-    while o + 16 <= n_out {
-        axpy_block::<16>(&mut y[o..o + 16], x, w, o, n_out);
-        o += 16;
+    let tail = (n_out - o) % 16;
+    let with_one = tail == 1;
+    match (n_out - o - tail, with_one) {
+        (48, false) => axpy_block::<48, 0>(y, x, w, o),
+        (48, true) => axpy_block::<48, 1>(y, x, w, o),
+        (32, false) => axpy_block::<32, 0>(y, x, w, o),
+        (32, true) => axpy_block::<32, 1>(y, x, w, o),
+        (16, false) => axpy_block::<16, 0>(y, x, w, o),
+        (16, true) => axpy_block::<16, 1>(y, x, w, o),
+        (_, true) => axpy_block::<0, 1>(y, x, w, o),
+        _ => {}
     }
-    for (k, yo) in y.iter_mut().enumerate().skip(o) {
-        for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
-            *yo += xi * row[k];
+    if !with_one {
+        for k in n_out - tail..n_out {
+            let mut s = y[k];
+            for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
+                s += xi * row[k];
+            }
+            y[k] = s;
         }
     }
 }
 
+/// One pass of [`axpy_rows`]: outputs `o..o + B + T` in registers (`w` is
+/// `[x.len()][y.len()]`).
 #[inline(always)]
-fn axpy_block<const B: usize>(y: &mut [f32], x: &[f32], w: &[f32], o: usize, n_out: usize) {
+fn axpy_block<const B: usize, const T: usize>(y: &mut [f32], x: &[f32], w: &[f32], o: usize) {
+    let n_out = y.len();
     let mut acc = [0.0f32; B];
-    acc.copy_from_slice(y);
+    acc.copy_from_slice(&y[o..o + B]);
+    let mut rest = [0.0f32; T];
+    rest.copy_from_slice(&y[o + B..o + B + T]);
     for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
         let r: &[f32; B] = row[o..o + B].try_into().expect("block inside the row");
         for k in 0..B {
             acc[k] += xi * r[k];
         }
+        let t: &[f32; T] = row[o + B..o + B + T]
+            .try_into()
+            .expect("tail inside the row");
+        for k in 0..T {
+            rest[k] += xi * t[k];
+        }
     }
-    y.copy_from_slice(&acc);
+    y[o..o + B].copy_from_slice(&acc);
+    y[o + B..o + B + T].copy_from_slice(&rest);
 }
 
 #[inline(always)]
@@ -350,6 +377,50 @@ mod tests {
             for (a, c) in y.iter().zip(&cache.output()[2 * b..2 * b + 2]) {
                 assert!((a - c).abs() < 1e-6);
             }
+        }
+    }
+
+    /// `forward_one` sums every output in input order with separate multiplies and adds,
+    /// whatever the widths (blocks of 64 / 48 / 32 / 16, one or several outputs left over):
+    /// bit for bit the plain loop.
+    #[test]
+    fn single_forward_is_the_plain_sum_bit_for_bit() {
+        for (sizes, activation) in [
+            (&[7, 100, 50, 19, 2][..], Activation::Tanh),
+            (&[45, 64, 64, 17][..], Activation::Tanh),
+            (&[45, 96, 33, 1][..], Activation::Relu),
+        ] {
+            let mut m = Mlp::zeros_with(sizes, activation);
+            for (i, p) in m.params.iter_mut().enumerate() {
+                *p = ((i * 7919) % 29) as f32 / 29.0 - 0.5;
+            }
+            let x: Vec<f32> = (0..sizes[0]).map(|i| (i as f32 * 0.37).sin()).collect();
+            let mut want = x.clone();
+            for l in 0..m.layers() {
+                let s = m.layer(l);
+                let w = &m.params[s.w..s.b];
+                let mut y = m.params[s.b..s.b + s.n_out].to_vec();
+                for (o, y) in y.iter_mut().enumerate() {
+                    for (i, xi) in want.iter().enumerate() {
+                        *y += xi * w[i * s.n_out + o];
+                    }
+                }
+                if l + 1 < m.layers() {
+                    match activation {
+                        Activation::Tanh => crate::tanh::tanh_loop(&mut y),
+                        Activation::Relu => relu(&mut y),
+                    }
+                }
+                want = y;
+            }
+            let (mut got, mut scratch) = (Vec::new(), Vec::new());
+            m.forward_one(&x, &mut got, &mut scratch);
+            let same = want.len() == got.len()
+                && want
+                    .iter()
+                    .zip(&got)
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{sizes:?}: {got:?} against {want:?}");
         }
     }
 
