@@ -68,12 +68,9 @@ fn product_with(
     (m, k, n): (usize, usize, usize),
     accumulate: bool,
 ) {
-    let (mk, kn, mn) = (
-        size(m, k, "left operand"),
-        size(k, n, "right operand"),
-        size(m, n, "output"),
-    );
-    let (a, b, c) = (&a[..mk], &b[..kn], &mut c[..mn]);
+    let a = Left::new(a, op_a, m, k);
+    let (kn, mn) = (size(k, n, "right operand"), size(m, n, "output"));
+    let (b, c) = (&b[..kn], &mut c[..mn]);
     if mn == 0 {
         return;
     }
@@ -83,7 +80,6 @@ fn product_with(
         }
         return;
     }
-    let a = Left::new(a, op_a, m, k);
     match op_b {
         Op::N => kernel(c, &a, b, n, accumulate),
         Op::T => TRANSPOSED.with_borrow_mut(|bt| {
@@ -100,7 +96,8 @@ fn product_with(
 
 /// The left operand `op(a)`, `[m][k]`: element `(i, p)` at `i·rs + p·cs`, where
 /// `(rs, cs)` is `(k, 1)` (as stored) or `(1, m)` (transposed) and `values` holds exactly
-/// `m·k` elements, so every `(i, p)` with `i < m`, `p < k` lies inside.
+/// `m·k` elements (made so by [`Left::new`]), so every `(i, p)` with `i < m`, `p < k` lies
+/// inside.
 pub(crate) struct Left<'a> {
     values: &'a [f32],
     rs: usize,
@@ -110,9 +107,9 @@ pub(crate) struct Left<'a> {
 }
 
 impl<'a> Left<'a> {
-    /// `values` (exactly `m·k` of them) as `op(a)`.
+    /// The first `m·k` of `values` as `op(a)`; panics if there are fewer, or `m·k` overflows.
     fn new(values: &'a [f32], op: Op, m: usize, k: usize) -> Self {
-        assert_eq!(Some(values.len()), m.checked_mul(k), "left operand shape");
+        let values = &values[..size(m, k, "left operand")];
         let (rs, cs) = match op {
             Op::N => (k, 1),
             Op::T => (1, m),
@@ -129,7 +126,7 @@ impl<'a> Left<'a> {
     /// Element `(i, p)`.
     ///
     /// # Safety
-    /// `i < m` and `p < k` (then `i·rs + p·cs < m·k`, the length checked by [`Left::new`]).
+    /// `i < m` and `p < k` (then `i·rs + p·cs < m·k`, the length [`Left::new`] sliced).
     #[inline(always)]
     unsafe fn at(&self, i: usize, p: usize) -> f32 {
         debug_assert!(i < self.m && p < self.k);
@@ -162,14 +159,41 @@ fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool
     }
 }
 
-/// The vector kernel's body, for one instruction set. The module using it defines `zero`,
-/// `splat`, `fma` (`a·b + c` rounded once), `add`, `load` / `store` of the first `w ≤ LANES`
-/// lanes at a pointer, and `finish` (the kernel's epilogue on a finished chain), all
+/// The vector kernel's body, for one instruction set, with its one-instruction helpers from
+/// the intrinsics named. The module using it defines `load` / `store` of the first
+/// `w ≤ LANES` lanes at a pointer and `finish` (the kernel's epilogue on a finished chain),
 /// `#[target_feature]` functions of the module's features.
 macro_rules! vector_kernel {
-    ($feature:literal, $lanes:expr, $rows:expr, $vector:ty) => {
+    ($feature:literal, $lanes:expr, $rows:expr, $vector:ty,
+     zero: $zero:ident, splat: $splat:ident, fma: $fma:ident, add: $add:ident) => {
         /// `f32` lanes of a register.
         const LANES: usize = $lanes;
+
+        /// All lanes +0.
+        #[target_feature(enable = $feature)]
+        #[inline]
+        fn zero() -> $vector {
+            $zero()
+        }
+        /// `x` in every lane.
+        #[target_feature(enable = $feature)]
+        #[inline]
+        fn splat(x: f32) -> $vector {
+            $splat(x)
+        }
+        /// `a·b + c`, rounded once.
+        #[target_feature(enable = $feature)]
+        #[inline]
+        fn fma(a: $vector, b: $vector, c: $vector) -> $vector {
+            $fma(a, b, c)
+        }
+        /// `a + b`.
+        #[target_feature(enable = $feature)]
+        #[inline]
+        fn add(a: $vector, b: $vector) -> $vector {
+            $add(a, b)
+        }
+
         /// Rows a tile computes together (their chains share the loads of `b`'s rows); the
         /// accumulators are `ROWS × 2` registers.
         const ROWS: usize = $rows;
@@ -309,32 +333,9 @@ mod avx512 {
     use super::arch::*;
     use super::{Left, KC};
 
-    vector_kernel!("avx512f", 16, 8, __m512);
+    vector_kernel!("avx512f", 16, 8, __m512,
+        zero: _mm512_setzero_ps, splat: _mm512_set1_ps, fma: _mm512_fmadd_ps, add: _mm512_add_ps);
 
-    /// All lanes +0.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn zero() -> __m512 {
-        _mm512_setzero_ps()
-    }
-    /// `x` in every lane.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn splat(x: f32) -> __m512 {
-        _mm512_set1_ps(x)
-    }
-    /// `a·b + c`, rounded once.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn fma(a: __m512, b: __m512, c: __m512) -> __m512 {
-        _mm512_fmadd_ps(a, b, c)
-    }
-    /// `a + b`.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn add(a: __m512, b: __m512) -> __m512 {
-        _mm512_add_ps(a, b)
-    }
     /// The chain as it is: `sgemm`'s AVX-512 kernel multiplies it by `α = 1`.
     #[target_feature(enable = "avx512f")]
     #[inline]
@@ -382,35 +383,12 @@ mod avx2 {
     use super::arch::*;
     use super::{Left, KC};
 
-    vector_kernel!("avx2,fma", 8, 4, __m256);
+    vector_kernel!("avx2,fma", 8, 4, __m256,
+        zero: _mm256_setzero_ps, splat: _mm256_set1_ps, fma: _mm256_fmadd_ps, add: _mm256_add_ps);
 
     /// `sgemm`'s AVX2 kernels' tile: 8 rows × 8 columns.
     const TILE: usize = 8;
 
-    /// All lanes +0.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn zero() -> __m256 {
-        _mm256_setzero_ps()
-    }
-    /// `x` in every lane.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn splat(x: f32) -> __m256 {
-        _mm256_set1_ps(x)
-    }
-    /// `a·b + c`, rounded once.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn fma(a: __m256, b: __m256, c: __m256) -> __m256 {
-        _mm256_fmadd_ps(a, b, c)
-    }
-    /// `a + b`.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn add(a: __m256, b: __m256) -> __m256 {
-        _mm256_add_ps(a, b)
-    }
     /// `sgemm`'s AVX2 epilogue on the chain of the 8 columns from `col` of row `row` in an
     /// `m × n` output: `fma(1, chain, β·C)`, then stored (`!add`), or, in a full 8 × 8 tile,
     /// added to `C` as `fma(1, chain, C)` (`add`): the chain plus +0 (turning −0 into +0)
@@ -424,16 +402,12 @@ mod avx2 {
         add: bool,
     ) -> __m256 {
         if !add || row >= m - m % TILE {
-            return _mm256_add_ps(chain, _mm256_setzero_ps());
+            return self::add(chain, zero());
         }
         // Lanes `< full` lie in full tiles: −0 there, +0 in the edge tile.
         let full = (n - n % TILE).saturating_sub(col).min(LANES);
-        let keep = _mm256_blendv_ps(
-            _mm256_setzero_ps(),
-            _mm256_set1_ps(-0.0),
-            _mm256_castsi256_ps(mask(full)),
-        );
-        _mm256_add_ps(chain, keep)
+        let keep = _mm256_blendv_ps(zero(), splat(-0.0), _mm256_castsi256_ps(mask(full)));
+        self::add(chain, keep)
     }
     /// Lanes `< w` set (all bits), the rest clear: the mask of `maskload` / `maskstore`
     /// (`w ≤ 8`, so the `i32` comparison is exact).

@@ -281,15 +281,11 @@ fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
     }
     let tail = (n_out - o) % 16;
     let with_one = tail == 1;
-    match (n_out - o - tail, with_one) {
-        (48, false) => axpy_block::<48, 0>(y, x, w, o),
-        (48, true) => axpy_block::<48, 1>(y, x, w, o),
-        (32, false) => axpy_block::<32, 0>(y, x, w, o),
-        (32, true) => axpy_block::<32, 1>(y, x, w, o),
-        (16, false) => axpy_block::<16, 0>(y, x, w, o),
-        (16, true) => axpy_block::<16, 1>(y, x, w, o),
-        (_, true) => axpy_block::<0, 1>(y, x, w, o),
-        _ => {}
+    match n_out - o - tail {
+        48 => axpy_last::<48>(y, x, w, o, with_one),
+        32 => axpy_last::<32>(y, x, w, o, with_one),
+        16 => axpy_last::<16>(y, x, w, o, with_one),
+        _ => axpy_last::<0>(y, x, w, o, with_one),
     }
     if !with_one {
         for k in n_out - tail..n_out {
@@ -299,6 +295,16 @@ fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
             }
             y[k] = s;
         }
+    }
+}
+
+/// The last block of [`axpy_rows`], `B` wide, with the single output after it when `with_one`.
+#[inline(always)]
+fn axpy_last<const B: usize>(y: &mut [f32], x: &[f32], w: &[f32], o: usize, with_one: bool) {
+    if with_one {
+        axpy_block::<B, 1>(y, x, w, o);
+    } else if B > 0 {
+        axpy_block::<B, 0>(y, x, w, o);
     }
 }
 

@@ -61,7 +61,8 @@
 //!
 //! By default ([`TrainBackend::Native`]) a model without the observation input trains and
 //! evaluates on the crate's own kernels ([`native`]): the parameters in one flat `f32`
-//! vector, hand-written forward and backward passes on `berteam-kernels`' products, Adam with burn's update rule.
+//! vector, hand-written forward and backward passes on `berteam-kernels`' products, Adam
+//! with burn's update rule.
 //! They compute what the burn model of [`model`] computes — same weights, same dropout masks
 //! from the same seed, same loss — in another floating-point order; the tests hold losses,
 //! gradients and trained weights to burn's within 1e-4 relative. The observation-conditioned
