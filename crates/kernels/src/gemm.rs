@@ -84,11 +84,7 @@ fn product_with(
         Op::N => kernel(c, &a, b, n, accumulate),
         Op::T => TRANSPOSED.with_borrow_mut(|bt| {
             bt.resize(kn, 0.0);
-            for (p, row) in bt.chunks_exact_mut(n).enumerate() {
-                for (j, out) in row.iter_mut().enumerate() {
-                    *out = b[j * k + p];
-                }
-            }
+            crate::transpose::transpose(bt, b, n, k);
             kernel(c, &a, bt, n, accumulate);
         }),
     }

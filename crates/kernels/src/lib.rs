@@ -20,6 +20,7 @@ pub mod grad;
 pub mod matmul;
 pub mod mlp;
 pub mod tanh;
+mod transpose;
 
 pub use adam::{AdamConfig, AdamState};
 pub use matmul::{matmul, Op};
