@@ -383,7 +383,7 @@ mod tests {
         );
     }
 
-    /// The committed Table 2 (seed 0, 2,000 generations) is what the fit and the bootstrap
+    /// The committed Table 2 (seed 0, 4,000 generations) is what the fit and the bootstrap
     /// make of its committed match-ups.
     #[test]
     fn the_committed_table_is_refitted_from_its_matchups() {

@@ -290,13 +290,14 @@ mod tests {
         );
     }
 
-    /// The committed 2,000-generation table predates the decisive-game and island records:
-    /// its report has the fixed teams' record and leaves the other two sections out.
+    /// The 2,000-generation table once committed (kept in `testdata/`) predates the
+    /// decisive-game and island records: its report has the fixed teams' record and leaves
+    /// the other two sections out.
     #[test]
     fn an_older_results_file_reports_what_it_has() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../docs/compare/results.json"
+            "/src/comparison/testdata/results-2000-generations.json"
         );
         let t: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
         let text = markdown(&t);
