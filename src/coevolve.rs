@@ -131,6 +131,10 @@ pub struct CoevolveArgs {
     /// research's).
     #[arg(long)]
     protect_partners: Option<usize>,
+    /// Also never replace BERTeam's favourite partners recorded at the last N probes (one a
+    /// probe; needs --probe-every > 0; 0: none, the research's).
+    #[arg(long, value_name = "N")]
+    protect_probed_partners: Option<usize>,
     /// Top agents by captain Elo never replaced.
     #[arg(long)]
     elite_protection: Option<usize>,
@@ -305,6 +309,7 @@ impl CoevolveArgs {
             c.snapshot_every => self.snapshot_every,
             c.probe_every => self.probe_every,
             c.probe_teams => self.probe_teams,
+            c.protect_probed_partners => self.protect_probed_partners,
         }
         if let Some(p) = self.shaping_potential {
             c.ppo.shaping_potential = match p {
@@ -603,6 +608,8 @@ mod tests {
             "4",
             "--fixed",
             "0,2",
+            "--protect-probed-partners",
+            "3",
         ]);
         assert_eq!(
             c.ppo.potential_shaping, 0.0,
@@ -614,6 +621,7 @@ mod tests {
         );
         assert_eq!(c.game.flag_keepout, 5.0);
         assert_eq!((c.ppo_agents, c.dqn_agents, c.fixed.len()), (10, 4, 2));
+        assert_eq!(c.protect_probed_partners, 3);
         assert_eq!(c.model.num_agents, 16, "BERTeam covers every member");
         // A 3v3 game from a file: the networks' input follows it.
         let dir = std::env::temp_dir().join(format!("berteam-coevolve-3v3-{}", std::process::id()));

@@ -206,6 +206,64 @@ fn cloning_rounds_come_every_clone_every_generations_and_partners_can_be_protect
     assert!(err.to_string().contains("clone_every"), "{err}");
 }
 
+/// The clones of `history` whose target was BERTeam's favourite partner at one of the
+/// `last` probes before the clone's generation.
+fn clones_over_probed_partners(
+    history: &berteam_experiments::coevolution::History,
+    last: usize,
+) -> usize {
+    let recent = |g: usize| {
+        let before = history.partners.iter().filter(|p| p.generation <= g);
+        let agents: Vec<usize> = before.rev().take(last).map(|p| p.agent).collect();
+        agents
+    };
+    history
+        .clones
+        .iter()
+        .filter(|c| recent(c.generation).contains(&c.target))
+        .count()
+}
+
+#[test]
+fn partners_recorded_at_recent_probes_are_never_cloned_over() {
+    // Learners only (a fixed member, never replaced, would be the favourite here).
+    let mut config = small();
+    config.ppo_agents += config.fixed.len();
+    config.fixed.clear();
+    config.generations = 10;
+    config.breeding.mutation_prob = 0.0;
+    config.breeding.clone_replacements = 4;
+    config.probe_every = 1;
+    // Without the option the favourite is cloned over (this seed's run does it).
+    let mut plain = CoevolutionRun::new(config.clone()).unwrap();
+    run_to_end(&mut plain);
+    assert!(clones_over_probed_partners(plain.history(), 3) > 0);
+    config.protect_probed_partners = 3;
+    let one = uninterrupted_and_resumed(&config);
+    let h = one.history();
+    assert!(h.clones.len() > 3, "breeding ran: {:?}", h.clones);
+    assert_eq!(
+        clones_over_probed_partners(h, 3),
+        0,
+        "{:?} {:?}",
+        h.clones,
+        h.partners
+    );
+    // The probes' cadence is part of the training now: fixed on resume.
+    let mut run = CoevolutionRun::new(config.clone()).unwrap();
+    run.step_generation(&|| {}).unwrap();
+    let bytes = run.to_bytes().unwrap();
+    let sparser = CoevolutionConfig {
+        probe_every: 2,
+        ..config.clone()
+    };
+    let e = CoevolutionRun::from_bytes(&bytes, &sparser).err().unwrap();
+    assert!(e.to_string().contains("--protect-probed-partners"), "{e}");
+    config.probe_every = 0;
+    let e = CoevolutionRun::new(config).err().unwrap();
+    assert!(e.to_string().contains("protect_probed_partners"), "{e}");
+}
+
 #[test]
 fn a_checkpoint_refuses_other_settings_and_damage() {
     let config = small();

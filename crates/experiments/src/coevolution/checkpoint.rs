@@ -88,25 +88,33 @@ impl CoevolutionRun {
 
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
     /// except for `generations` (which may grow to extend the run) and the cadence of the
-    /// snapshots and probes (which do not touch the training).
+    /// snapshots and probes (which do not touch the training, unless the probes' partners are
+    /// protected: then `probe_every` is part of the training and must stay).
     pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
         let sections =
             unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
         let header: Header =
             serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
         // The length and the measurements' cadence may change: the measurements draw from
-        // streams of their own, so the training is the same either way.
+        // streams of their own, so the training is the same either way (but for the probes
+        // whose partners breeding protects).
+        let probes_train = header.config.protect_probed_partners > 0;
         let saved = CoevolutionConfig {
             generations: config.generations,
             snapshot_every: config.snapshot_every,
-            probe_every: config.probe_every,
+            probe_every: if probes_train {
+                header.config.probe_every
+            } else {
+                config.probe_every
+            },
             probe_teams: config.probe_teams,
             ..header.config.clone()
         };
         if saved != *config {
             return Err(bad(
                 "the checkpoint was made with other settings (only --generations, \
-                 --snapshot-every, --probe-every and --probe-teams may change on --resume)",
+                 --snapshot-every, --probe-every and --probe-teams may change on --resume, \
+                 and --probe-every not with --protect-probed-partners)",
             ));
         }
         if config.generations < header.generation {

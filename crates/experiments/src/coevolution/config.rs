@@ -59,6 +59,14 @@ pub struct CoevolutionConfig {
     /// on a random side. Default 8 (8 × 28 games in 2v2).
     #[serde(default = "probe_teams")]
     pub probe_teams: usize,
+    /// BERTeam's favourite partners recorded at the last this-many probes
+    /// (`History::partners`, one agent a probe) are never replaced, besides this generation's
+    /// ([`BreedingConfig::protect_partners`]): a slot that was the partner until recently
+    /// stays when the selector's distribution flattens and the favourite changes from one
+    /// generation to the next. Needs `probe_every` > 0. Default 0 (the research protects only
+    /// the captain-Elo elite).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub protect_probed_partners: usize,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -158,6 +166,7 @@ impl CoevolutionConfig {
             snapshot_every: 100,
             probe_every: probe_every(),
             probe_teams: probe_teams(),
+            protect_probed_partners: 0,
         }
     }
 
@@ -191,6 +200,12 @@ impl CoevolutionConfig {
             return bad(format!(
                 "probe_teams {} must lie in 1..={MAX_PROBE_TEAMS}",
                 self.probe_teams
+            ));
+        }
+        if self.protect_probed_partners > 0 && self.probe_every == 0 {
+            return bad(format!(
+                "protect_probed_partners {} needs probes (probe_every > 0)",
+                self.protect_probed_partners
             ));
         }
         self.game

@@ -447,7 +447,13 @@ impl Rules for CoevolutionRun {
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
         let k = self.config.game.team_size;
-        let partners = cfg.protected_partners(&ages, k, || self.team_probs())?;
+        let mut partners = cfg.protected_partners(&ages, k, || self.team_probs())?;
+        let probed = self.history.partners.iter().rev();
+        for p in probed.take(self.config.protect_probed_partners) {
+            if !partners.contains(&p.agent) {
+                partners.push(p.agent);
+            }
+        }
         let drawn = breeding::clones(
             &self.elo.ratings,
             &ages,
