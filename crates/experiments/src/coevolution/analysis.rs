@@ -20,8 +20,11 @@
 //!   the research's aggression script requires; PPO agents sample their actions in every
 //!   evaluation game, as in the research's trials.
 
+use std::collections::HashMap;
+
 use berteam_arena::ratings::{fit_against_known, online_rating};
 use berteam_arena::{play_round, unordered_teams, Seed};
+use berteam_selector::ReplayBuffer;
 use mctf::GameOptions;
 use serde::{Deserialize, Serialize};
 
@@ -155,10 +158,72 @@ pub struct Analysis {
     /// How repeatable the teams' Elo is (measured with `trials` ≥ 2; absent with one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reliability: Option<Reliability>,
+    /// How closely BERTeam's occurrence follows its replay buffer (absent while it is empty;
+    /// analyses saved before it existed have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buffer_fit: Option<BufferFit>,
     /// Games played for the analysis.
     pub games: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
+}
+
+/// BERTeam's occurrence beside its own training data, the winning teams of its replay
+/// buffer, both over the unordered teams: a selector much flatter than its buffer would be
+/// underfit, a flat buffer means the population's wins are spread over many teams.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BufferFit {
+    /// Items in the buffer (two per win in coevolution: with and without the observation).
+    pub items: usize,
+    /// The largest share of the buffer's (weighted) items held by one team.
+    pub buffer_max: f64,
+    /// The perplexity (the exponential of the entropy) of the buffer's team shares: how many
+    /// equally shared teams would be as spread.
+    pub buffer_perplexity: f64,
+    /// The perplexity of BERTeam's occurrence.
+    pub occurrence_perplexity: f64,
+    /// Spearman correlation of the buffer's team shares with the occurrence, over every team.
+    pub spearman: f64,
+}
+
+/// The exponential of the entropy of the distribution `p`.
+fn perplexity(p: &[f64]) -> f64 {
+    let h: f64 = p.iter().filter(|&&x| x > 0.0).map(|&x| -x * x.ln()).sum();
+    h.exp()
+}
+
+/// [`BufferFit`] of `buffer` against `occurrence` over `teams` (sorted member lists); `None`
+/// when the buffer holds no weight.
+fn buffer_fit(
+    buffer: &ReplayBuffer,
+    teams: &[Vec<usize>],
+    occurrence: &[f64],
+) -> Option<BufferFit> {
+    let index: HashMap<&[usize], usize> = teams
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.as_slice(), i))
+        .collect();
+    let mut share = vec![0.0; teams.len()];
+    for item in buffer.items() {
+        let mut team = item.team.clone();
+        team.sort_unstable();
+        if let Some(&i) = index.get(team.as_slice()) {
+            share[i] += buffer.weight_of(item);
+        }
+    }
+    let total: f64 = share.iter().sum();
+    if total <= 0.0 || total.is_nan() {
+        return None;
+    }
+    share.iter_mut().for_each(|x| *x /= total);
+    Some(BufferFit {
+        items: buffer.len(),
+        buffer_max: share.iter().copied().fold(0.0, f64::max),
+        buffer_perplexity: perplexity(&share),
+        occurrence_perplexity: perplexity(occurrence),
+        spearman: spearman(&share, occurrence),
+    })
 }
 
 /// The split-half repeatability of the teams' true Elo: the trials are split in two halves
@@ -409,6 +474,7 @@ impl CoevolutionRun {
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,
             reliability: reliability(&scores, config.trials, rate),
+            buffer_fit: buffer_fit(self.selector().buffer(), &teams, &occurrence),
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })
@@ -424,6 +490,30 @@ mod tests {
 
     fn mean_score(s: &[(f64, f64)]) -> f64 {
         s.iter().map(|&(_, x)| x).sum::<f64>() / s.len() as f64
+    }
+
+    #[test]
+    fn the_buffer_fit_counts_unordered_teams_and_compares_them_with_the_occurrence() {
+        let mut buffer = ReplayBuffer::new(berteam_selector::BufferConfig::default());
+        for team in [vec![0, 1], vec![1, 0], vec![2, 2]] {
+            assert!(buffer.push(team, 1.0, 1.0));
+        }
+        assert!(!buffer.push(vec![0, 0], 0.5, 1.0), "a tie is not kept");
+        let teams = unordered_teams(3, 2);
+        let at = |t: &[usize]| teams.iter().position(|u| u == t).unwrap();
+        let mut occurrence = vec![0.0; teams.len()];
+        occurrence[at(&[0, 1])] = 0.5;
+        occurrence[at(&[2, 2])] = 0.3;
+        occurrence[at(&[0, 0])] = 0.2;
+        let fit = buffer_fit(&buffer, &teams, &occurrence).unwrap();
+        assert_eq!(fit.items, 3);
+        assert!((fit.buffer_max - 2.0 / 3.0).abs() < 1e-12);
+        let h = -(2.0 / 3.0 * (2.0f64 / 3.0).ln() + 1.0 / 3.0 * (1.0f64 / 3.0).ln());
+        assert!((fit.buffer_perplexity - h.exp()).abs() < 1e-12);
+        assert!(fit.occurrence_perplexity > fit.buffer_perplexity);
+        assert!(fit.spearman > 0.5 && fit.spearman < 1.0, "{}", fit.spearman);
+        let empty = ReplayBuffer::new(berteam_selector::BufferConfig::default());
+        assert!(buffer_fit(&empty, &teams, &occurrence).is_none());
     }
 
     #[test]

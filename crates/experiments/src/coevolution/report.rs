@@ -84,6 +84,23 @@ fn repeatability(a: &Analysis) -> String {
     }
 }
 
+/// BERTeam's occurrence beside its buffer's winning teams.
+fn buffer_fit(a: &Analysis) -> Option<String> {
+    let f = a.buffer_fit.as_ref()?;
+    Some(format!(
+        "BERTeam against its buffer: the buffer's {} items put at most {:.4} on one team \
+         (perplexity {:.0} of {} teams); BERTeam's occurrence at most {:.4} (perplexity {:.0}); \
+         Spearman between the two {}.",
+        f.items,
+        f.buffer_max,
+        f.buffer_perplexity,
+        a.teams.len(),
+        a.plain.most_probable_p,
+        f.occurrence_perplexity,
+        Num(f.spearman)
+    ))
+}
+
 /// The report: clusters, team-type mass, true-Elo statistics, the best team.
 pub fn markdown(a: &Analysis) -> String {
     let mut o = String::new();
@@ -135,6 +152,9 @@ pub fn markdown(a: &Analysis) -> String {
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
     let _ = writeln!(o, "\n{}", repeatability(a));
+    if let Some(line) = buffer_fit(a) {
+        let _ = writeln!(o, "\n{line}");
+    }
     let is_argmax = a.plain.most_probable == a.best_team;
     let _ = writeln!(
         o,
