@@ -176,7 +176,41 @@ pub fn markdown(t: &Table2) -> String {
 /// teams, and which islands' agents the evaluation teams came from (sections whose data an
 /// older results file lacks are left out).
 fn beside_the_table(t: &Table2) -> String {
-    decisive_section(t) + &fixed_record_section(t) + &islands_section(t)
+    per_seed_section(t) + &decisive_section(t) + &fixed_record_section(t) + &islands_section(t)
+}
+
+/// Each seed's A[Elo] with its own 95 % interval, beside the mean and spread (only with
+/// several seeds: one seed's are the main table's).
+fn per_seed_section(t: &Table2) -> String {
+    if t.seeds.len() < 2 {
+        return String::new();
+    }
+    let mut s = String::from("\n## A[Elo] per seed (95 % interval)\n\n| algorithm |");
+    for seed in &t.seeds {
+        s += &format!(" seed {seed} |");
+    }
+    s += " mean ± spread | paper |\n|---|";
+    s += &"---|".repeat(t.seeds.len() + 2);
+    s += "\n";
+    for r in &t.rows {
+        let cells: Vec<String> = r
+            .elo
+            .iter()
+            .zip(&r.interval)
+            .map(|(e, [lo, hi])| format!("{e:.0} [{lo:.0}, {hi:.0}]"))
+            .collect();
+        let paper = r
+            .paper
+            .map_or("–".to_string(), |(e, _, _)| format!("{e:.0}"));
+        s += &format!(
+            "| {} | {} | {:.0} ± {:.0} | {paper} |\n",
+            r.name,
+            cells.join(" | "),
+            r.elo_mean,
+            r.elo_sd
+        );
+    }
+    s
 }
 
 /// Decisive training games per [`DECISIVE_BUCKET`] generations, per seed and algorithm.
@@ -318,6 +352,50 @@ mod tests {
             .map(|c| c.trim().parse().unwrap())
             .collect();
         assert_eq!(cells.iter().sum::<usize>(), 50 * 28);
+    }
+
+    #[test]
+    fn several_seeds_get_each_seeds_elo_and_interval_beside_the_mean() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/compare/results.json"
+        );
+        let one: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        assert!(
+            !markdown(&one).contains("per seed"),
+            "one seed: the main table says it"
+        );
+        let algorithms: Vec<Algorithm> = one.rows.iter().map(|r| r.algorithm).collect();
+        let mut second = one.evaluations[0].clone();
+        second.elo.iter_mut().for_each(|e| *e += 20.0);
+        second
+            .interval
+            .iter_mut()
+            .for_each(|i| *i = [i[0] + 20.0, i[1] + 20.0]);
+        let summary = RunSummary {
+            seconds_per_generation: 1.0,
+            seconds_per_update: 0.5,
+            decisive: Vec::new(),
+        };
+        let summaries = vec![vec![summary; algorithms.len()]; 2];
+        let first = &one.evaluations[0];
+        let t = table2(
+            &algorithms,
+            one.generations,
+            &[0, 1],
+            vec![first.clone(), second],
+            &summaries,
+        );
+        let text = markdown(&t);
+        let (e, [lo, hi]) = (first.elo[0], first.interval[0]);
+        let row = format!(
+            "| BERTeam + coevolution | {e:.0} [{lo:.0}, {hi:.0}] | {:.0} [{:.0}, {:.0}] | {:.0} ± 10 | 919 |",
+            e + 20.0,
+            lo + 20.0,
+            hi + 20.0,
+            e + 10.0
+        );
+        assert!(text.contains(&row), "{row}\n{text}");
     }
 
     #[test]
