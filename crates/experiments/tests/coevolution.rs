@@ -207,7 +207,7 @@ fn cloning_rounds_come_every_clone_every_generations_and_partners_can_be_protect
 }
 
 /// The clones of `history` whose target was BERTeam's favourite partner at one of the
-/// `last` probes before the clone's generation.
+/// `last` probes at or before the clone's generation.
 fn clones_over_probed_partners(
     history: &berteam_experiments::coevolution::History,
     last: usize,

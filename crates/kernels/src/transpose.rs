@@ -7,10 +7,9 @@
 use std::ops::Range;
 
 /// `out[p][j] = b[j][p]` for `b` row-major `[rows][cols]` and `out` `[cols][rows]`.
-/// Panics if a slice holds fewer than `rows × cols` values (the caller checks that the size
-/// does not overflow).
+/// Panics if a slice holds fewer than `rows × cols` values or that size overflows `usize`.
 pub(crate) fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
-    let len = rows * cols;
+    let len = size(rows, cols);
     let (out, b) = (&mut out[..len], &b[..len]);
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     {
@@ -21,6 +20,13 @@ pub(crate) fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
         }
     }
     part(out, b, (rows, cols), 0..rows, 0..cols);
+}
+
+/// `rows × cols`, panicking when it overflows `usize` (a wrapped size would let the vector
+/// path's offsets leave the slices).
+fn size(rows: usize, cols: usize) -> usize {
+    rows.checked_mul(cols)
+        .unwrap_or_else(|| panic!("transpose of {rows} × {cols} overflows usize"))
 }
 
 /// [`transpose`] of the elements `(j, p)` with `j` in `js` and `p` in `ps`, one at a time.
@@ -56,10 +62,8 @@ mod avx {
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
         // What every pointer offset below relies on.
-        assert!(
-            out.len() >= rows * cols && b.len() >= rows * cols,
-            "transpose shapes"
-        );
+        let len = super::size(rows, cols);
+        assert!(out.len() >= len && b.len() >= len, "transpose shapes");
         let (rows8, cols8) = (rows - rows % B, cols - cols % B);
         for j in (0..rows8).step_by(B) {
             for p in (0..cols8).step_by(B) {
@@ -99,8 +103,8 @@ mod avx {
                 _mm256_unpackhi_ps(x, y)
             }
         });
-        // s[q] = column q of rows 4h..4h + 4 (low half) and column q + 4 (high half), for
-        // q = 4h + 2u + v: lanes (2v, 2v + 1) of t[4h + u] and of t[4h + u + 2].
+        // s[q] = column q mod 4 of rows 4h..4h + 4 (low half) and column q mod 4 + 4 (high
+        // half), for q = 4h + 2u + v: lanes (2v, 2v + 1) of t[4h + u] and of t[4h + u + 2].
         let s: [__m256; B] = std::array::from_fn(|q| {
             let (h, u, v) = (q / 4, (q / 2) % 2, q % 2);
             let (x, y) = (t[4 * h + u], t[4 * h + u + 2]);

@@ -174,6 +174,8 @@ pub struct Analysis {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BufferFit {
     /// Items in the buffer (two per win in coevolution: with and without the observation).
+    /// An item whose team is not one of the population's (none in a run's own buffer) is
+    /// counted here and in no team's share.
     pub items: usize,
     /// The largest share of the buffer's (weighted) items held by one team.
     pub buffer_max: f64,
@@ -182,8 +184,9 @@ pub struct BufferFit {
     pub buffer_perplexity: f64,
     /// The perplexity of BERTeam's occurrence.
     pub occurrence_perplexity: f64,
-    /// Spearman correlation of the buffer's team shares with the occurrence, over every team.
-    pub spearman: f64,
+    /// Spearman correlation of the buffer's team shares with the occurrence, over every team
+    /// (none where either is constant).
+    pub spearman: Option<f64>,
 }
 
 /// The exponential of the entropy of the distribution `p`.
@@ -222,7 +225,7 @@ fn buffer_fit(
         buffer_max: share.iter().copied().fold(0.0, f64::max),
         buffer_perplexity: perplexity(&share),
         occurrence_perplexity: perplexity(occurrence),
-        spearman: spearman(&share, occurrence),
+        spearman: Some(spearman(&share, occurrence)).filter(|r| r.is_finite()),
     })
 }
 
@@ -511,7 +514,8 @@ mod tests {
         let h = -(2.0 / 3.0 * (2.0f64 / 3.0).ln() + 1.0 / 3.0 * (1.0f64 / 3.0).ln());
         assert!((fit.buffer_perplexity - h.exp()).abs() < 1e-12);
         assert!(fit.occurrence_perplexity > fit.buffer_perplexity);
-        assert!(fit.spearman > 0.5 && fit.spearman < 1.0, "{}", fit.spearman);
+        let rho = fit.spearman.unwrap();
+        assert!(rho > 0.5 && rho < 1.0, "{rho}");
         let empty = ReplayBuffer::new(berteam_selector::BufferConfig::default());
         assert!(buffer_fit(&empty, &teams, &occurrence).is_none());
     }

@@ -61,10 +61,13 @@ impl CoevolutionRun {
             .iter_mut()
             .for_each(|g| g.seconds = [0.0; 3]);
         // The clone, entropy and partner logs are derived from the state (they came after the
-        // digest was defined).
+        // digest was defined), but for the partners when breeding protects them: then they
+        // are state.
         timeless.clones.clear();
         timeless.policy_entropy.clear();
-        timeless.partners.clear();
+        if self.config.protect_probed_partners == 0 {
+            timeless.partners.clear();
+        }
         let header = Header {
             config: self.config.clone(),
             slots: self.slots.clone(),

@@ -97,7 +97,7 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
         a.teams.len(),
         a.plain.most_probable_p,
         f.occurrence_perplexity,
-        Num(f.spearman)
+        Num(f.spearman.unwrap_or(f64::NAN))
     ))
 }
 

@@ -142,7 +142,8 @@ pub struct History {
     pub policy_entropy: Vec<(usize, f64)>,
     /// At every probe, the agent BERTeam's noise-free distribution puts in teams most often and
     /// that probability: a partner in nearly every team is what a clone over its slot breaks
-    /// (a log: the state digest leaves it out).
+    /// (a log the state digest leaves out, unless `protect_probed_partners` makes it part of
+    /// the training).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub partners: Vec<Partner>,
 }
@@ -260,6 +261,21 @@ impl CoevolutionRun {
     /// The record so far.
     pub fn history(&self) -> &History {
         &self.history
+    }
+
+    /// The slots no clone may target this generation: BERTeam's favourite partners now
+    /// (`breeding.protect_partners`) and at the last `protect_probed_partners` probes.
+    fn protected_slots(&self, ages: &[u64]) -> Result<Vec<usize>, CoevolutionError> {
+        let k = self.config.game.team_size;
+        let breeding = &self.config.breeding;
+        let mut slots = breeding.protected_partners(ages, k, || self.team_probs())?;
+        let probed = self.history.partners.iter().rev();
+        for p in probed.take(self.config.protect_probed_partners) {
+            if !slots.contains(&p.agent) {
+                slots.push(p.agent);
+            }
+        }
+        Ok(slots)
     }
 
     /// BERTeam's noise-free distribution over ordered teams.
@@ -446,14 +462,7 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
-        let k = self.config.game.team_size;
-        let mut partners = cfg.protected_partners(&ages, k, || self.team_probs())?;
-        let probed = self.history.partners.iter().rev();
-        for p in probed.take(self.config.protect_probed_partners) {
-            if !partners.contains(&p.agent) {
-                partners.push(p.agent);
-            }
-        }
+        let partners = self.protected_slots(&ages)?;
         let drawn = breeding::clones(
             &self.elo.ratings,
             &ages,

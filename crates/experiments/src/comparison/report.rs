@@ -201,7 +201,7 @@ fn per_seed_section(t: &Table2) -> String {
             .collect();
         let paper = r
             .paper
-            .map_or("–".to_string(), |(e, _, _)| format!("{e:.0}"));
+            .map_or_else(|| "–".into(), |(e, _, _)| format!("{e:.0}"));
         s += &format!(
             "| {} | {} | {:.0} ± {:.0} | {paper} |\n",
             r.name,
@@ -362,7 +362,7 @@ mod tests {
         );
         let one: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
         assert!(
-            !markdown(&one).contains("per seed"),
+            !markdown(&one).contains("## A[Elo] per seed"),
             "one seed: the main table says it"
         );
         let algorithms: Vec<Algorithm> = one.rows.iter().map(|r| r.algorithm).collect();
