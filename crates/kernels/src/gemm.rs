@@ -50,8 +50,9 @@ pub(crate) fn product(
 /// `c` holds at least `a.m × n` values and `b` `a.k × n`.
 type Kernel = fn(&mut [f32], &Left, &[f32], usize, bool);
 
-/// `x·y`, panicking with the shape's name when it overflows `usize`.
-fn size(x: usize, y: usize, what: &str) -> usize {
+/// `x·y`, panicking with the shape's name when it overflows `usize` (a wrapped size would let
+/// the vector kernels' offsets leave the slices).
+pub(crate) fn size(x: usize, y: usize, what: &str) -> usize {
     x.checked_mul(y)
         .unwrap_or_else(|| panic!("{what} of {x} × {y} overflows usize"))
 }

@@ -289,11 +289,7 @@ fn axpy_rows(y: &mut [f32], x: &[f32], w: &[f32]) {
     }
     if !with_one {
         for k in n_out - tail..n_out {
-            let mut s = y[k];
-            for (xi, row) in x.iter().zip(w.chunks_exact(n_out)) {
-                s += xi * row[k];
-            }
-            y[k] = s;
+            axpy_block::<0, 1>(y, x, w, k);
         }
     }
 }

@@ -6,10 +6,12 @@
 
 use std::ops::Range;
 
+use crate::gemm::size;
+
 /// `out[p][j] = b[j][p]` for `b` row-major `[rows][cols]` and `out` `[cols][rows]`.
 /// Panics if a slice holds fewer than `rows × cols` values or that size overflows `usize`.
 pub(crate) fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
-    let len = size(rows, cols);
+    let len = size(rows, cols, "transposed operand");
     let (out, b) = (&mut out[..len], &b[..len]);
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     {
@@ -20,13 +22,6 @@ pub(crate) fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
         }
     }
     part(out, b, (rows, cols), 0..rows, 0..cols);
-}
-
-/// `rows × cols`, panicking when it overflows `usize` (a wrapped size would let the vector
-/// path's offsets leave the slices).
-fn size(rows: usize, cols: usize) -> usize {
-    rows.checked_mul(cols)
-        .unwrap_or_else(|| panic!("transpose of {rows} × {cols} overflows usize"))
 }
 
 /// [`transpose`] of the elements `(j, p)` with `j` in `js` and `p` in `ps`, one at a time.
@@ -62,7 +57,7 @@ mod avx {
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn transpose(out: &mut [f32], b: &[f32], rows: usize, cols: usize) {
         // What every pointer offset below relies on.
-        let len = super::size(rows, cols);
+        let len = crate::gemm::size(rows, cols, "transposed operand");
         assert!(out.len() >= len && b.len() >= len, "transpose shapes");
         let (rows8, cols8) = (rows - rows % B, cols - cols % B);
         for j in (0..rows8).step_by(B) {
