@@ -189,6 +189,47 @@ pub struct BufferFit {
     pub spearman: Option<f64>,
 }
 
+/// One agent's strength as the population's teams show it (derived from the team rows, so
+/// it is there for every saved analysis).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentStrength {
+    /// Its slot.
+    pub agent: usize,
+    /// Mean true Elo of the teams that hold it (NaN if none does).
+    pub mean_elo: f64,
+    /// BERTeam's (plain) occurrence summed over those teams: its share of the selector's mass.
+    pub share: f64,
+}
+
+impl Analysis {
+    /// Every agent's [`AgentStrength`], in slot order; a team that holds an agent twice counts
+    /// once for it, and members outside the population (only in an edited file) are skipped.
+    pub fn agent_strength(&self) -> Vec<AgentStrength> {
+        let n = self.agents.len();
+        let (mut elo, mut share, mut count) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+        for row in &self.teams {
+            let mut members = row.team.clone();
+            members.dedup();
+            for a in members.into_iter().filter(|&a| a < n) {
+                elo[a] += row.elo;
+                share[a] += row.occurrence;
+                count[a] += 1;
+            }
+        }
+        (0..n)
+            .map(|a| AgentStrength {
+                agent: a,
+                mean_elo: if count[a] == 0 {
+                    f64::NAN
+                } else {
+                    elo[a] / count[a] as f64
+                },
+                share: share[a],
+            })
+            .collect()
+    }
+}
+
 /// The exponential of the entropy of the distribution `p`.
 fn perplexity(p: &[f64]) -> f64 {
     let h: f64 = p.iter().filter(|&&x| x > 0.0).map(|&x| -x * x.ln()).sum();
@@ -485,7 +526,7 @@ impl CoevolutionRun {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -518,6 +559,56 @@ mod tests {
         assert!(rho > 0.5 && rho < 1.0, "{rho}");
         let empty = ReplayBuffer::new(berteam_selector::BufferConfig::default());
         assert!(buffer_fit(&empty, &teams, &occurrence).is_none());
+    }
+
+    /// A committed analysis cut to three agents and their six teams, with the given Elo and
+    /// occurrence per team (in `unordered_teams(3, 2)` order).
+    pub(crate) fn three_agent_analysis(elo: [f64; 6], occurrence: [f64; 6]) -> Analysis {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/coevolve");
+        let text = std::fs::read_to_string(docs.join("recorded/results.json")).unwrap();
+        let mut a: Analysis = serde_json::from_str(&text).unwrap();
+        a.agents.truncate(3);
+        let template = a.teams[0].clone();
+        a.teams = unordered_teams(3, 2)
+            .into_iter()
+            .enumerate()
+            .map(|(i, team)| TeamRow {
+                team,
+                elo: elo[i],
+                occurrence: occurrence[i],
+                ..template.clone()
+            })
+            .collect();
+        a
+    }
+
+    #[test]
+    fn an_agents_strength_averages_its_teams_and_sums_their_mass() {
+        // Teams {0,0}, {0,1}, {0,2}, {1,1}, {1,2}, {2,2}.
+        let a = three_agent_analysis(
+            [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0],
+            [0.1, 0.4, 0.2, 0.0, 0.2, 0.1],
+        );
+        assert_eq!(
+            unordered_teams(3, 2)[4],
+            vec![1, 2],
+            "the order the test assumes"
+        );
+        let s = a.agent_strength();
+        assert_eq!(s.iter().map(|x| x.agent).collect::<Vec<_>>(), [0, 1, 2]);
+        // Agent 0 is in {0,0}, {0,1}, {0,2}: (900 + 1000 + 1100) / 3; {0,0} counts once.
+        assert!((s[0].mean_elo - 1000.0).abs() < 1e-9);
+        assert!((s[0].share - 0.7).abs() < 1e-12);
+        assert!((s[1].mean_elo - 2750.0 / 3.0).abs() < 1e-9);
+        assert!((s[1].share - 0.6).abs() < 1e-12);
+        assert!((s[2].mean_elo - 3250.0 / 3.0).abs() < 1e-9);
+        assert!((s[2].share - 0.5).abs() < 1e-12);
+        // A member outside the population (an edited file) is skipped, not a panic.
+        let mut edited = a.clone();
+        edited.teams[5].team = vec![7, 7];
+        let s = edited.agent_strength();
+        assert!((s[2].mean_elo - 1025.0).abs() < 1e-9);
+        assert!((s[2].share - 0.4).abs() < 1e-12);
     }
 
     #[test]

@@ -4,8 +4,9 @@ use std::fmt::Write;
 
 use mctf::FixedAgent;
 
-use super::analysis::{Analysis, OccurrenceStats};
+use super::analysis::{AgentStrength, Analysis, OccurrenceStats};
 use crate::population::Scoring;
+use crate::stats::spearman;
 
 fn team(t: &[usize]) -> String {
     let names: Vec<String> = t.iter().map(|a| a.to_string()).collect();
@@ -101,6 +102,40 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
     ))
 }
 
+/// BERTeam's favourite agent beside the strongest, each agent rated by the mean true Elo of
+/// the teams that hold it (an agent's rating averages 50 teams' at N = 50, so it is far less
+/// noisy than one team's).
+fn agent_strength(a: &Analysis) -> Option<String> {
+    let strength = a.agent_strength();
+    let mut by_elo: Vec<&AgentStrength> =
+        strength.iter().filter(|s| s.mean_elo.is_finite()).collect();
+    by_elo.sort_by(|x, y| {
+        y.mean_elo
+            .total_cmp(&x.mean_elo)
+            .then(x.agent.cmp(&y.agent))
+    });
+    let strongest = *by_elo.first()?;
+    let favourite = *by_elo
+        .iter()
+        .max_by(|x, y| x.share.total_cmp(&y.share).then(y.agent.cmp(&x.agent)))?;
+    let rank = 1 + by_elo.iter().position(|s| s.agent == favourite.agent)?;
+    let (share, elo): (Vec<f64>, Vec<f64>) = by_elo.iter().map(|s| (s.share, s.mean_elo)).unzip();
+    Some(format!(
+        "Agents, each rated by the mean true Elo of its teams: BERTeam's favourite, agent {} \
+         (its teams hold {:.3} of BERTeam's mass), ranks {rank} of {} ({:.0}); the strongest, \
+         agent {} ({:.0}), is in teams holding {:.3}. Spearman between the agents' shares and \
+         ratings {}.",
+        favourite.agent,
+        favourite.share,
+        by_elo.len(),
+        favourite.mean_elo,
+        strongest.agent,
+        strongest.mean_elo,
+        strongest.share,
+        Num(spearman(&share, &elo))
+    ))
+}
+
 /// The report: clusters, team-type mass, true-Elo statistics, the best team.
 pub fn markdown(a: &Analysis) -> String {
     let mut o = String::new();
@@ -152,7 +187,7 @@ pub fn markdown(a: &Analysis) -> String {
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
     let _ = writeln!(o, "\n{}", repeatability(a));
-    if let Some(line) = buffer_fit(a) {
+    for line in [buffer_fit(a), agent_strength(a)].into_iter().flatten() {
         let _ = writeln!(o, "\n{line}");
     }
     let is_argmax = a.plain.most_probable == a.best_team;
@@ -190,7 +225,34 @@ mod tests {
         assert_eq!(listed.matches('{').count(), LISTED);
     }
 
+    #[test]
+    fn the_agents_line_names_the_favourite_and_the_strongest() {
+        use crate::coevolution::analysis::tests::three_agent_analysis;
+        // Agent 0: mean 1000, share 0.7 (the favourite); agent 1: 916.7, 0.6; agent 2:
+        // 1083.3, 0.5 (the strongest).
+        let a = three_agent_analysis(
+            [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0],
+            [0.1, 0.4, 0.2, 0.0, 0.2, 0.1],
+        );
+        let line = agent_strength(&a).expect("a line");
+        assert!(
+            line.contains(
+                "favourite, agent 0 (its teams hold 0.700 of BERTeam's mass), ranks 2 of 3 (1000)"
+            ),
+            "{line}"
+        );
+        assert!(
+            line.contains("the strongest, agent 2 (1083), is in teams holding 0.500"),
+            "{line}"
+        );
+        // Shares 0.7, 0.6, 0.5 against ratings 1000, 917, 1083: ranks (3, 2, 1) against (2, 1, 3).
+        assert!(line.ends_with("ratings -0.500."), "{line}");
+        assert!(markdown(&a).contains(&line));
+    }
+
     /// Every committed Figure 2 report is what `markdown` writes for its committed results.
+    /// With `BERTEAM_BLESS=1` the test rewrites the reports instead (after a change of the
+    /// report's format; review the diff before committing it).
     #[test]
     fn the_committed_reports_are_rendered_from_their_results() {
         let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/coevolve");
@@ -203,6 +265,9 @@ mod tests {
             "study/k15np-s0",
             "study/k15np-s1",
             "study/fixed-s0",
+            "study/capture-pp1-s0",
+            "study/capture-pp1-s1",
+            "study/capture-pp1-s2",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -212,14 +277,17 @@ mod tests {
                 let text = std::fs::read_to_string(&results).expect("readable results");
                 let analysis: Analysis = serde_json::from_str(&text).expect("an analysis");
                 let report = docs.join(format!("{run}/figure2{suffix}.md"));
+                if std::env::var_os("BERTEAM_BLESS").is_some() {
+                    std::fs::write(&report, markdown(&analysis)).expect("a writable report");
+                }
                 let committed = std::fs::read_to_string(&report).expect("its report");
                 assert_eq!(markdown(&analysis), committed, "{}", report.display());
                 checked += 1;
             }
         }
         assert_eq!(
-            checked, 10,
-            "three capture seeds on two scales, the recorded run, the study's three analyses"
+            checked, 13,
+            "three capture seeds on two scales, the recorded run, the study's six analyses"
         );
     }
 }
