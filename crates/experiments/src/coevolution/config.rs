@@ -35,8 +35,9 @@ pub struct CoevolutionConfig {
     /// observation, as Table 2's islands ([`CoevolutionConfig::dqn_config`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dqn: Option<DqnConfig>,
-    /// The game. Default the research configuration with `flag_keepout` 15 and the untag
-    /// patch the recorded run assumed.
+    /// The game: the preset's (the default [`Preset::Capture`]: the research configuration,
+    /// keepout 5, no untag patch; [`Preset::Recorded`]: keepout 15 with the untag patch the
+    /// recorded run assumed).
     pub game: CtfConfig,
     /// Breeding and mutation.
     pub breeding: BreedingConfig,
