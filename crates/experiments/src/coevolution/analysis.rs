@@ -230,6 +230,54 @@ impl Analysis {
     }
 }
 
+/// The agents ranked by strength ([`AgentStrength::mean_elo`]), with BERTeam's favourite
+/// among them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentRanking {
+    /// The agents that are in some team, strongest first (ties: lower slot first).
+    pub by_strength: Vec<AgentStrength>,
+    /// Position in `by_strength` of BERTeam's favourite, the agent whose teams hold the most
+    /// mass (ties: lower slot); its rank is this plus one.
+    pub favourite: usize,
+    /// Spearman correlation, over the agents, of their shares with their ratings (NaN where
+    /// either is constant).
+    pub spearman: f64,
+}
+
+impl AgentRanking {
+    /// BERTeam's favourite agent.
+    pub fn favourite(&self) -> &AgentStrength {
+        &self.by_strength[self.favourite]
+    }
+}
+
+impl Analysis {
+    /// [`AgentRanking`] of the agents; `None` when no agent is in a team.
+    pub fn agent_ranking(&self) -> Option<AgentRanking> {
+        let mut by_strength: Vec<AgentStrength> = self
+            .agent_strength()
+            .into_iter()
+            .filter(|s| s.mean_elo.is_finite())
+            .collect();
+        by_strength.sort_by(|x, y| {
+            y.mean_elo
+                .total_cmp(&x.mean_elo)
+                .then(x.agent.cmp(&y.agent))
+        });
+        let favourite = (0..by_strength.len()).max_by(|&i, &j| {
+            let (x, y) = (&by_strength[i], &by_strength[j]);
+            x.share.total_cmp(&y.share).then(y.agent.cmp(&x.agent))
+        })?;
+        let (share, elo): (Vec<f64>, Vec<f64>) =
+            by_strength.iter().map(|s| (s.share, s.mean_elo)).unzip();
+        Some(AgentRanking {
+            spearman: spearman(&share, &elo),
+            by_strength,
+            favourite,
+        })
+    }
+}
+
 /// The exponential of the entropy of the distribution `p`.
 fn perplexity(p: &[f64]) -> f64 {
     let h: f64 = p.iter().filter(|&&x| x > 0.0).map(|&x| -x * x.ln()).sum();

@@ -4,9 +4,8 @@ use std::fmt::Write;
 
 use mctf::FixedAgent;
 
-use super::analysis::{AgentStrength, Analysis, OccurrenceStats};
+use super::analysis::{Analysis, OccurrenceStats};
 use crate::population::Scoring;
-use crate::stats::spearman;
 
 fn team(t: &[usize]) -> String {
     let names: Vec<String> = t.iter().map(|a| a.to_string()).collect();
@@ -106,33 +105,22 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
 /// the teams that hold it (an agent's rating averages 50 teams' at N = 50, so it is far less
 /// noisy than one team's).
 fn agent_strength(a: &Analysis) -> Option<String> {
-    let strength = a.agent_strength();
-    let mut by_elo: Vec<&AgentStrength> =
-        strength.iter().filter(|s| s.mean_elo.is_finite()).collect();
-    by_elo.sort_by(|x, y| {
-        y.mean_elo
-            .total_cmp(&x.mean_elo)
-            .then(x.agent.cmp(&y.agent))
-    });
-    let strongest = *by_elo.first()?;
-    let favourite = *by_elo
-        .iter()
-        .max_by(|x, y| x.share.total_cmp(&y.share).then(y.agent.cmp(&x.agent)))?;
-    let rank = 1 + by_elo.iter().position(|s| s.agent == favourite.agent)?;
-    let (share, elo): (Vec<f64>, Vec<f64>) = by_elo.iter().map(|s| (s.share, s.mean_elo)).unzip();
+    let ranking = a.agent_ranking()?;
+    let (favourite, strongest) = (ranking.favourite(), &ranking.by_strength[0]);
     Some(format!(
         "Agents, each rated by the mean true Elo of its teams: BERTeam's favourite, agent {} \
-         (its teams hold {:.3} of BERTeam's mass), ranks {rank} of {} ({:.0}); the strongest, \
+         (its teams hold {:.3} of BERTeam's mass), ranks {} of {} ({:.0}); the strongest, \
          agent {} ({:.0}), is in teams holding {:.3}. Spearman between the agents' shares and \
          ratings {}.",
         favourite.agent,
         favourite.share,
-        by_elo.len(),
+        ranking.favourite + 1,
+        ranking.by_strength.len(),
         favourite.mean_elo,
         strongest.agent,
         strongest.mean_elo,
         strongest.share,
-        Num(spearman(&share, &elo))
+        Num(ranking.spearman)
     ))
 }
 

@@ -45,6 +45,15 @@ pub struct SeedTargets {
     pub spearman_ceiling: Option<f64>,
     /// BERTeam's mass on Balanced teams (one aggressive member; 2v2 only, else `None`).
     pub balanced_share: Option<f64>,
+    /// Not a target: the rank (1 = strongest) of BERTeam's favourite agent among the agents
+    /// rated by the mean true Elo of their teams ([`Analysis::agent_ranking`]; absent in
+    /// summaries saved before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub favourite_rank: Option<usize>,
+    /// Not a target: the Spearman correlation, over the agents, of BERTeam's shares with
+    /// those ratings (none where undefined).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agent_spearman: Option<f64>,
 }
 
 impl SeedTargets {
@@ -55,6 +64,7 @@ impl SeedTargets {
         let games: usize = last.iter().map(|s| s.games).sum();
         let decisive: usize = last.iter().map(GenerationStats::decisive).sum();
         let mp_elo = analysis.plain.most_probable_elo;
+        let ranking = analysis.agent_ranking();
         Self {
             label: label.to_string(),
             generation: analysis.generation,
@@ -69,6 +79,8 @@ impl SeedTargets {
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
             balanced_share: (analysis.type_names.len() == 3).then(|| analysis.plain.type_mass[1]),
+            favourite_rank: ranking.as_ref().map(|r| r.favourite + 1),
+            agent_spearman: ranking.map(|r| r.spearman).filter(|r| r.is_finite()),
         }
     }
 }
@@ -110,7 +122,12 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
             .map(|r| f(r).map_or("—".into(), |v| format!("{v:.digits$}")))
             .collect();
         let values: Vec<f64> = runs.iter().filter_map(f).collect();
-        (cells, mean_spread(&values, digits))
+        let summary = if values.is_empty() {
+            "—".to_string()
+        } else {
+            mean_spread(&values, digits)
+        };
+        (cells, summary)
     };
     // A yes / no (or a rank) per run, then how many runs meet the target.
     let met = |cell: &dyn Fn(&SeedTargets) -> String, ok: &dyn Fn(&SeedTargets) -> bool| {
@@ -167,6 +184,18 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
         "0.73",
         numeric(&|r| r.balanced_share, 3),
     );
+    if runs.iter().any(|r| r.favourite_rank.is_some()) {
+        row(
+            "not a target: rank of BERTeam's favourite agent by the mean Elo of its teams",
+            "—",
+            numeric(&|r| r.favourite_rank.map(|k| k as f64), 0),
+        );
+        row(
+            "not a target: Spearman over agents, BERTeam's share against that rating",
+            "—",
+            numeric(&|r| r.agent_spearman, 3),
+        );
+    }
     o
 }
 
@@ -197,6 +226,8 @@ mod tests {
             spearman: 0.25,
             spearman_ceiling: balanced.map(|_| 0.8),
             balanced_share: balanced,
+            favourite_rank: balanced.map(|_| 3),
+            agent_spearman: None,
         };
         let table = markdown(&[run("a", Some(0.5)), run("b", None)]);
         assert!(table.contains("| 0.73 | 0.500 | — | 0.500 ± "), "{table}");
@@ -206,5 +237,29 @@ mod tests {
             table.contains("(their repeatability) | — | 0.800 | — | 0.800 ± "),
             "{table}"
         );
+        assert!(
+            table.contains("of its teams | — | 3 | — | 3 ± 0 |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("against that rating | — | — | — | "),
+            "{table}"
+        );
+    }
+
+    /// A committed analysis gives the favourite's rank and the agent-level Spearman its
+    /// report states.
+    #[test]
+    fn the_targets_carry_the_favourite_agent_of_the_report() {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/coevolve");
+        let run = docs.join("capture/seed-1");
+        let analysis: Analysis =
+            serde_json::from_slice(&std::fs::read(run.join("results.json")).unwrap()).unwrap();
+        let history: History =
+            serde_json::from_slice(&std::fs::read(run.join("history.json")).unwrap()).unwrap();
+        let targets = SeedTargets::of("seed-1", &analysis, &history);
+        // figure2.md: "BERTeam's favourite, agent 44 (...), ranks 1 of 50 (1031)"; "... 0.528."
+        assert_eq!(targets.favourite_rank, Some(1));
+        assert!((targets.agent_spearman.unwrap() - 0.528).abs() < 5e-4);
     }
 }
