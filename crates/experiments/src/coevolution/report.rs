@@ -15,7 +15,11 @@ fn team(t: &[usize]) -> String {
 fn fixed_team(t: &[usize]) -> String {
     let names: Vec<String> = t
         .iter()
-        .map(|&a| format!("{a} {}", FixedAgent::ALL[a].label()))
+        // An index outside the seven (only in an edited file) is named as unknown.
+        .map(|&a| match FixedAgent::ALL.get(a) {
+            Some(agent) => format!("{a} {}", agent.label()),
+            None => format!("{a} unknown"),
+        })
         .collect();
     format!("{{{}}}", names.join(", "))
 }
@@ -151,8 +155,9 @@ pub fn markdown(a: &Analysis) -> String {
     for (i, name) in a.type_names.iter().enumerate() {
         let _ = writeln!(
             o,
-            "| {name} | {:.3} | {:.3} |",
-            a.plain.type_mass[i], a.compensated.type_mass[i]
+            "| {name} | {} | {} |",
+            Num(a.plain.type_mass.get(i).copied().unwrap_or(f64::NAN)),
+            Num(a.compensated.type_mass.get(i).copied().unwrap_or(f64::NAN))
         );
     }
     let _ = writeln!(

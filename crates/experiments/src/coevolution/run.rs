@@ -69,9 +69,9 @@ pub struct GenerationStats {
 }
 
 impl GenerationStats {
-    /// Games not tied.
+    /// Games not tied (0 where an edited file records more ties than games).
     pub fn decisive(&self) -> usize {
-        self.games - self.ties
+        self.games.saturating_sub(self.ties)
     }
 }
 

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::analysis::Analysis;
 use super::run::{GenerationStats, History};
+use super::timeline::saturating_sum;
 use crate::stats::std_dev;
 
 /// The generations the decisive-game share is measured over (the last ones of a run).
@@ -61,8 +62,8 @@ impl SeedTargets {
     pub fn of(label: &str, analysis: &Analysis, history: &History) -> Self {
         let g = &history.generations;
         let last = &g[g.len().saturating_sub(LAST_GENERATIONS)..];
-        let games: usize = last.iter().map(|s| s.games).sum();
-        let decisive: usize = last.iter().map(GenerationStats::decisive).sum();
+        let games = saturating_sum(last.iter().map(|s| s.games));
+        let decisive = saturating_sum(last.iter().map(GenerationStats::decisive));
         let mp_elo = analysis.plain.most_probable_elo;
         let ranking = analysis.agent_ranking();
         Self {
@@ -78,7 +79,9 @@ impl SeedTargets {
             most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
-            balanced_share: (analysis.type_names.len() == 3).then(|| analysis.plain.type_mass[1]),
+            balanced_share: (analysis.type_names.len() == 3)
+                .then(|| analysis.plain.type_mass.get(1).copied())
+                .flatten(),
             favourite_rank: ranking.as_ref().map(|r| r.favourite + 1),
             agent_spearman: ranking.map(|r| r.spearman).filter(|r| r.is_finite()),
         }

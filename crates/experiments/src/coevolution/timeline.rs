@@ -40,6 +40,11 @@ pub struct Block {
     pub seconds_per_generation: f64,
 }
 
+/// The sum of `counts`, at most `usize::MAX`.
+pub(crate) fn saturating_sum(counts: impl Iterator<Item = usize>) -> usize {
+    counts.fold(0, usize::saturating_add)
+}
+
 /// The history in blocks of `every` generations (the last one may be shorter).
 ///
 /// # Panics
@@ -51,7 +56,8 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
         .chunks(every)
         .map(|chunk| {
             let start = chunk[0].generation;
-            let end = start + chunk.len();
+            // Saturating: an edited file's counts may be anything.
+            let end = start.saturating_add(chunk.len());
             let entropies: Vec<f64> = history
                 .policy_entropy
                 .iter()
@@ -70,9 +76,9 @@ pub fn blocks(history: &History, every: usize) -> Vec<Block> {
             Block {
                 start,
                 end,
-                games: chunk.iter().map(|g| g.games).sum(),
-                decisive: chunk.iter().map(GenerationStats::decisive).sum(),
-                clones: chunk.iter().map(|g| g.clones).sum(),
+                games: saturating_sum(chunk.iter().map(|g| g.games)),
+                decisive: saturating_sum(chunk.iter().map(GenerationStats::decisive)),
+                clones: saturating_sum(chunk.iter().map(|g| g.clones)),
                 probe: history
                     .probes
                     .iter()
