@@ -13,14 +13,9 @@ use berteam_io::fnv1a;
 use berteam_ppo::{PpoAgent, PpoConfig};
 use berteam_selector::{BerteamConfig, McaaSelector};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-fn cases() -> u32 {
-    std::env::var("BERTEAM_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(256)
-}
+mod common;
+use common::{cases, runner};
 
 /// A damage: cut at a fraction of the length, or set a byte at a fraction to a value; and
 /// whether the trailing checksum is recomputed afterwards.
@@ -59,13 +54,7 @@ fn apply(bytes: &[u8], damages: &[Damage], reframe: bool) -> Vec<u8> {
 }
 
 fn fuzz(name: &str, bytes: &[u8], load: &dyn Fn(&[u8]) -> bool) {
-    let config = Config {
-        cases: cases(),
-        failure_persistence: None,
-        ..Config::default()
-    };
-    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[3; 32]);
-    let mut runner = TestRunner::new_with_rng(config, rng);
+    let mut runner = runner(3);
     let refused = std::cell::Cell::new(0u32);
     runner
         .run(&damage(), |(damages, reframe)| {

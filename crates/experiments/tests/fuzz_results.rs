@@ -11,15 +11,10 @@ use berteam_experiments::coevolution::summary::SeedTargets;
 use berteam_experiments::coevolution::timeline;
 use berteam_experiments::coevolution::Analysis;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use serde_json::Value;
 
-fn cases() -> u32 {
-    std::env::var("BERTEAM_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(256)
-}
+mod common;
+use common::{cases, runner};
 
 /// An edit: which top-level field (a fraction of their count), which of its arrays or
 /// numbers (a fraction of theirs), and what to do there.
@@ -107,18 +102,6 @@ fn apply(doc: &Value, edits: &[Edit]) -> Value {
         }
     }
     doc
-}
-
-fn runner(seed: u8) -> TestRunner {
-    let config = Config {
-        cases: cases(),
-        failure_persistence: None,
-        ..Config::default()
-    };
-    TestRunner::new_with_rng(
-        config,
-        TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]),
-    )
 }
 
 fn committed(file: &str) -> Value {
