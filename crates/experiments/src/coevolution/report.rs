@@ -261,6 +261,7 @@ mod tests {
             "study/capture-pp1-s0",
             "study/capture-pp1-s1",
             "study/capture-pp1-s2",
+            "study/team-ppw3-s0",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -279,8 +280,8 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 13,
-            "three capture seeds on two scales, the recorded run, the study's six analyses"
+            checked, 14,
+            "three capture seeds on two scales, the recorded run, the study's seven analyses"
         );
     }
 }
