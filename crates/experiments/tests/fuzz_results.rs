@@ -19,11 +19,18 @@ use common::{cases, runner};
 /// An edit: which top-level field (a fraction of their count), which of its arrays or
 /// numbers (a fraction of theirs), and what to do there.
 #[derive(Debug, Clone)]
-enum Edit {
+struct Edit {
+    field: f64,
+    at: f64,
+    what: What,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum What {
     /// Cut an array to a fraction of its length.
-    Cut(f64, f64, f64),
-    /// Replace a number by one of [`NUMBERS`].
-    Number(f64, f64, f64),
+    Cut(f64),
+    /// Replace a number by the [`number`] this fraction picks.
+    Number(f64),
 }
 
 /// Values a hostile or damaged file may hold where a number is expected: integers (for
@@ -41,10 +48,11 @@ fn number(pick: f64) -> Value {
 
 fn edits() -> impl Strategy<Value = Vec<Edit>> {
     let fraction = || 0.0f64..1.0;
-    let one = prop_oneof![
-        (fraction(), fraction(), fraction()).prop_map(|(f, at, keep)| Edit::Cut(f, at, keep)),
-        (fraction(), fraction(), fraction()).prop_map(|(f, at, v)| Edit::Number(f, at, v)),
+    let what = prop_oneof![
+        fraction().prop_map(What::Cut),
+        fraction().prop_map(What::Number),
     ];
+    let one = (fraction(), fraction(), what).prop_map(|(field, at, what)| Edit { field, at, what });
     prop::collection::vec(one, 1..5)
 }
 
@@ -79,26 +87,22 @@ fn apply(doc: &Value, edits: &[Edit]) -> Value {
         .collect();
     let pick = |f: f64, n: usize| ((f * n as f64) as usize).min(n - 1);
     for edit in edits {
-        let (arrays, field, at) = match *edit {
-            Edit::Cut(f, at, _) => (true, f, at),
-            Edit::Number(f, at, _) => (false, f, at),
-        };
-        let field = &fields[pick(field, fields.len())];
+        let field = &fields[pick(edit.field, fields.len())];
+        let arrays = matches!(edit.what, What::Cut(_));
         let mut found = Vec::new();
         nodes(&doc[field], arrays, &format!("/{field}"), &mut found);
         if found.is_empty() {
             continue;
         }
         let node = doc
-            .pointer_mut(&found[pick(at, found.len())])
+            .pointer_mut(&found[pick(edit.at, found.len())])
             .expect("a collected pointer");
-        match *edit {
-            Edit::Cut(_, _, keep) => {
-                if let Value::Array(items) = node {
-                    items.truncate((keep * items.len() as f64) as usize);
-                }
+        match (edit.what, node) {
+            (What::Cut(keep), Value::Array(items)) => {
+                items.truncate((keep * items.len() as f64) as usize)
             }
-            Edit::Number(_, _, v) => *node = number(v),
+            (What::Number(v), node) => *node = number(v),
+            (What::Cut(_), _) => unreachable!("only arrays are collected for a cut"),
         }
     }
     doc

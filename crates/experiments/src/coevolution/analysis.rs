@@ -201,6 +201,27 @@ pub struct AgentStrength {
     pub share: f64,
 }
 
+/// The agents ranked by strength ([`AgentStrength::mean_elo`]), with BERTeam's favourite
+/// among them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentRanking {
+    /// The agents that are in some team, strongest first (ties: lower slot first).
+    pub by_strength: Vec<AgentStrength>,
+    /// Position in `by_strength` of BERTeam's favourite, the agent whose teams hold the most
+    /// mass (ties: lower slot); its rank is this plus one.
+    pub favourite: usize,
+    /// Spearman correlation, over the agents, of their shares with their ratings (NaN where
+    /// either is constant).
+    pub spearman: f64,
+}
+
+impl AgentRanking {
+    /// BERTeam's favourite agent.
+    pub fn favourite(&self) -> &AgentStrength {
+        &self.by_strength[self.favourite]
+    }
+}
+
 impl Analysis {
     /// Every agent's [`AgentStrength`], in slot order; a team that holds an agent twice counts
     /// once for it, and members outside the population (only in an edited file) are skipped.
@@ -228,30 +249,7 @@ impl Analysis {
             })
             .collect()
     }
-}
 
-/// The agents ranked by strength ([`AgentStrength::mean_elo`]), with BERTeam's favourite
-/// among them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AgentRanking {
-    /// The agents that are in some team, strongest first (ties: lower slot first).
-    pub by_strength: Vec<AgentStrength>,
-    /// Position in `by_strength` of BERTeam's favourite, the agent whose teams hold the most
-    /// mass (ties: lower slot); its rank is this plus one.
-    pub favourite: usize,
-    /// Spearman correlation, over the agents, of their shares with their ratings (NaN where
-    /// either is constant).
-    pub spearman: f64,
-}
-
-impl AgentRanking {
-    /// BERTeam's favourite agent.
-    pub fn favourite(&self) -> &AgentStrength {
-        &self.by_strength[self.favourite]
-    }
-}
-
-impl Analysis {
     /// [`AgentRanking`] of the agents; `None` when no agent is in a team.
     pub fn agent_ranking(&self) -> Option<AgentRanking> {
         let mut by_strength: Vec<AgentStrength> = self

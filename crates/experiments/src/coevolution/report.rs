@@ -152,12 +152,14 @@ pub fn markdown(a: &Analysis) -> String {
     );
     let _ = writeln!(o, "| team type | BERTeam mass | compensated |");
     let _ = writeln!(o, "|---|---:|---:|");
+    // A mass missing from an edited file shows as a dash.
+    let mass = |s: &OccurrenceStats, i: usize| Num(s.type_mass.get(i).copied().unwrap_or(f64::NAN));
     for (i, name) in a.type_names.iter().enumerate() {
         let _ = writeln!(
             o,
             "| {name} | {} | {} |",
-            Num(a.plain.type_mass.get(i).copied().unwrap_or(f64::NAN)),
-            Num(a.compensated.type_mass.get(i).copied().unwrap_or(f64::NAN))
+            mass(&a.plain, i),
+            mass(&a.compensated, i)
         );
     }
     let _ = writeln!(

@@ -68,6 +68,12 @@ pub struct GenerationStats {
     pub seconds: [f64; 3],
 }
 
+/// The sum of per-generation `counts`, at most `usize::MAX` (an edited history's counts may
+/// be anything).
+pub(crate) fn saturating_sum(counts: impl Iterator<Item = usize>) -> usize {
+    counts.fold(0, usize::saturating_add)
+}
+
 impl GenerationStats {
     /// Games not tied (0 where an edited file records more ties than games).
     pub fn decisive(&self) -> usize {

@@ -10,8 +10,7 @@ use std::fmt::Write;
 use serde::{Deserialize, Serialize};
 
 use super::analysis::Analysis;
-use super::run::{GenerationStats, History};
-use super::timeline::saturating_sum;
+use super::run::{saturating_sum, GenerationStats, History};
 use crate::stats::std_dev;
 
 /// The generations the decisive-game share is measured over (the last ones of a run).
@@ -79,9 +78,8 @@ impl SeedTargets {
             most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
-            balanced_share: (analysis.type_names.len() == 3)
-                .then(|| analysis.plain.type_mass.get(1).copied())
-                .flatten(),
+            balanced_share: (analysis.plain.type_mass.get(1).copied())
+                .filter(|_| analysis.type_names.len() == 3),
             favourite_rank: ranking.as_ref().map(|r| r.favourite + 1),
             agent_spearman: ranking.map(|r| r.spearman).filter(|r| r.is_finite()),
         }

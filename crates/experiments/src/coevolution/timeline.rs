@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use serde::Serialize;
 
-use super::run::{GenerationStats, History, Partner};
+use super::run::{saturating_sum, GenerationStats, History, Partner};
 use crate::population::behaviour::is_aggressive;
 
 /// One block of consecutive generations.
@@ -38,11 +38,6 @@ pub struct Block {
     pub type_mass: Option<Vec<f64>>,
     /// Mean seconds a generation (games, agents and breeding, BERTeam's update).
     pub seconds_per_generation: f64,
-}
-
-/// The sum of `counts`, at most `usize::MAX`.
-pub(crate) fn saturating_sum(counts: impl Iterator<Item = usize>) -> usize {
-    counts.fold(0, usize::saturating_add)
 }
 
 /// The history in blocks of `every` generations (the last one may be shorter).
