@@ -17,7 +17,7 @@ use berteam_experiments::population::Scoring;
 use berteam_io::write_atomic;
 use berteam_ppo::Potential;
 
-use crate::driver::{drive, generation_steps, println, Cadence, RunFolder};
+use crate::driver::{drive, generation_steps, println, read_json, Cadence, RunFolder};
 use crate::teams::{parse_agents, parse_widths};
 use crate::tournament::{progress, set_threads};
 use mctf::CtfConfig;
@@ -526,19 +526,12 @@ fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
 }
 
 /// Reads a JSON file, naming it in the error.
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a coevolution output", path.display()))
-}
-
 /// `berteam coevolve-summary`: the Figure 2 targets of every run folder, and their spread.
 pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let mut targets = Vec::with_capacity(runs.len());
     for dir in runs {
-        let analysis = read_json(&dir.join("results.json"))?;
-        let history = read_json(&dir.join("history.json"))?;
+        let analysis = read_json(&dir.join("results.json"), "a coevolution output")?;
+        let history = read_json(&dir.join("history.json"), "a coevolution output")?;
         let label = dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
@@ -559,7 +552,7 @@ pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
 /// `berteam coevolve-history`: each run's history in blocks of `every` generations.
 pub fn history(runs: &[PathBuf], every: usize) -> Result<()> {
     for dir in runs {
-        let history: History = read_json(&dir.join("history.json"))?;
+        let history: History = read_json(&dir.join("history.json"), "a coevolution output")?;
         let blocks = timeline::blocks(&history, every);
         println!("## {}\n\n{}", dir.display(), timeline::markdown(&blocks));
     }

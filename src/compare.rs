@@ -8,14 +8,16 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use berteam_dqn::DqnTraining;
 use berteam_experiments::comparison::algorithm_elo::evaluation_games;
-use berteam_experiments::comparison::report::{markdown, table2};
+use berteam_experiments::comparison::report::{self, markdown, table2, Table2};
 use berteam_experiments::comparison::{
     evaluate_seed, AgentKind, Algorithm, ComparisonConfig, ComparisonRun, EvalConfig, IslandConfig,
 };
 use berteam_experiments::plots;
 use berteam_io::write_atomic;
 
-use crate::driver::{drive, generation_steps, read_checkpoint, Cadence, RunFolder, CHECKPOINT};
+use crate::driver::{
+    drive, generation_steps, read_checkpoint, read_json, Cadence, RunFolder, CHECKPOINT,
+};
 use crate::network_args::NetworkArgs;
 use crate::teams::{load_config, parse_widths};
 use crate::tournament::{progress, set_threads};
@@ -55,6 +57,10 @@ pub struct CompareArgs {
     /// Only evaluate the checkpoints in --out.
     #[arg(long)]
     evaluate_only: bool,
+    /// Only merge these tables (`results.json` of earlier runs, each of its own seeds, the
+    /// same algorithms at the same generation) into one in --out; nothing trains or plays.
+    #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with_all = ["resume", "evaluate_only"])]
+    merge: Vec<PathBuf>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -304,6 +310,9 @@ fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<Com
 
 /// Runs every algorithm for every seed, then the evaluation, and writes the table.
 pub fn run(args: &CompareArgs) -> Result<()> {
+    if !args.merge.is_empty() {
+        return merge(&args.merge, &args.out);
+    }
     set_threads(args.threads)?;
     if args.checkpoint_every == 0 {
         bail!("--checkpoint-every must be at least 1");
@@ -349,17 +358,33 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         times.push(t);
         evaluations.push(result);
     }
-    let table = table2(&algorithms, generations, &seeds, evaluations, &times);
-    let text = markdown(&table);
-    std::fs::create_dir_all(&args.out)?;
-    write_atomic(&args.out.join("table2.md"), text.as_bytes())?;
+    write_table(
+        &table2(&algorithms, generations, &seeds, evaluations, &times),
+        &args.out,
+    )
+}
+
+/// `--merge`: the tables in `files` as one, written to `out`.
+fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
+    let parts = files
+        .iter()
+        .map(|f| read_json(f, "a Table 2 results file"))
+        .collect::<Result<Vec<Table2>>>()?;
+    write_table(&report::merge(&parts)?, out)
+}
+
+/// Writes `table2.md`, `results.json` and the plot to `out`, and prints the table.
+fn write_table(table: &Table2, out: &Path) -> Result<()> {
+    let text = markdown(table);
+    std::fs::create_dir_all(out)?;
+    write_atomic(&out.join("table2.md"), text.as_bytes())?;
     write_atomic(
-        &args.out.join("results.json"),
-        serde_json::to_string_pretty(&table)?.as_bytes(),
+        &out.join("results.json"),
+        serde_json::to_string_pretty(table)?.as_bytes(),
     )?;
-    plots::table2(&args.out.join("table2.png"), &table)?;
+    plots::table2(&out.join("table2.png"), table)?;
     println!("{text}");
-    println!("outputs in {}", args.out.display());
+    println!("outputs in {}", out.display());
     Ok(())
 }
 

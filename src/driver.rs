@@ -86,6 +86,13 @@ pub fn read_checkpoint(dir: &Path) -> Result<Vec<u8>> {
     std::fs::read(&ckpt).with_context(|| format!("cannot read {}", ckpt.display()))
 }
 
+/// A JSON output of an earlier run (`what` names the kind, for the error).
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not {what}", path.display()))
+}
+
 /// A long run the driver steps and checkpoints.
 pub trait Steps {
     /// Steps done and in all, in the progress bar's unit.

@@ -706,6 +706,43 @@ fn compare_refuses_bad_settings_and_overwrites() {
 }
 
 #[test]
+fn compare_merges_tables_and_names_a_bad_one() {
+    let committed = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/compare/results.json");
+    let out = tmp("compare-merge");
+    let out_s = out.display().to_string();
+    let run = berteam(&["compare", "--merge", committed, "--out", &out_s]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // One table merged alone is itself.
+    let table = std::fs::read_to_string(out.join("table2.md")).unwrap();
+    let expected = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/compare/table2.md"
+    ))
+    .unwrap();
+    assert_eq!(table, expected);
+    assert!(out.join("table2.png").exists());
+    let garbage = tmp("not-results.json");
+    std::fs::write(&garbage, b"{\"seeds\": [").unwrap();
+    let garbage_s = garbage.display().to_string();
+    for (args, needle) in [
+        (vec![committed, committed], "seed 0 is already"),
+        (vec![committed, &garbage_s], "not a Table 2 results file"),
+    ] {
+        let mut line = vec!["compare", "--out", &out_s, "--merge"];
+        line.extend(args);
+        let run = berteam(&line);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success() && err.contains(needle), "{err}");
+    }
+    let run = berteam(&["compare", "--merge", committed, "--resume"]);
+    assert!(String::from_utf8_lossy(&run.stderr).contains("cannot be used with"));
+}
+
+#[test]
 fn two_runs_in_one_folder_are_refused_and_a_read_only_folder_is_named() {
     let config = tmp("lock-game.json");
     std::fs::write(&config, r#"{"max_time": 100}"#).unwrap();

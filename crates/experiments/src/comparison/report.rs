@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::algorithm_elo::{AlgorithmElo, Opponent};
 use super::config::Algorithm;
 use super::run::ComparisonStats;
+use super::ComparisonError;
 use crate::population::fixed_teams::record_index;
 use crate::stats::std_dev;
 
@@ -61,7 +62,7 @@ pub struct Row {
     pub interval: Vec<[f64; 2]>,
     /// Mean `A[Elo]` over seeds.
     pub elo_mean: f64,
-    /// Standard deviation over seeds (0 for one seed).
+    /// Population standard deviation over seeds (0 for one seed).
     pub elo_sd: f64,
     /// Mean seconds per generation, over seeds.
     pub seconds_per_generation: f64,
@@ -128,6 +129,84 @@ pub fn table2(
         rows,
         evaluations,
     }
+}
+
+/// Several tables of the same algorithms at the same generation, each of its own seeds, as
+/// one: every seed keeps its evaluation and decisive games, and the seconds are averaged over
+/// every seed (a part's figures are already its seeds' mean, so each counts once per seed).
+/// This is how seeds trained and evaluated on different machines, or sittings, make one table.
+pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
+    let first = parts
+        .first()
+        .ok_or_else(|| ComparisonError::Config("no table to merge".into()))?;
+    let algorithms: Vec<Algorithm> = first.rows.iter().map(|r| r.algorithm).collect();
+    let (mut seeds, mut evaluations, mut summaries) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, t) in parts.iter().enumerate() {
+        check_part(t, i, &algorithms, first.generations)?;
+        for (s, (seed, evaluation)) in t.seeds.iter().zip(&t.evaluations).enumerate() {
+            if seeds.contains(seed) {
+                return Err(ComparisonError::Config(format!(
+                    "table {}: seed {seed} is already in an earlier table",
+                    i + 1
+                )));
+            }
+            seeds.push(*seed);
+            evaluations.push(evaluation.clone());
+            let summary = |r: &Row| RunSummary {
+                seconds_per_generation: r.seconds_per_generation,
+                seconds_per_update: r.seconds_per_update,
+                decisive: r.decisive.get(s).cloned().unwrap_or_default(),
+            };
+            summaries.push(t.rows.iter().map(summary).collect::<Vec<_>>());
+        }
+    }
+    Ok(table2(
+        &algorithms,
+        first.generations,
+        &seeds,
+        evaluations,
+        &summaries,
+    ))
+}
+
+/// That table `i` (counted from 0) of a merge has `algorithms` in order, at `generations`,
+/// and one evaluation of every algorithm per seed.
+fn check_part(
+    t: &Table2,
+    i: usize,
+    algorithms: &[Algorithm],
+    generations: usize,
+) -> Result<(), ComparisonError> {
+    let fail = |what: String| Err(ComparisonError::Config(format!("table {}: {what}", i + 1)));
+    if !t
+        .rows
+        .iter()
+        .map(|r| r.algorithm)
+        .eq(algorithms.iter().copied())
+    {
+        return fail("its algorithms differ from the first table's (names and order)".into());
+    }
+    if t.generations != generations {
+        return fail(format!(
+            "evaluated at {} generations, the first table at {generations}",
+            t.generations
+        ));
+    }
+    if t.seeds.is_empty() || t.evaluations.len() != t.seeds.len() {
+        return fail(format!(
+            "{} seeds but {} evaluations",
+            t.seeds.len(),
+            t.evaluations.len()
+        ));
+    }
+    let n = algorithms.len();
+    if t.evaluations
+        .iter()
+        .any(|e| e.elo.len() != n || e.interval.len() != n)
+    {
+        return fail(format!("an evaluation does not rate all {n} algorithms"));
+    }
+    Ok(())
 }
 
 /// The table as Markdown.
@@ -396,6 +475,79 @@ mod tests {
             e + 10.0
         );
         assert!(text.contains(&row), "{row}\n{text}");
+    }
+
+    /// Seed 0's committed table and a copy of it as another seed, its ratings moved by
+    /// `shift`, its seconds by `seconds`.
+    fn seed_zero_and(seed: u64, shift: f64, seconds: f64) -> (Table2, Table2) {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/compare/results.json"
+        );
+        let zero: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+        let mut other = zero.clone();
+        other.seeds = vec![seed];
+        let e = &mut other.evaluations[0];
+        e.elo.iter_mut().for_each(|x| *x += shift);
+        e.interval
+            .iter_mut()
+            .for_each(|i| *i = [i[0] + shift, i[1] + shift]);
+        for r in &mut other.rows {
+            r.elo = vec![r.elo[0] + shift];
+            r.elo_mean += shift;
+            r.seconds_per_generation = seconds;
+            r.decisive = vec![vec![7, 8]];
+        }
+        (zero, other)
+    }
+
+    #[test]
+    fn merged_seeds_make_the_table_of_all_of_them() {
+        let (zero, one) = seed_zero_and(1, 20.0, 3.0);
+        let (_, two) = seed_zero_and(2, -20.0, 6.0);
+        let t = merge(&[zero.clone(), one.clone(), two.clone()]).unwrap();
+        assert_eq!(t.seeds, [0, 1, 2]);
+        assert_eq!(t.evaluations.len(), 3);
+        let (z, r) = (&zero.rows[0], &t.rows[0]);
+        assert_eq!(r.elo, [z.elo[0], z.elo[0] + 20.0, z.elo[0] - 20.0]);
+        assert!((r.elo_mean - z.elo[0]).abs() < 1e-9);
+        // The population standard deviation of {e, e + 20, e − 20}.
+        assert!(
+            (r.elo_sd - (800.0f64 / 3.0).sqrt()).abs() < 1e-9,
+            "{}",
+            r.elo_sd
+        );
+        let seconds = (z.seconds_per_generation + 3.0 + 6.0) / 3.0;
+        assert!((r.seconds_per_generation - seconds).abs() < 1e-9);
+        assert_eq!(r.decisive[1], [7, 8]);
+        assert_eq!(r.decisive[0], z.decisive[0]);
+        // A merged table merges again as its seeds would: each counts once.
+        let nested = merge(&[merge(&[zero, one]).unwrap(), two]).unwrap();
+        assert_eq!(nested.seeds, t.seeds);
+        assert!((nested.rows[0].seconds_per_generation - seconds).abs() < 1e-9);
+        assert!(markdown(&t).contains("## A[Elo] per seed"));
+    }
+
+    #[test]
+    fn tables_that_do_not_belong_together_are_refused_by_name() {
+        let (zero, one) = seed_zero_and(1, 0.0, 1.0);
+        let message = |parts: &[Table2]| merge(parts).unwrap_err().to_string();
+        assert!(message(&[]).contains("no table"));
+        let e = message(&[zero.clone(), zero.clone()]);
+        assert!(e.contains("table 2") && e.contains("seed 0"), "{e}");
+        let mut later = one.clone();
+        later.generations = 2000;
+        let e = message(&[zero.clone(), later]);
+        assert!(e.contains("2000 generations"), "{e}");
+        let mut fewer = one.clone();
+        fewer.rows.pop();
+        assert!(message(&[zero.clone(), fewer]).contains("algorithms differ"));
+        let mut short = one.clone();
+        short.evaluations[0].elo.pop();
+        assert!(message(&[zero.clone(), short]).contains("does not rate all 4"));
+        let mut unevaluated = one;
+        unevaluated.evaluations.clear();
+        assert!(message(&[zero, unevaluated]).contains("1 seeds but 0 evaluations"));
     }
 
     #[test]
