@@ -88,6 +88,14 @@ def _evaluate_comparison(settings: Mapping[str, Any], *runs: bytes) -> Dict[str,
     return json.loads(_core.evaluate_comparison(configs, list(runs), table_eval, settings["seed"]))
 
 
+def merge_tables(tables: Iterable[Mapping[str, Any]]) -> Dict[str, Any]:
+    """One Table 2 of several seeds from tables of `compare` (a sweep's per-seed results, or
+    `results.json` files of `berteam compare`), each of its own seeds, the same algorithms at
+    the same generation: what `berteam compare --merge` writes. Each seed keeps its A[Elo] and
+    interval; rows get the mean and (population) spread over seeds."""
+    return json.loads(_core.merge_comparison(json.dumps(list(tables))))
+
+
 def sweep(
     kind: str,
     settings: Iterable[Mapping[str, Any]] = ({},),

@@ -6,8 +6,9 @@ Run (needs `pip install ./python[ray]`):
     python python/examples/table2_sweep.py --generations 30 --seeds 0 1 2 --cpus 2
 
 `--address auto` joins a running cluster instead of starting a local one. Prints the wall time
-and each seed's A[Elo] per algorithm, and writes the seeds' tables (what `results.json` of
-`berteam compare` holds for one seed) to `--out`. The evaluation here is shortened (`--games`
+and each seed's A[Elo] per algorithm with the mean and spread over seeds, and writes the seeds'
+tables (what `results.json` of `berteam compare` holds for one seed) and their merge (what
+`berteam compare --merge` writes) to `--out`. The evaluation here is shortened (`--games`
 per pair and per fixed team, one game per fixed-team pairing, 50 bootstrap resamples); leave
 `--games` at 50 for the research's.
 """
@@ -20,7 +21,7 @@ import time
 
 import ray
 
-from berteam.sweep import sweep
+from berteam.sweep import merge_tables, sweep
 
 
 def main():
@@ -45,13 +46,17 @@ def main():
     out = sweep("compare", [settings], seeds=args.seeds)
     wall = time.perf_counter() - start
     ray.shutdown()
+    tables = [r["results"] for r in out]
+    merged = merge_tables(tables)
     with open(args.out, "w") as f:
         json.dump({"settings": settings, "wall_s": wall, "seeds": [r["seed"] for r in out],
-                   "tables": [r["results"] for r in out]}, f)
+                   "tables": tables, "merged": merged}, f)
     print(f"{len(args.seeds)} seeds x 4 algorithms, {args.generations} generations: {wall:.0f} s")
     for r in out:
         cells = [f'{row["name"]}: {row["elo"][0]:.0f}' for row in r["results"]["rows"]]
         print(f'seed {r["seed"]}: ' + ", ".join(cells))
+    cells = [f'{row["name"]}: {row["elo_mean"]:.0f} ± {row["elo_sd"]:.0f}' for row in merged["rows"]]
+    print("every seed: " + ", ".join(cells))
 
 
 if __name__ == "__main__":

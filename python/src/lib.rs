@@ -886,6 +886,17 @@ fn evaluate_comparison(
     serde_json::to_string(&table).map_err(value_error)
 }
 
+/// Table 2 of several seeds from tables of `evaluate_comparison` (a JSON list, each of its own
+/// seeds, the same algorithms at the same generation), as `berteam compare --merge` makes it.
+#[pyfunction]
+fn merge_comparison(tables: &str) -> PyResult<String> {
+    use berteam_experiments::comparison::report::{merge, Table2};
+    let tables: Vec<Table2> =
+        serde_json::from_str(tables).map_err(|e| value_error(format!("Table 2 tables: {e}")))?;
+    let table = merge(&tables).map_err(value_error)?;
+    serde_json::to_string(&table).map_err(value_error)
+}
+
 /// Env steps per second of the simulator alone, one core, uniformly random actions, resets
 /// included (what `berteam bench sim` reports), for the Python benchmark's comparison.
 #[pyfunction]
@@ -952,6 +963,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(train_comparison, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_comparison, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_comparison, m)?)?;
     m.add_function(wrap_pyfunction!(rust_steps_per_s, m)?)?;
     m.add("NUM_ACTIONS", NUM_ACTIONS)?;
     Ok(())

@@ -4,8 +4,6 @@ import pytest
 
 from berteam import sweep as sw
 
-ray = pytest.importorskip("ray")
-
 TINY_FIXED = {"games": 150, "truth_samples": 1}
 TINY_COMPARE = {
     "generations": 2,
@@ -28,7 +26,19 @@ def test_settings_merge_and_refuse_unknown_keys():
         sw.run("fixed", sw.settings_for("fixed", {"no_such_key": 1}, 0))
 
 
+def test_seeds_run_apart_merge_into_one_table():
+    one, two = (sw.run("compare", sw.settings_for("compare", TINY_COMPARE, s)) for s in (1, 2))
+    table = sw.merge_tables([one, two])
+    assert table["seeds"] == [1, 2] and table["evaluations"] == one["evaluations"] + two["evaluations"]
+    for row, a, b in zip(table["rows"], one["rows"], two["rows"]):
+        assert row["elo"] == a["elo"] + b["elo"]
+        assert row["elo_mean"] == pytest.approx((a["elo"][0] + b["elo"][0]) / 2)
+    with pytest.raises(ValueError, match="seed 1 is already"):
+        sw.merge_tables([one, one])
+
+
 def test_sweeps_on_a_local_cluster_equal_running_in_process():
+    ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         results = sw.sweep("fixed", [TINY_FIXED], seeds=[0, 1])
