@@ -264,6 +264,7 @@ mod tests {
             "study/capture-pp1-s1",
             "study/capture-pp1-s2",
             "study/team-ppw3-s0",
+            "study/team-ppw3-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -282,8 +283,8 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 14,
-            "three capture seeds on two scales, the recorded run, the study's seven analyses"
+            checked, 15,
+            "three capture seeds on two scales, the recorded run, the study's eight analyses"
         );
     }
 }
