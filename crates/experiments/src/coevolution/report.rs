@@ -265,6 +265,7 @@ mod tests {
             "study/capture-pp1-s2",
             "study/team-ppw3-s0",
             "study/team-ppw3-s1",
+            "study/team-ppw3-s2",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -283,8 +284,8 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 15,
-            "three capture seeds on two scales, the recorded run, the study's eight analyses"
+            checked, 16,
+            "three capture seeds on two scales, the recorded run, the study's nine analyses"
         );
     }
 }
