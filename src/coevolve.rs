@@ -525,13 +525,15 @@ fn analyze(run: &CoevolutionRun, args: &CoevolveArgs) -> Result<()> {
     Ok(())
 }
 
-/// Reads a JSON file, naming it in the error.
+/// What `coevolve-summary` and `coevolve-history` read, for their errors.
+const OUTPUT: &str = "a coevolution output";
+
 /// `berteam coevolve-summary`: the Figure 2 targets of every run folder, and their spread.
 pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let mut targets = Vec::with_capacity(runs.len());
     for dir in runs {
-        let analysis = read_json(&dir.join("results.json"), "a coevolution output")?;
-        let history = read_json(&dir.join("history.json"), "a coevolution output")?;
+        let analysis = read_json(&dir.join("results.json"), OUTPUT)?;
+        let history = read_json(&dir.join("history.json"), OUTPUT)?;
         let label = dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
@@ -552,7 +554,7 @@ pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
 /// `berteam coevolve-history`: each run's history in blocks of `every` generations.
 pub fn history(runs: &[PathBuf], every: usize) -> Result<()> {
     for dir in runs {
-        let history: History = read_json(&dir.join("history.json"), "a coevolution output")?;
+        let history: History = read_json(&dir.join("history.json"), OUTPUT)?;
         let blocks = timeline::blocks(&history, every);
         println!("## {}\n\n{}", dir.display(), timeline::markdown(&blocks));
     }

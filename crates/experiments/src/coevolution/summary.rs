@@ -78,7 +78,11 @@ impl SeedTargets {
             most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
-            balanced_share: (analysis.plain.type_mass.get(1).copied())
+            balanced_share: analysis
+                .plain
+                .type_mass
+                .get(1)
+                .copied()
                 .filter(|_| analysis.type_names.len() == 3),
             favourite_rank: ranking.as_ref().map(|r| r.favourite + 1),
             agent_spearman: ranking.map(|r| r.spearman).filter(|r| r.is_finite()),
