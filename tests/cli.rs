@@ -1,5 +1,6 @@
 //! End-to-end tests of the `berteam` binary.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn berteam(args: &[&str]) -> std::process::Output {
@@ -44,8 +45,8 @@ fn kill_at(
 fn whole_and_interrupted(
     name: &str,
     fractions: &[f64],
-    args: impl Fn(&std::path::Path) -> Vec<String>,
-) -> [(std::process::Output, std::path::PathBuf); 2] {
+    args: impl Fn(&Path) -> Vec<String>,
+) -> [(std::process::Output, PathBuf); 2] {
     let run = |a: Vec<String>| {
         let out = berteam(&a.iter().map(String::as_str).collect::<Vec<_>>());
         let err = String::from_utf8_lossy(&out.stderr).to_string();
@@ -70,7 +71,7 @@ fn whole_and_interrupted(
     [(whole_out, whole), (run(resumed()), killed)]
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
+fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("berteam-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
@@ -433,7 +434,7 @@ fn train_ppo_writes_a_curve_and_does_not_depend_on_threads() {
 
 /// A small coevolution run of the CLI: 4 PPO agents and a fixed defender, short games, small
 /// networks, a checkpoint every generation.
-fn coevolve_args(out: &std::path::Path, config: &std::path::Path) -> Vec<String> {
+fn coevolve_args(out: &Path, config: &Path) -> Vec<String> {
     [
         "coevolve",
         "--ppo-agents",
@@ -579,7 +580,7 @@ fn play_tournament_and_render_take_teams_of_the_configs_size() {
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
 
-fn compare_args(out: &std::path::Path, config: &std::path::Path) -> Vec<String> {
+fn compare_args(out: &Path, config: &Path) -> Vec<String> {
     [
         "compare",
         "--islands",
@@ -707,24 +708,45 @@ fn compare_refuses_bad_settings_and_overwrites() {
 
 #[test]
 fn compare_merges_tables_and_names_a_bad_one() {
-    let committed = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/compare/results.json");
+    let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/compare");
+    let committed = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/compare/seed-0/results.json"
+    );
     let out = tmp("compare-merge");
     let out_s = out.display().to_string();
-    let run = berteam(&["compare", "--merge", committed, "--out", &out_s]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let merged = |parts: &[String]| {
+        let mut line = vec!["compare", "--out", &out_s, "--merge"];
+        line.extend(parts.iter().map(String::as_str));
+        let run = berteam(&line);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(out.join("table2.md")).unwrap()
+    };
     // One table merged alone is itself.
-    let table = std::fs::read_to_string(out.join("table2.md")).unwrap();
-    let expected = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/docs/compare/table2.md"
-    ))
-    .unwrap();
-    assert_eq!(table, expected);
+    let seed_zero = std::fs::read_to_string(docs.join("seed-0/table2.md")).unwrap();
+    assert_eq!(merged(&[committed.to_string()]), seed_zero);
     assert!(out.join("table2.png").exists());
+    // The committed table is the merge of every committed seed.
+    let mut seeds: Vec<String> = std::fs::read_dir(&docs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("seed-")
+        })
+        .map(|p| p.join("results.json").display().to_string())
+        .collect();
+    seeds.sort();
+    let table = std::fs::read_to_string(docs.join("table2.md")).unwrap();
+    assert_eq!(merged(&seeds), table);
+    let results = std::fs::read(docs.join("results.json")).unwrap();
+    assert_eq!(std::fs::read(out.join("results.json")).unwrap(), results);
     let garbage = tmp("not-results.json");
     std::fs::write(&garbage, b"{\"seeds\": [").unwrap();
     let garbage_s = garbage.display().to_string();
@@ -786,7 +808,7 @@ fn two_runs_in_one_folder_are_refused_and_a_read_only_folder_is_named() {
 }
 
 /// `results.json` without its wall-clock timings.
-fn timeless(path: &std::path::Path) -> serde_json::Value {
+fn timeless(path: &Path) -> serde_json::Value {
     fn strip(v: &mut serde_json::Value) {
         match v {
             serde_json::Value::Object(map) => {
@@ -804,7 +826,7 @@ fn timeless(path: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
-    let args = |out: &std::path::Path| -> Vec<String> {
+    let args = |out: &Path| -> Vec<String> {
         [
             "fixed",
             "--games",
@@ -843,7 +865,7 @@ fn fixed_killed_at_any_moment_resumes_to_the_same_results() {
 
 #[test]
 fn train_ppo_killed_at_any_moment_resumes_to_the_same_agent() {
-    let args = |out: &std::path::Path| -> Vec<String> {
+    let args = |out: &Path| -> Vec<String> {
         [
             "train-ppo",
             "--steps",

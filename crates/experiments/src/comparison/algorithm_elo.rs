@@ -383,13 +383,13 @@ mod tests {
         );
     }
 
-    /// The committed Table 2 (seed 0, 4,000 generations) is what the fit and the bootstrap
+    /// Seed 0's committed Table 2 (4,000 generations) is what the fit and the bootstrap
     /// make of its committed match-ups.
     #[test]
     fn the_committed_table_is_refitted_from_its_matchups() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../docs/compare/results.json"
+            "/../../docs/compare/seed-0/results.json"
         );
         let results: serde_json::Value =
             serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();

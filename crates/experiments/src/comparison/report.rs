@@ -437,7 +437,7 @@ mod tests {
     fn several_seeds_get_each_seeds_elo_and_interval_beside_the_mean() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../docs/compare/results.json"
+            "/../../docs/compare/seed-0/results.json"
         );
         let one: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
         assert!(
@@ -482,7 +482,7 @@ mod tests {
     fn seed_zero_and(seed: u64, shift: f64, seconds: f64) -> (Table2, Table2) {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../docs/compare/results.json"
+            "/../../docs/compare/seed-0/results.json"
         );
         let zero: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
         let mut other = zero.clone();
@@ -554,7 +554,7 @@ mod tests {
     fn decisive_games_and_islands_are_reported_per_seed_and_algorithm() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../docs/compare/results.json"
+            "/../../docs/compare/seed-0/results.json"
         );
         let mut t: Table2 = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
         t.rows
