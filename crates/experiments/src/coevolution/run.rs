@@ -332,15 +332,11 @@ impl CoevolutionRun {
         Ok(stats)
     }
 
-    /// The buffer weight of a sampled team: 1, or its inverse path probability (capped).
+    /// The buffer weight of a sampled team: 1, or its capped inverse path probability.
     fn ipw_weight(&self, team: &SampledTeam) -> f64 {
         match self.config.team_training.ipw_cap {
             None => 1.0,
-            Some(cap) => {
-                let n = self.members.len() as f64;
-                let k = team.members.len() as i32;
-                (1.0 / (team.path_log_prob.exp() * n.powi(k))).min(cap)
-            }
+            Some(cap) => captained_ipw(team, self.members.len(), cap),
         }
     }
 
@@ -530,5 +526,47 @@ impl Rules for CoevolutionRun {
     fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, CoevolutionError> {
         let t = &self.config.team_training;
         Ok(self.selector.update(t.batch_size, t.minibatch, rng)?)
+    }
+}
+
+/// The inverse-probability weight of a captained team of `n` agents,
+/// `min(1 / (p · k · n^(k−1)), cap)`: `p` is the probability of its sampled path after the
+/// captain (the captain's position, then the other members, with the noise), and
+/// `k · n^(k−1)` the number of such paths, so that a uniformly drawn team weighs 1 as in the
+/// original (`1 / (p · n^k)` for a team sampled whole, spec §4.2). The captains are drawn
+/// alike for every agent (a shuffle), so their draw is left out; dividing by `n^k` instead
+/// would weigh a uniform team `k / n` and scale every BERTeam step down by that much (the loss
+/// is averaged over items, not weights).
+fn captained_ipw(team: &SampledTeam, n: usize, cap: f64) -> f64 {
+    let k = team.members.len() as i32;
+    let paths = f64::from(k) * (n as f64).powi(k - 1);
+    (1.0 / (team.path_log_prob.exp() * paths)).min(cap)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn team(members: Vec<usize>, p: f64) -> SampledTeam {
+        SampledTeam {
+            members,
+            first: 0,
+            path_log_prob: p.ln(),
+            path_log_prob_clean: p.ln(),
+        }
+    }
+
+    #[test]
+    fn a_uniformly_drawn_captained_team_weighs_one() {
+        // Teams of two of 50: the captain's seat 1/2, its partner 1/50.
+        let w = captained_ipw(&team(vec![3, 7], 0.5 / 50.0), 50, 13.0);
+        assert!((w - 1.0).abs() < 1e-12, "{w}");
+        // Teams of three of 10: a seat of three, then two partners of ten each.
+        let w = captained_ipw(&team(vec![1, 2, 3], 1.0 / 300.0), 10, 13.0);
+        assert!((w - 1.0).abs() < 1e-12, "{w}");
+        // A partner drawn 9 times as often as uniform weighs 1/9; a rare one is capped.
+        let w = captained_ipw(&team(vec![3, 7], 0.5 * 0.18), 50, 13.0);
+        assert!((w - 1.0 / 9.0).abs() < 1e-12, "{w}");
+        assert_eq!(captained_ipw(&team(vec![3, 7], 1e-6), 50, 13.0), 13.0);
     }
 }

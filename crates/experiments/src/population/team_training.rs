@@ -18,9 +18,10 @@ pub struct TeamTrainingConfig {
     pub learning_rate: f64,
     /// Buffer capacity. Default 5000.
     pub capacity: usize,
-    /// Inverse-probability weights `min(1 / (p · N^k), cap)` with this cap (the path
-    /// probability of the sampled team, as the original). Default none: the recorded run
-    /// predates IPW (spec §4.2).
+    /// Inverse-probability weights with this cap: `min(1 / (p · k · N^(k−1)), cap)`, `p` the
+    /// probability of the captained team's sampled path after its captain, so that a uniform
+    /// team weighs 1 as in the original's `1 / (p · N^k)` (spec §4.2; coevolution only).
+    /// Default none: the recorded run predates IPW.
     pub ipw_cap: Option<f64>,
     /// Age decay of buffer items (half-life in pushes). Default none: the recorded run
     /// predates it (spec §4.3).
