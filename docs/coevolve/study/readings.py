@@ -18,16 +18,16 @@ for run in args.runs:
     h = json.load(open(f"{run}/history.json"))
     g = h["generations"]
     end = min(args.end or len(g), len(g))
-    print(f"## {run}: {len(g)} generations, {len(h['clones'])} clones")
+    print(f"## {run}: {len(g)} generations, {len(h.get('clones', []))} clones")
     for a in range(0, end, args.window):
         b = min(a + args.window, end)
         inside = lambda x: a <= x["generation"] < b
         games = [x for x in g if inside(x)]
         decisive = sum(x["games"] - x["ties"] for x in games) / sum(x["games"] for x in games)
-        won, tied, lost = (sum(p["record"][i] for p in h["probes"] if inside(p)) for i in range(3))
+        won, tied, lost = (sum(p["record"][i] for p in h.get("probes", []) if inside(p)) for i in range(3))
         share = won / max(won + tied + lost, 1)
-        clones = sum(1 for c in h["clones"] if inside(c))
-        partners = [p for p in h["partners"] if inside(p)]
+        clones = sum(1 for c in h.get("clones", []) if inside(c))
+        partners = [p for p in h.get("partners", []) if inside(p)]
         partner = f", partner {partners[-1]['agent']} {partners[-1]['share']:.2f}" if partners else ""
         print(
             f"{a}-{b - 1}: decisive {100 * decisive:.1f} %, probes {won} / {tied} / {lost} "
