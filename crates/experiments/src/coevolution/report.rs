@@ -266,6 +266,7 @@ mod tests {
             "study/team-ppw3-s0",
             "study/team-ppw3-s1",
             "study/team-ppw3-s2",
+            "study/ipw-s0",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -284,8 +285,8 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 16,
-            "three capture seeds on two scales, the recorded run, the study's nine analyses"
+            checked, 17,
+            "three capture seeds on two scales, the recorded run, the study's ten analyses"
         );
     }
 }
