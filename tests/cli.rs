@@ -709,10 +709,8 @@ fn compare_refuses_bad_settings_and_overwrites() {
 #[test]
 fn compare_merges_tables_and_names_a_bad_one() {
     let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/compare");
-    let committed = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/docs/compare/seed-0/results.json"
-    );
+    let committed = docs.join("seed-0/results.json").display().to_string();
+    let committed = committed.as_str();
     let out = tmp("compare-merge");
     let out_s = out.display().to_string();
     let merged = |parts: &[String]| {

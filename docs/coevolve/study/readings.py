@@ -5,6 +5,9 @@
 For each window [a, a + W) of generations: the decisive share of the training games, the
 probes' won / tied / lost (BERTeam's teams against the 28 fixed teams), the clones made, and
 BERTeam's partner (the agent in most of its teams) at the window's last partner reading.
+`berteam coevolve-history --every W` prints the same history in blocks too, but with the one
+probe taken at each block's end; the study's windows sum every probe inside the window, which
+is what this script adds.
 """
 import argparse
 import json
