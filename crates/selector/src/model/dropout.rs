@@ -11,7 +11,7 @@ use std::cell::RefCell;
 
 use burn::prelude::*;
 use burn::tensor::TensorData;
-use rand::{RngCore, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The dropout masks of one training pass: a generator the pass draws every mask from, in
@@ -35,12 +35,20 @@ impl Masks {
         let threshold = (p * 4_294_967_296.0).round() as u64;
         let scale = (1.0 / (1.0 - p)) as f32;
         let mut g = self.0.borrow_mut();
-        for v in out {
-            *v = if u64::from(g.next_u32()) >= threshold {
-                scale
-            } else {
-                0.0
-            };
+        // Words in blocks rather than one `next_u32` call each: `fill` takes the same words in
+        // the same order (the block generator hands out whole words), and the selection below
+        // vectorises.
+        let mut words = [0u32; 256];
+        for chunk in out.chunks_mut(words.len()) {
+            let words = &mut words[..chunk.len()];
+            g.fill(words);
+            for (v, &w) in chunk.iter_mut().zip(words.iter()) {
+                *v = if u64::from(w) >= threshold {
+                    scale
+                } else {
+                    0.0
+                };
+            }
         }
     }
 }
@@ -93,5 +101,23 @@ mod tests {
         let x = Tensor::<2>::ones([3, 4], &device);
         let y = dropout(x.clone(), 0.5, None);
         assert_eq!(x.into_data(), y.into_data());
+    }
+
+    #[test]
+    fn masks_take_the_generator_words_one_per_element_in_order() {
+        use rand::RngCore;
+        let masks = Masks::new(7);
+        let mut words = ChaCha8Rng::seed_from_u64(7);
+        let p: f64 = 0.3;
+        let threshold = (p * 4_294_967_296.0).round() as u64;
+        // Lengths around the block size, one after another from the same generator.
+        for len in [1, 255, 256, 257, 1000, 3] {
+            let mut out = vec![f32::NAN; len];
+            masks.fill(p, &mut out);
+            for v in out {
+                let kept = u64::from(words.next_u32()) >= threshold;
+                assert_eq!(v, if kept { (1.0 / (1.0 - p)) as f32 } else { 0.0 });
+            }
+        }
     }
 }
