@@ -101,7 +101,6 @@ def main(argv=None):
         if key.endswith("steps_per_s") or "_steps_per_s_" in key:
             print(f"{key:<40} {value:>12,.0f} env steps/s")
     print("(the simulator alone: rust_steps_per_s_1core; Pyquaticus 847b, the research's simulator: about 113 env steps/s)")
-    print("Pyquaticus 847b (the research's simulator): about 113 env steps/s")
 
 
 if __name__ == "__main__":
