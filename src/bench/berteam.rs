@@ -6,7 +6,7 @@ use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use super::median_ms;
+use super::{median_ms, threads_label};
 
 /// The figures, in milliseconds (medians over the repetitions).
 #[derive(Debug, Serialize)]
@@ -76,8 +76,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         println!("{}", serde_json::to_string(&figures)?);
     } else {
         println!(
-            "BERTeam, d_model 128, 4 heads, 3+3 layers, ff 512 (median of {reps}, {} threads):",
-            figures.threads
+            "BERTeam, d_model 128, 4 heads, 3+3 layers, ff 512 (median of {reps}, {}):",
+            threads_label(figures.threads)
         );
         println!(
             "  update, 1024 samples in minibatches of 256, N = 7:   {:8.1} ms",

@@ -8,7 +8,7 @@ use burn::prelude::Device;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
-use super::median_ms;
+use super::{median_ms, threads_label};
 
 /// The figures, in milliseconds (medians).
 #[derive(Debug, Serialize)]
@@ -136,12 +136,12 @@ pub fn run(
         return Ok(());
     }
     println!(
-        "coevolution (keepout {}, shaping {} {}), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
+        "coevolution (keepout {}, shaping {} {}), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {}):",
         f.flag_keepout,
         f.shaping.0,
         f.shaping.1,
         run.config().ppo_agents,
-        f.threads
+        threads_label(f.threads)
     );
     println!(
         "  generation (games, PPO updates, Elo, buffer, breeding): {:8.1} ms",

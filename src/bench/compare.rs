@@ -9,6 +9,7 @@ use berteam_experiments::comparison::{
 use serde::Serialize;
 
 use super::coevolve::{berteam_update_ms, peak_rss_mb};
+use super::threads_label;
 
 /// The figures, in milliseconds (medians).
 #[derive(Debug, Serialize)]
@@ -106,8 +107,8 @@ pub fn run(json: bool, generations: usize, warmup: usize) -> Result<()> {
         return Ok(());
     }
     println!(
-        "Table 2 setup, 4 islands x 15 (PPO and DQN), 16 games per generation (median of {generations} after {warmup} warm-up, {} threads):",
-        f.threads
+        "Table 2 setup, 4 islands x 15 (PPO and DQN), 16 games per generation (median of {generations} after {warmup} warm-up, {}):",
+        threads_label(f.threads)
     );
     println!(
         "  coevolution generation (games, learning, Elo, breeding): {:8.1} ms (games {:.1} ms, {:.0} updates)",

@@ -143,6 +143,15 @@ pub fn run(target: &Target, threads: Option<&str>) -> Result<()> {
     Ok(())
 }
 
+/// "1 thread", "2 threads": the thread count as the figures' headings print it.
+fn threads_label(n: usize) -> String {
+    if n == 1 {
+        "1 thread".to_string()
+    } else {
+        format!("{n} threads")
+    }
+}
+
 /// Runs a benchmark target on the current rayon pool.
 fn run_at(target: &Target) -> Result<()> {
     match *target {
@@ -195,8 +204,10 @@ fn run_at(target: &Target) -> Result<()> {
                     figures.env_steps_per_s_1core_random
                 );
                 println!(
-                    "tournament games/s ({} games, {} threads):                            {:.1}",
-                    games, figures.games_per_s_threads, gps
+                    "tournament games/s ({} games, {}):                            {:.1}",
+                    games,
+                    threads_label(figures.games_per_s_threads),
+                    gps
                 );
             }
         }

@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::median_ms;
+use super::{median_ms, threads_label};
 
 /// The figures (medians over the repetitions).
 #[derive(Debug, Serialize)]
@@ -151,8 +151,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         println!("{}", serde_json::to_string(&figures)?);
     } else {
         println!(
-            "PPO, 64x64 tanh policy and value MLPs ({} threads, median of {reps}):",
-            figures.threads
+            "PPO, 64x64 tanh policy and value MLPs ({}, median of {reps}):",
+            threads_label(figures.threads)
         );
         println!(
             "  update, 2048 samples, 10 epochs, minibatch 64:  {:8.1} ms",
