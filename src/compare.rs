@@ -359,7 +359,17 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         evaluations.push(result);
     }
     write_table(
-        &table2(&algorithms, generations, &seeds, evaluations, &times),
+        &table2(
+            &algorithms,
+            generations,
+            &seeds,
+            evaluations,
+            &times,
+            configs
+                .first()
+                .and_then(|cs| cs.first())
+                .map_or(DqnTraining::default(), |c| c.dqn.training),
+        ),
         &args.out,
     )
 }

@@ -119,6 +119,7 @@ pub fn table_of_runs(
         &[seed],
         vec![result],
         &[summaries],
+        runs[0].config().dqn.training,
     ))
 }
 

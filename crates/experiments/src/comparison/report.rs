@@ -1,6 +1,7 @@
 //! Table 2: the algorithm Elo of each algorithm (per seed, and mean and spread over seeds) with
 //! its timings, beside the paper's.
 
+use berteam_dqn::DqnTraining;
 use serde::{Deserialize, Serialize};
 
 use super::algorithm_elo::{AlgorithmElo, Opponent};
@@ -87,15 +88,33 @@ pub struct Table2 {
     pub rows: Vec<Row>,
     /// Each seed's evaluation.
     pub evaluations: Vec<AlgorithmElo>,
+    /// How the DQN islands learned; written to `results.json` only when it is not the default
+    /// (files from before it was recorded are SB3-DQN tables).
+    #[serde(default, skip_serializing_if = "is_sb3")]
+    pub dqn_training: DqnTraining,
 }
 
-/// Builds the table from each seed's evaluation and each (seed, algorithm)'s run summary.
+fn is_sb3(training: &DqnTraining) -> bool {
+    *training == DqnTraining::Sb3
+}
+
+/// `--dqn-training`'s spelling of a training mode.
+fn dqn_training_name(training: DqnTraining) -> &'static str {
+    match training {
+        DqnTraining::Sb3 => "sb3",
+        DqnTraining::Research => "research",
+    }
+}
+
+/// Builds the table from each seed's evaluation and each (seed, algorithm)'s run summary;
+/// `dqn_training` is how the runs' DQN islands learned.
 pub fn table2(
     algorithms: &[Algorithm],
     generations: usize,
     seeds: &[u64],
     evaluations: Vec<AlgorithmElo>,
     summaries: &[Vec<RunSummary>],
+    dqn_training: DqnTraining,
 ) -> Table2 {
     let rows = algorithms
         .iter()
@@ -128,6 +147,7 @@ pub fn table2(
         seeds: seeds.to_vec(),
         rows,
         evaluations,
+        dqn_training,
     }
 }
 
@@ -143,6 +163,15 @@ pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
     let (mut seeds, mut evaluations, mut summaries) = (Vec::new(), Vec::new(), Vec::new());
     for (i, t) in parts.iter().enumerate() {
         check_part(t, i, &algorithms, first.generations)?;
+        if t.dqn_training != first.dqn_training {
+            return Err(ComparisonError::Config(format!(
+                "table {}: its DQN islands learned the {} way, the first table's the {} way \
+                 (`--dqn-training`); such tables do not merge",
+                i + 1,
+                dqn_training_name(t.dqn_training),
+                dqn_training_name(first.dqn_training)
+            )));
+        }
         for (s, (seed, evaluation)) in t.seeds.iter().zip(&t.evaluations).enumerate() {
             if seeds.contains(seed) {
                 return Err(ComparisonError::Config(format!(
@@ -166,6 +195,7 @@ pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
         &seeds,
         evaluations,
         &summaries,
+        first.dqn_training,
     ))
 }
 
@@ -215,6 +245,12 @@ pub fn markdown(t: &Table2) -> String {
         "# Table 2: algorithm Elo after {} generations (seeds {:?})\n\n",
         t.generations, t.seeds
     );
+    if t.dqn_training != DqnTraining::Sb3 {
+        s += &format!(
+            "DQN islands: `--dqn-training {}`.\n\n",
+            dqn_training_name(t.dqn_training)
+        );
+    }
     s += "A[Elo]: classic Elo, 1000 = the average fixed-policy team; the interval is the 95 % \
           bootstrap interval of one seed (the mean of the seeds' bounds for several), ± the \
           spread over seeds. Seconds: per generation without the team selector's update, and \
@@ -464,6 +500,7 @@ mod tests {
             &[0, 1],
             vec![first.clone(), second],
             &summaries,
+            DqnTraining::Sb3,
         );
         let text = markdown(&t);
         let (e, [lo, hi]) = (first.elo[0], first.interval[0]);
@@ -545,9 +582,43 @@ mod tests {
         let mut short = one.clone();
         short.evaluations[0].elo.pop();
         assert!(message(&[zero.clone(), short]).contains("does not rate all 4"));
-        let mut unevaluated = one;
+        let mut unevaluated = one.clone();
         unevaluated.evaluations.clear();
-        assert!(message(&[zero, unevaluated]).contains("1 seeds but 0 evaluations"));
+        assert!(message(&[zero.clone(), unevaluated]).contains("1 seeds but 0 evaluations"));
+        // A research-DQN table does not join an SB3-DQN one, in either order.
+        let research = Table2 {
+            dqn_training: DqnTraining::Research,
+            ..one
+        };
+        let e = message(&[zero.clone(), research.clone()]);
+        assert!(
+            e.contains("the research way") && e.contains("the sb3 way"),
+            "{e}"
+        );
+        assert!(message(&[research, zero]).contains("table 2: its DQN islands learned the sb3"));
+    }
+
+    #[test]
+    fn the_dqn_training_is_recorded_only_where_it_is_the_research_one() {
+        let (zero, one) = seed_zero_and(1, 0.0, 1.0);
+        let json = serde_json::to_string(&zero).unwrap();
+        assert!(
+            !json.contains("dqn_training"),
+            "SB3 tables keep their old files"
+        );
+        assert!(!markdown(&zero).contains("--dqn-training"));
+        let parts: Vec<Table2> = [zero, one]
+            .into_iter()
+            .map(|t| Table2 {
+                dqn_training: DqnTraining::Research,
+                ..t
+            })
+            .collect();
+        let merged = merge(&parts).unwrap();
+        assert_eq!(merged.dqn_training, DqnTraining::Research);
+        assert!(markdown(&merged).contains("DQN islands: `--dqn-training research`."));
+        let back: Table2 = serde_json::from_str(&serde_json::to_string(&merged).unwrap()).unwrap();
+        assert_eq!(back, merged);
     }
 
     #[test]
