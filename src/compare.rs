@@ -234,11 +234,12 @@ impl CompareArgs {
         c.niches.radius = self.niche_radius;
         c.niches.cell_width = self.cell_width;
         c.niches.trials = self.behaviour_trials;
-        c.dqn.training = match self.dqn_training.as_str() {
-            "sb3" => DqnTraining::Sb3,
-            "research" => DqnTraining::Research,
-            other => bail!("--dqn-training: {other:?} is not sb3 or research"),
-        };
+        c.dqn.training = DqnTraining::from_slug(&self.dqn_training).with_context(|| {
+            format!(
+                "--dqn-training: {:?} is not sb3 or research",
+                self.dqn_training
+            )
+        })?;
         c.dqn.buffer_size = self.replay_buffer_capacity;
         c.model = self.network.config(c.population());
         c.validate()?;
@@ -365,10 +366,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             &seeds,
             evaluations,
             &times,
-            configs
-                .first()
-                .and_then(|cs| cs.first())
-                .map_or(DqnTraining::default(), |c| c.dqn.training),
+            // Every config has the one `--dqn-training`; the lists are never empty.
+            configs[0][0].dqn.training,
         ),
         &args.out,
     )

@@ -11,7 +11,6 @@ limit ended it, as SB3 expects.
 
 from __future__ import annotations
 
-from itertools import repeat
 from typing import Any, List, Mapping, Optional, Sequence
 
 import numpy as np
@@ -66,15 +65,12 @@ class SharedPolicyVecEnv(VecEnv):
             actions = actions.astype(np.int64)
         obs, rewards, terminated, truncated, final = self._games.step(np.ascontiguousarray(actions, dtype=np.int64))
         width = len(self._learners)
-        ended_games = terminated | truncated
-        infos: List[dict] = [{} for _ in repeat(None, self.num_envs)]
-        if ended_games.any():
-            final = final.reshape(self.num_envs, -1)
-            for game in np.flatnonzero(ended_games):
-                time_limit = bool(truncated[game] and not terminated[game])
-                for slot in range(game * width, (game + 1) * width):
-                    infos[slot] = {"terminal_observation": final[slot], "TimeLimit.truncated": time_limit}
-        ended = np.repeat(ended_games, width)
+        ended = np.repeat(terminated | truncated, width)
+        time_limit = np.repeat(truncated & ~terminated, width)
+        final = final.reshape(self.num_envs, -1)
+        infos: List[dict] = [{} for _ in range(self.num_envs)]
+        for slot in np.flatnonzero(ended):
+            infos[slot] = {"terminal_observation": final[slot], "TimeLimit.truncated": bool(time_limit[slot])}
         return obs.reshape(self.num_envs, -1), rewards.reshape(-1).astype(np.float32), ended, infos
 
     def close(self) -> None:

@@ -20,6 +20,23 @@ pub enum DqnTraining {
     Research,
 }
 
+impl DqnTraining {
+    /// The name on the command line and in reports (`--dqn-training sb3|research`).
+    pub fn slug(self) -> &'static str {
+        match self {
+            DqnTraining::Sb3 => "sb3",
+            DqnTraining::Research => "research",
+        }
+    }
+
+    /// Parses a [`slug`](Self::slug).
+    pub fn from_slug(s: &str) -> Option<DqnTraining> {
+        [DqnTraining::Sb3, DqnTraining::Research]
+            .into_iter()
+            .find(|t| t.slug() == s)
+    }
+}
+
 /// The research's `learn(total_timesteps)` of a local copy, over which its per-game ε decays.
 pub const RESEARCH_LOCAL_TIMESTEPS: u64 = 10_000;
 

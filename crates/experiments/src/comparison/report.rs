@@ -98,14 +98,6 @@ fn is_sb3(training: &DqnTraining) -> bool {
     *training == DqnTraining::Sb3
 }
 
-/// `--dqn-training`'s spelling of a training mode.
-fn dqn_training_name(training: DqnTraining) -> &'static str {
-    match training {
-        DqnTraining::Sb3 => "sb3",
-        DqnTraining::Research => "research",
-    }
-}
-
 /// Builds the table from each seed's evaluation and each (seed, algorithm)'s run summary;
 /// `dqn_training` is how the runs' DQN islands learned.
 pub fn table2(
@@ -162,16 +154,7 @@ pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
     let algorithms: Vec<Algorithm> = first.rows.iter().map(|r| r.algorithm).collect();
     let (mut seeds, mut evaluations, mut summaries) = (Vec::new(), Vec::new(), Vec::new());
     for (i, t) in parts.iter().enumerate() {
-        check_part(t, i, &algorithms, first.generations)?;
-        if t.dqn_training != first.dqn_training {
-            return Err(ComparisonError::Config(format!(
-                "table {}: its DQN islands learned the {} way, the first table's the {} way \
-                 (`--dqn-training`); such tables do not merge",
-                i + 1,
-                dqn_training_name(t.dqn_training),
-                dqn_training_name(first.dqn_training)
-            )));
-        }
+        check_part(t, i, &algorithms, first)?;
         for (s, (seed, evaluation)) in t.seeds.iter().zip(&t.evaluations).enumerate() {
             if seeds.contains(seed) {
                 return Err(ComparisonError::Config(format!(
@@ -199,14 +182,15 @@ pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
     ))
 }
 
-/// That table `i` (counted from 0) of a merge has `algorithms` in order, at `generations`,
-/// and one evaluation of every algorithm per seed.
+/// That table `i` (counted from 0) of a merge has `algorithms` in order, at the `first`
+/// table's generations and DQN training, and one evaluation of every algorithm per seed.
 fn check_part(
     t: &Table2,
     i: usize,
     algorithms: &[Algorithm],
-    generations: usize,
+    first: &Table2,
 ) -> Result<(), ComparisonError> {
+    let generations = first.generations;
     let fail = |what: String| Err(ComparisonError::Config(format!("table {}: {what}", i + 1)));
     if !t
         .rows
@@ -220,6 +204,14 @@ fn check_part(
         return fail(format!(
             "evaluated at {} generations, the first table at {generations}",
             t.generations
+        ));
+    }
+    if t.dqn_training != first.dqn_training {
+        return fail(format!(
+            "its DQN islands learned the {} way, the first table's the {} way \
+             (`--dqn-training`); such tables do not merge",
+            t.dqn_training.slug(),
+            first.dqn_training.slug()
         ));
     }
     if t.seeds.is_empty() || t.evaluations.len() != t.seeds.len() {
@@ -248,7 +240,7 @@ pub fn markdown(t: &Table2) -> String {
     if t.dqn_training != DqnTraining::Sb3 {
         s += &format!(
             "DQN islands: `--dqn-training {}`.\n\n",
-            dqn_training_name(t.dqn_training)
+            t.dqn_training.slug()
         );
     }
     s += "A[Elo]: classic Elo, 1000 = the average fixed-policy team; the interval is the 95 % \
