@@ -49,3 +49,18 @@ def test_bad_shapes_and_values_raise():
         VectorEnv(0)
     with pytest.raises(TypeError):
         VectorEnv("4")
+
+
+def test_bench_runs_and_reports_every_figure(capsys):
+    import json
+
+    from berteam import bench
+
+    bench.main(["--seconds", "0.05", "--repeats", "2", "--num-envs", "4", "--json"])
+    figures = json.loads(capsys.readouterr().out)
+    for key in ("parallel_env_steps_per_s", "vector_env_steps_per_s_4", "learner_vector_env_steps_per_s_4"):
+        assert figures[key] > 0
+        assert figures[f"{key}_median"] <= figures[key]
+    assert figures["repeats"] == 2
+    with pytest.raises(SystemExit):
+        bench.main(["--repeats", "0"])

@@ -2,13 +2,15 @@
 //!
 //! Playing many games reproducibly: seeds split per game ([`Seed`]), rosters of agents
 //! ([`Roster`]), round-robin tournaments between teams played in parallel ([`Tournament`]),
-//! the one parallel game runner ([`runner`]), ratings ([`ratings`]: maximum-likelihood
+//! the one parallel game runner ([`runner`]) and its memo of the fixed agents' deterministic
+//! games ([`GameMemo`]), ratings ([`ratings`]: maximum-likelihood
 //! Bradley–Terry on the Elo scale, and the online Elo update; [`elo`]: the research's captain
 //! Elo). Results never depend on the number of threads.
 
 #![warn(missing_docs)]
 
 pub mod elo;
+pub mod memo;
 pub mod ratings;
 pub mod roster;
 pub mod runner;
@@ -16,6 +18,7 @@ pub mod seed;
 pub mod tournament;
 
 pub use elo::CaptainElo;
+pub use memo::GameMemo;
 pub use roster::{unordered_teams, FixedRoster, Roster};
 pub use runner::{play_round, play_seats};
 pub use seed::Seed;

@@ -20,6 +20,13 @@ pub trait Roster: Sync {
 
     /// A fresh policy playing agent `i` in games of `config`.
     fn policy(&self, i: usize, config: &CtfConfig) -> Box<dyn Policy>;
+
+    /// Whether agent `i` draws nothing from the game's generator and keeps nothing between
+    /// games, so that a game of such agents always plays out the same (a tournament plays it
+    /// once for all its samples). Default: no.
+    fn is_deterministic(&self, _i: usize) -> bool {
+        false
+    }
 }
 
 /// A roster of the fixed research agents.
@@ -41,6 +48,10 @@ impl Roster for FixedRoster {
 
     fn policy(&self, i: usize, config: &CtfConfig) -> Box<dyn Policy> {
         Box::new(self.0[i].policy(config))
+    }
+
+    fn is_deterministic(&self, i: usize) -> bool {
+        self.0[i].is_deterministic()
     }
 }
 

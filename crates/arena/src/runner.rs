@@ -28,12 +28,27 @@ pub fn play_round<S: Policy>(
     first_key: u64,
     on_game: &(dyn Fn() + Sync),
 ) -> Result<Vec<(GameResult, Vec<S>)>, GameError> {
+    let keyed = games
+        .into_iter()
+        .enumerate()
+        .map(|(g, seats)| (first_key + g as u64, seats))
+        .collect();
+    play_keyed(config, options, keyed, seed, on_game)
+}
+
+/// [`play_round`] with each game's generator stream named: game `(key, seats)` draws from
+/// `seed.rng(key)`.
+pub(crate) fn play_keyed<S: Policy>(
+    config: &CtfConfig,
+    options: GameOptions,
+    games: Vec<(u64, Vec<S>)>,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<Vec<(GameResult, Vec<S>)>, GameError> {
     games
         .into_par_iter()
-        .enumerate()
-        .map(|(g, mut seats)| {
-            let mut rng = seed.rng(first_key + g as u64);
-            let result = play_seats(config, &mut seats, &mut rng, options)?;
+        .map(|(key, mut seats)| {
+            let result = play_seats(config, &mut seats, &mut seed.rng(key), options)?;
             on_game();
             Ok((result, seats))
         })

@@ -61,28 +61,52 @@ impl Tournament {
     }
 
     /// Plays every game on rayon's pool; `on_game` is called after each. The records come
-    /// back in game order, identical for any number of threads.
+    /// back in game order, identical for any number of threads. A pairing of deterministic
+    /// agents only ([`Roster::is_deterministic`]) is played once and its record repeated for
+    /// its other samples: the same records as playing each.
     pub fn run(
         &self,
         roster: &dyn Roster,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<Vec<GameRecord>, GameError> {
-        (0..self.num_games())
+        let deterministic: Vec<bool> = self
+            .teams
+            .iter()
+            .map(|t| t.iter().all(|&i| roster.is_deterministic(i)))
+            .collect();
+        let repeat = |g: usize| {
+            let (bi, ri) = self.pairing(g);
+            deterministic[bi] && deterministic[ri] && !g.is_multiple_of(self.samples)
+        };
+        let played: Vec<Option<GameRecord>> = (0..self.num_games())
             .into_par_iter()
             .map(|g| {
-                let (bi, ri) = self.pairing(g);
-                let record = play_one(
-                    roster,
-                    &self.config,
-                    &self.teams[bi],
-                    &self.teams[ri],
-                    self.seed,
-                    g as u64,
-                );
+                let record = if repeat(g) {
+                    None
+                } else {
+                    let (bi, ri) = self.pairing(g);
+                    let (blue, red) = (&self.teams[bi], &self.teams[ri]);
+                    Some(play_one(
+                        roster,
+                        &self.config,
+                        blue,
+                        red,
+                        self.seed,
+                        g as u64,
+                    )?)
+                };
                 on_game();
-                record
+                Ok(record)
             })
-            .collect()
+            .collect::<Result<_, GameError>>()?;
+        Ok((0..played.len())
+            .map(|g| {
+                let first = if repeat(g) { g - g % self.samples } else { g };
+                played[first]
+                    .clone()
+                    .expect("the first sample of a pairing is played")
+            })
+            .collect())
     }
 }
 
@@ -213,5 +237,34 @@ mod tests {
         let games: usize = summary.iter().map(|s| s.wins + s.ties + s.losses).sum();
         assert_eq!(games, 2 * t.num_games());
         assert_eq!(summary[0].team, vec![2, 2]);
+    }
+
+    #[test]
+    fn repeated_deterministic_pairings_equal_games_played_each() {
+        let roster = FixedRoster(vec![
+            FixedAgent::AttackerHard,
+            FixedAgent::DefenderEasy,
+            FixedAgent::Random,
+        ]);
+        let t = Tournament::round_robin(roster.0.len(), 2, Seed(5), CtfConfig::default());
+        let counted = std::sync::atomic::AtomicUsize::new(0);
+        let records = t
+            .run(&roster, &|| {
+                counted.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            })
+            .unwrap();
+        assert_eq!(counted.into_inner(), t.num_games());
+        for (g, record) in records.iter().enumerate() {
+            let (bi, ri) = t.pairing(g);
+            let alone = play_one(
+                &roster,
+                &t.config,
+                &t.teams[bi],
+                &t.teams[ri],
+                t.seed,
+                g as u64,
+            );
+            assert_eq!(*record, alone.unwrap(), "game {g}");
+        }
     }
 }

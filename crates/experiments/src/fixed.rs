@@ -25,7 +25,7 @@
 
 use std::time::Instant;
 
-use berteam_arena::{play_round, CaptainElo, Seed};
+use berteam_arena::{CaptainElo, GameMemo, Seed};
 use berteam_io::{frame, unframe};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainBackend,
@@ -242,6 +242,9 @@ pub struct FixedRun {
     games_played: usize,
     history: History,
     timings: Timings,
+    /// The deterministic training games played so far (not saved: a resumed run replays
+    /// each once, with the same results).
+    memo: GameMemo,
 }
 
 impl FixedRun {
@@ -269,7 +272,9 @@ impl FixedRun {
         )?;
         let rng = SelectorRng::seed_from_u64(Seed(config.seed).derive(SELECTOR_STREAM).0);
         let elo = CaptainElo::new(config.model.num_agents, config.k_captain, config.k_member);
+        let memo = GameMemo::new(config.game.clone(), GameOptions::default());
         let mut run = Self {
+            memo,
             config,
             selector,
             rng,
@@ -366,24 +371,17 @@ impl FixedRun {
         let seats: Vec<Vec<_>> = (0..games)
             .map(|g| {
                 let members = teams[2 * g].members.iter().chain(&teams[2 * g + 1].members);
-                members
-                    .map(|&a| FixedAgent::ALL[a].policy(&self.config.game))
-                    .collect()
+                members.map(|&a| FixedAgent::ALL[a]).collect()
             })
             .collect();
-        let results = play_round(
-            &self.config.game,
-            GameOptions::default(),
-            seats,
-            game_seed,
-            first_game,
-            &|| {},
-        )?;
+        let results = self
+            .memo
+            .play_round(&seats, game_seed, first_game, &|| {})?;
         self.timings.simulation += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
         let all_teams = (n as f64).powi(k as i32);
-        for (g, (result, _)) in results.iter().enumerate() {
+        for (g, result) in results.iter().enumerate() {
             let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
             let s = result.blue_outcome;
             self.elo
@@ -475,6 +473,7 @@ impl FixedRun {
         let (selector, rng) =
             BerteamSelector::from_bytes(selector_bytes, &Device::flex(), Some(&config.model))?;
         Ok(Self {
+            memo: GameMemo::new(config.game.clone(), GameOptions::default()),
             config: config.clone(),
             selector,
             rng: rng.ok_or_else(|| bad("the checkpoint has no generator state".into()))?,

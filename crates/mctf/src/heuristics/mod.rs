@@ -81,6 +81,14 @@ impl FixedAgent {
         ][self as usize]
     }
 
+    /// Whether the agent's actions are a function of its observations alone: every agent but
+    /// the random one. The game's start is fixed and its dynamics draw nothing, so a game
+    /// whose seats are all deterministic always plays out the same (`berteam_arena::GameMemo`
+    /// plays such a game once).
+    pub fn is_deterministic(self) -> bool {
+        self != FixedAgent::Random
+    }
+
     /// A fresh policy playing this agent in games of `cfg` (defenders take the config's
     /// flag keepout and catch radius, as the research builds them).
     pub fn policy(self, cfg: &CtfConfig) -> FixedPolicy {
