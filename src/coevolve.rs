@@ -361,7 +361,7 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     if args.checkpoint_every == 0 || args.report_every == 0 {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
-    let folder = RunFolder::lock(&args.out)?;
+    let folder = RunFolder::lock(&args.out, "coevolve")?;
     let saved = if args.analyze_only {
         Some(folder.read_checkpoint()?)
     } else {

@@ -16,7 +16,7 @@ use berteam_experiments::plots;
 use berteam_io::write_atomic;
 
 use crate::driver::{
-    drive, generation_steps, read_checkpoint, read_json, Cadence, RunFolder, CHECKPOINT,
+    claim, drive, generation_steps, read_checkpoint, read_json, Cadence, RunFolder, CHECKPOINT,
 };
 use crate::network_args::NetworkArgs;
 use crate::teams::{load_config, parse_widths};
@@ -250,8 +250,8 @@ impl CompareArgs {
         if self.games_per_pair == 0 && self.games_per_fixed == 0 {
             bail!("--games-per-pair and --games-per-fixed cannot both be 0");
         }
-        if self.bootstrap > 100_000 || self.fixed_samples == 0 {
-            bail!("--bootstrap is limited to 100000 and --fixed-samples must be at least 1");
+        if !(1..=100_000).contains(&self.bootstrap) || self.fixed_samples == 0 {
+            bail!("--bootstrap must be in 1..=100000 and --fixed-samples at least 1");
         }
         Ok(EvalConfig {
             games_per_pair: self.games_per_pair,
@@ -277,7 +277,7 @@ generation_steps!(ComparisonRun);
 /// Trains (or resumes) one run to its end.
 fn train(config: ComparisonConfig, dir: &Path, args: &CompareArgs) -> Result<ComparisonRun> {
     // One run per folder at a time; other algorithms may train into the same --out at once.
-    let folder = RunFolder::lock(dir)?;
+    let folder = RunFolder::lock(dir, "compare")?;
     let mut run = match folder.resume_from(args.resume)? {
         Some(bytes) => ComparisonRun::from_bytes(&bytes, &config)
             .with_context(|| format!("in {}", folder.checkpoint().display()))?,
@@ -328,6 +328,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 .collect::<Result<Vec<_>>>()
         })
         .collect::<Result<Vec<_>>>()?;
+    claim(&args.out, "compare")?;
     if !args.evaluate_only {
         for (seed, cs) in seeds.iter().zip(&configs) {
             for c in cs {
@@ -385,7 +386,7 @@ fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
 /// Writes `table2.md`, `results.json` and the plot to `out`, and prints the table.
 fn write_table(table: &Table2, out: &Path) -> Result<()> {
     let text = markdown(table);
-    std::fs::create_dir_all(out)?;
+    claim(out, "compare")?;
     write_atomic(&out.join("table2.md"), text.as_bytes())?;
     write_atomic(
         &out.join("results.json"),

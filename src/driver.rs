@@ -26,10 +26,13 @@ pub struct RunFolder {
 }
 
 impl RunFolder {
-    /// Creates `dir` if needed and locks it; a folder another run holds is refused.
-    pub fn lock(dir: &Path) -> Result<Self> {
+    /// Creates `dir` if needed, claims it for `command` ([`claim`]) and locks it; a folder
+    /// another run holds is refused.
+    pub fn lock(dir: &Path, command: &str) -> Result<Self> {
+        let lock = lock_folder(dir)?;
+        claim(dir, command)?;
         Ok(Self {
-            _lock: lock_folder(dir)?,
+            _lock: lock,
             dir: dir.to_path_buf(),
         })
     }
@@ -77,6 +80,61 @@ impl RunFolder {
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
         let path = self.file(name);
         write_atomic(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// The file naming the command whose outputs a folder holds.
+const COMMAND_FILE: &str = ".berteam-command";
+
+/// The checkpoints' format tags (the first 7 bytes of each run's checkpoint) by command, to
+/// recognise folders written before [`COMMAND_FILE`] existed.
+const CHECKPOINT_TAGS: [(&[u8; 7], &str); 4] = [
+    (b"BTFIXED", "fixed"),
+    (b"BTCOEVO", "coevolve"),
+    (b"BTCOMPA", "compare"),
+    (b"BTPPOTR", "train-ppo"),
+];
+
+/// The command whose outputs `dir` holds, if any: its [`COMMAND_FILE`], else its
+/// checkpoint's format tag, else `compare` for a folder of `seed-*` runs.
+fn folder_command(dir: &Path) -> Result<Option<String>> {
+    let named = dir.join(COMMAND_FILE);
+    if named.exists() {
+        let text = std::fs::read_to_string(&named)
+            .with_context(|| format!("cannot read {}", named.display()))?;
+        return Ok(Some(text.trim().to_string()));
+    }
+    let mut head = [0u8; 7];
+    let tagged = File::open(dir.join(CHECKPOINT))
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok();
+    if let Some((_, command)) = CHECKPOINT_TAGS
+        .iter()
+        .find(|(tag, _)| tagged && **tag == head)
+    {
+        return Ok(Some(command.to_string()));
+    }
+    let seeds = std::fs::read_dir(dir).map(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("seed-"))
+    });
+    Ok(seeds.unwrap_or(false).then(|| "compare".to_string()))
+}
+
+/// Claims `dir` (created if needed) for the outputs of `berteam command`: a folder holding
+/// another command's outputs is refused rather than written over.
+pub fn claim(dir: &Path, command: &str) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    match folder_command(dir)? {
+        Some(other) if other != command => bail!(
+            "{} holds the outputs of `berteam {other}`; `berteam {command}` will not write into \
+             it: choose another --out",
+            dir.display()
+        ),
+        Some(_) => Ok(()),
+        None => write_atomic(&dir.join(COMMAND_FILE), format!("{command}\n").as_bytes())
+            .with_context(|| format!("cannot write {}", dir.join(COMMAND_FILE).display())),
     }
 }
 

@@ -176,7 +176,7 @@ pub fn run(args: &FixedArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
     config.validate()?;
-    let folder = RunFolder::lock(&args.out)?;
+    let folder = RunFolder::lock(&args.out, "fixed")?;
     let started = Instant::now();
     let mut run = match folder.resume_from(args.resume)? {
         Some(bytes) => {

@@ -4,18 +4,21 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{bail, Result};
-use berteam_arena::{summarize, FixedRoster, Roster, Seed, Tournament};
+use berteam_arena::{round_robin_games, summarize, FixedRoster, Roster, Seed, Tournament};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::teams::{load_config, parse_agents};
 use crate::GameArgs;
 use berteam_io::write_atomic;
 
+/// The most threads `--threads` may ask for.
+pub const MAX_THREADS: usize = 1024;
+
 /// Sets the size of rayon's global pool (once per process).
 pub fn set_threads(threads: Option<usize>) -> Result<()> {
     if let Some(t) = threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
+        if !(1..=MAX_THREADS).contains(&t) {
+            bail!("--threads {t}: expected a thread count from 1 to {MAX_THREADS}");
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(t)
@@ -53,6 +56,7 @@ pub fn run(
     agents.sort();
     agents.dedup();
     let roster = FixedRoster(agents);
+    round_robin_games(roster.len(), cfg.team_size, samples).map_err(anyhow::Error::msg)?;
     let t = Tournament::round_robin(roster.len(), samples, Seed(game.seed), cfg);
     let bar = progress(t.num_games() as u64, "games");
     let start = std::time::Instant::now();

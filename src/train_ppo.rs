@@ -208,7 +208,7 @@ impl Steps for Timed {
 pub fn run(args: &TrainPpoArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
-    let folder = RunFolder::lock(&args.out)?;
+    let folder = RunFolder::lock(&args.out, "train-ppo")?;
     if args.checkpoint_every == 0 {
         bail!("--checkpoint-every must be at least 1");
     }

@@ -538,7 +538,22 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
     let dir_s = dir.display().to_string();
     let out = berteam(&["coevolve", "--resume", "--out", &dir_s]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("bad magic"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("holds the outputs of `berteam fixed`"),
+        "{err}"
+    );
+    // A folder another command claimed is not written into by this one.
+    for (command, extra) in [("fixed", "--games=25"), ("compare", "--generations=1")] {
+        let out = berteam(&[command, extra, "--out", &whole_s]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("holds the outputs of `berteam coevolve`"),
+            "{err}"
+        );
+    }
+    assert!(!whole.join("results.json").exists());
 }
 
 #[test]

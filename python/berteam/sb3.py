@@ -62,7 +62,12 @@ class SharedPolicyVecEnv(VecEnv):
             raise RuntimeError("step_wait() without step_async()")
         actions, self._actions = self._actions, None
         if not np.issubdtype(actions.dtype, np.integer):
-            actions = actions.astype(np.int64)
+            # Whole-valued floats (some wrappers hand Discrete actions as floats) are taken;
+            # anything else is refused rather than truncated.
+            whole = np.rint(actions)
+            if not np.array_equal(whole, actions):
+                raise ValueError(f"actions must be whole numbers in 0..{_core.NUM_ACTIONS - 1}, got {actions}")
+            actions = whole.astype(np.int64)
         obs, rewards, terminated, truncated, final = self._games.step(np.ascontiguousarray(actions, dtype=np.int64))
         width = len(self._learners)
         ended = np.repeat(terminated | truncated, width)

@@ -86,8 +86,10 @@ def test_bad_actions_raise():
         env.step({0: 1})
     with pytest.raises(ValueError, match="unknown agents"):
         env.step({0: 1, 1: 0, 2: 0, 3: 0, 9: 0})
-    with pytest.raises(ValueError, match="integers"):
-        env.step({0: "left", 1: 0, 2: 0, 3: 0})
+    for bad in ("left", "3", 3.7, 3.0, True):
+        with pytest.raises(ValueError, match="integers"):
+            env.step({0: bad, 1: 0, 2: 0, 3: 0})
+    env.step({0: np.int64(3), 1: np.array(2), 2: 0, 3: 0})
     with pytest.raises(ValueError, match="render_mode"):
         parallel_env(render_mode="human")
     with pytest.raises(ValueError, match="reward"):

@@ -156,3 +156,18 @@ def test_sb3_ppo_learns_through_the_shared_policy_vec_env():
     after = _mean_return_and_ties(model, fixed)
     assert after[0] > before[0] + 0.5, f"mean return {before[0]:.2f} -> {after[0]:.2f}"
     assert after[1] > before[1] + 0.1, f"ties {before[1]:.2f} -> {after[1]:.2f}"
+
+
+def test_shared_policy_vec_env_refuses_fractional_actions():
+    pytest.importorskip("stable_baselines3")
+    from berteam.sb3 import SharedPolicyVecEnv
+
+    venv = SharedPolicyVecEnv(2, fixed={2: 1, 3: 4}, config=CONFIG)
+    venv.reset()
+    for bad in ([2.7, 0, 0, 0], [-0.5, 0, 0, 0], [np.nan, 0, 0, 0]):
+        venv.step_async(np.array(bad))
+        with pytest.raises(ValueError, match="whole numbers"):
+            venv.step_wait()
+    venv.step_async(np.array([2.0, 0, 1, 16]))
+    obs, _, _, _ = venv.step_wait()
+    assert obs.shape == (4, venv.observation_space.shape[0])

@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use berteam_arena::{FixedRoster, Seed, Tournament};
+
+use crate::tournament::MAX_THREADS;
 use clap::Subcommand;
 use mctf::{
     play_game, Action, CtfConfig, CtfEnv, FixedAgent, GameOptions, GameRng, Policy, NUM_ACTIONS,
@@ -25,8 +27,8 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Seconds to spend on each single-core measurement.
-        #[arg(long, default_value_t = 2.0)]
+        /// Seconds to spend on each single-core measurement (0.1 to 3600).
+        #[arg(long, default_value_t = 2.0, value_parser = seconds_arg)]
         seconds: f64,
     },
     /// The BERTeam selector: training update, sampling, exact distributions.
@@ -113,8 +115,13 @@ struct SimFigures {
     tournament_games: usize,
 }
 
-/// The most threads `--threads` may ask for.
-const MAX_THREADS: usize = 1024;
+/// A measurement's length in seconds, 0.1 to 3600.
+fn seconds_arg(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if (0.1..=3600.0).contains(&x) => Ok(x),
+        _ => Err(format!("{s:?} is not a number of seconds from 0.1 to 3600")),
+    }
+}
 
 /// The thread counts to measure at: `list` (comma-separated, each in 1..=1024), or 1 and
 /// every core.
@@ -178,7 +185,7 @@ fn run_at(target: &Target) -> Result<()> {
             coevolve::run(json, generations, warmup, config, dqn_agents)?
         }
         Target::Sim { json, seconds } => {
-            let duration = Duration::from_secs_f64(seconds.max(0.1));
+            let duration = Duration::from_secs_f64(seconds);
             let figures = SimFigures {
                 env_steps_per_s_1core: heuristic_steps_per_s(duration),
                 env_steps_per_s_1core_random: random_steps_per_s(duration),

@@ -22,4 +22,4 @@ pub use memo::GameMemo;
 pub use roster::{unordered_teams, FixedRoster, Roster};
 pub use runner::{play_round, play_seats};
 pub use seed::Seed;
-pub use tournament::{play_one, summarize, GameRecord, TeamSummary, Tournament};
+pub use tournament::{play_one, round_robin_games, summarize, GameRecord, TeamSummary, Tournament};

@@ -38,6 +38,36 @@ pub struct Tournament {
     pub config: CtfConfig,
 }
 
+/// The most games a tournament may have (a few hours of two cores for full-length games):
+/// larger requests are refused rather than left to run for days.
+pub const MAX_GAMES: usize = 10_000_000;
+
+/// Games of the round robin of unordered teams of `team_size` from `roster_len` agents,
+/// `samples` per ordered pairing, computed without building the teams; an error names the
+/// sizes when it exceeds [`MAX_GAMES`].
+pub fn round_robin_games(
+    roster_len: usize,
+    team_size: usize,
+    samples: usize,
+) -> Result<usize, String> {
+    // C(n + k − 1, k), one factor at a time (each partial product is itself a binomial).
+    let mut teams: u128 = 1;
+    for i in 0..team_size as u128 {
+        teams = teams * (roster_len as u128 + i) / (i + 1);
+        if teams > MAX_GAMES as u128 {
+            break;
+        }
+    }
+    let games = teams.saturating_mul(teams).saturating_mul(samples as u128);
+    if games > MAX_GAMES as u128 {
+        return Err(format!(
+            "a round robin of teams of {team_size} from {roster_len} agents with {samples} \
+             samples per pairing is more than {MAX_GAMES} games"
+        ));
+    }
+    Ok(games as usize)
+}
+
 impl Tournament {
     /// The full round robin of a roster with `config.team_size` members per team.
     pub fn round_robin(roster_len: usize, samples: usize, seed: Seed, config: CtfConfig) -> Self {
@@ -266,5 +296,22 @@ mod tests {
             );
             assert_eq!(*record, alone.unwrap(), "game {g}");
         }
+    }
+
+    #[test]
+    fn round_robin_sizes_are_counted_and_capped() {
+        assert_eq!(round_robin_games(7, 2, 5), Ok(3920));
+        assert_eq!(round_robin_games(3, 1, 1), Ok(9));
+        let cfg = CtfConfig {
+            team_size: 3,
+            ..CtfConfig::default()
+        };
+        let t = Tournament::round_robin(4, 3, Seed(0), cfg);
+        assert_eq!(round_robin_games(4, 3, 3), Ok(t.num_games()));
+        assert!(round_robin_games(7, 2, usize::MAX).is_err());
+        assert!(round_robin_games(7, 32, 1)
+            .unwrap_err()
+            .contains("teams of 32"));
+        assert!(round_robin_games(7, 8, 5).is_err());
     }
 }

@@ -151,6 +151,7 @@ impl DqnConfig {
         if sizes.iter().any(|&s| s > 1 << 16) || self.hidden.len() > 16 {
             return Err("the Q-network is limited to 16 hidden layers of at most 65536".into());
         }
+        berteam_kernels::mlp::check_size("Q-network", &sizes)?;
         if self.buffer_size == 0 || self.buffer_size > 1 << 24 {
             return Err(format!(
                 "buffer_size {} must be in 1..={}",

@@ -196,6 +196,8 @@ impl FixedConfig {
         self.game
             .validate()
             .map_err(|e| FixedError::Config(format!("game: {e}")))?;
+        berteam_arena::round_robin_games(7, self.team_size(), self.truth_samples)
+            .map_err(|e| FixedError::Config(format!("the true-strength tournament: {e}")))?;
         self.model.validate().map_err(FixedError::Config)
     }
 
@@ -221,6 +223,32 @@ pub struct History {
     pub empty_marginal: Vec<Vec<f64>>,
     /// Mean training loss of each update.
     pub loss: Vec<f32>,
+}
+
+impl History {
+    /// Checks a loaded history: one entry of each kind per record, `teams` unordered teams
+    /// and `agents` agents in each, every number finite. Names the first disagreement.
+    fn check(&self, agents: usize, teams: usize) -> Result<(), String> {
+        let records = self.games.len();
+        if self.unordered.len() != records || self.empty_marginal.len() != records {
+            return Err(format!(
+                "the history has {} distributions and {} marginals for {records} records",
+                self.unordered.len(),
+                self.empty_marginal.len()
+            ));
+        }
+        let rows = self.unordered.iter().map(|r| (r, teams, "distribution"));
+        let rows = rows.chain(self.empty_marginal.iter().map(|r| (r, agents, "marginal")));
+        for (row, want, name) in rows {
+            if row.len() != want || row.iter().any(|p| !p.is_finite()) {
+                return Err(format!(
+                    "a {name} of the history has {} entries (expected {want} finite ones)",
+                    row.len()
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Seconds spent, by part.
@@ -470,6 +498,15 @@ impl FixedRun {
                 header.games_played
             )));
         }
+        let agents = config.model.num_agents;
+        if header.elo.ratings.len() != agents || header.elo.ratings.iter().any(|r| !r.is_finite()) {
+            return Err(bad(format!(
+                "the checkpoint has {} Elo ratings (expected {agents} finite ones)",
+                header.elo.ratings.len()
+            )));
+        }
+        let teams = berteam_arena::unordered_teams(agents, config.team_size()).len();
+        header.history.check(agents, teams).map_err(bad)?;
         let (selector, rng) =
             BerteamSelector::from_bytes(selector_bytes, &Device::flex(), Some(&config.model))?;
         Ok(Self {

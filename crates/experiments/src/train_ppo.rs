@@ -385,6 +385,13 @@ impl TrainPpoRun {
                 "it was made with other settings (only --steps may change on --resume)".into(),
             ));
         }
+        // Every game has at least one step.
+        if h.games > h.steps {
+            return Err(bad(format!(
+                "it counts {} games in {} env steps",
+                h.games, h.steps
+            )));
+        }
         let agent = PpoAgent::from_bytes(agent)?;
         if *agent.config() != config.ppo {
             return Err(bad("its agent has other PPO settings".into()));
@@ -415,4 +422,28 @@ pub fn train_ppo(
         on_round(run.steps());
     }
     run.finish(started.elapsed().as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpoint_counting_more_games_than_steps_is_refused() {
+        let opponents = vec![FixedAgent::AttackerEasy, FixedAgent::DefenderEasy];
+        let config = TrainPpoConfig {
+            eval_games: 2,
+            ..TrainPpoConfig::new(opponents, Teammate::Fixed(FixedAgent::DefenderHard))
+        };
+        let run = TrainPpoRun::new(config.clone()).unwrap();
+        let bytes = run.to_bytes(0.0);
+        assert!(TrainPpoRun::from_bytes(&bytes, &config).is_ok());
+        let sections = berteam_io::unframe(MAGIC, &bytes).unwrap();
+        let mut header: serde_json::Value = serde_json::from_slice(sections[0]).unwrap();
+        header["games"] = u64::MAX.into();
+        let header = serde_json::to_vec(&header).unwrap();
+        let damaged = berteam_io::frame(MAGIC, &[&header, sections[1]]);
+        let err = TrainPpoRun::from_bytes(&damaged, &config).err().unwrap();
+        assert!(err.to_string().contains("games in 0 env steps"), "{err}");
+    }
 }

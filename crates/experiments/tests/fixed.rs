@@ -115,6 +115,40 @@ fn resume_equals_an_uninterrupted_run() {
     );
 }
 
+/// A checkpoint whose header (valid frame and checksum) was edited by `edit`.
+fn with_header(bytes: &[u8], edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
+    const MAGIC: &[u8; 8] = b"BTFIXED\x02";
+    let sections = berteam_io::unframe(MAGIC, bytes).unwrap();
+    let mut header: serde_json::Value = serde_json::from_slice(sections[0]).unwrap();
+    edit(&mut header);
+    let header = serde_json::to_vec(&header).unwrap();
+    berteam_io::frame(MAGIC, &[&header, sections[1]])
+}
+
+#[test]
+fn an_inconsistent_checkpoint_header_is_refused_by_name() {
+    let config = short();
+    let mut run = FixedRun::new(config.clone()).unwrap();
+    for _ in 0..2 {
+        run.step_epoch().unwrap();
+    }
+    let bytes = run.to_bytes().unwrap();
+    let err = |b: Vec<u8>| FixedRun::from_bytes(&b, &config).err().unwrap().to_string();
+    let short_elo = with_header(&bytes, |h| {
+        h["elo"]["ratings"].as_array_mut().unwrap().truncate(2);
+    });
+    assert!(err(short_elo).contains("2 Elo ratings"));
+    let short_row = with_header(&bytes, |h| {
+        h["history"]["unordered"][0].as_array_mut().unwrap().pop();
+    });
+    assert!(err(short_row).contains("distribution of the history has 27 entries"));
+    let lost_record = with_header(&bytes, |h| {
+        h["history"]["games"].as_array_mut().unwrap().pop();
+    });
+    assert!(err(lost_record).contains("records"));
+    assert!(FixedRun::from_bytes(&with_header(&bytes, |_| {}), &config).is_ok());
+}
+
 #[test]
 fn the_buffer_half_life_follows_the_capacity_unless_set() {
     let mut c = FixedConfig::default();

@@ -65,6 +65,27 @@ impl ForwardCache {
     }
 }
 
+/// The most parameters a network built from user settings may have (2^24, 64 MiB of `f32`;
+/// its optimiser's moments take twice that again). Far above the paper's networks (about
+/// 8,000 parameters), low enough that a typo in a width is refused instead of exhausting
+/// memory.
+pub const MAX_PARAMETERS: usize = 1 << 24;
+
+/// Checks that an MLP of `sizes` (input first) has at most [`MAX_PARAMETERS`] parameters,
+/// naming the sizes when not (`what` names the network).
+pub fn check_size(what: &str, sizes: &[usize]) -> Result<(), String> {
+    let mut total: u128 = 0;
+    for w in sizes.windows(2) {
+        total = total.saturating_add((w[0] as u128 + 1) * w[1] as u128);
+    }
+    if total > MAX_PARAMETERS as u128 {
+        return Err(format!(
+            "the {what} of widths {sizes:?} has {total} parameters, more than the limit of {MAX_PARAMETERS}"
+        ));
+    }
+    Ok(())
+}
+
 impl Mlp {
     /// A `tanh` MLP with every parameter 0.
     pub fn zeros(sizes: &[usize]) -> Self {
@@ -346,6 +367,16 @@ fn tanh_grad(d: &mut [f32], h: &[f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn network_sizes_are_checked_against_the_parameter_limit() {
+        assert!(check_size("net", &[45, 64, 64, 17]).is_ok());
+        // (4095 + 1) · 4096 = 2^24 exactly is allowed; one more output is not.
+        assert!(check_size("net", &[4095, 4096]).is_ok());
+        let err = check_size("net", &[4095, 4097]).unwrap_err();
+        assert!(err.contains("widths [4095, 4097]"), "{err}");
+        assert!(check_size("net", &[usize::MAX, usize::MAX, usize::MAX]).is_err());
+    }
 
     fn net_with(activation: Activation) -> Mlp {
         let mut m = Mlp::zeros_with(&[3, 4, 2], activation);

@@ -49,7 +49,8 @@ impl NetConfig {
             .collect()
     }
 
-    /// Checks every size is positive.
+    /// Checks every size is positive and each network within
+    /// [`berteam_kernels::mlp::MAX_PARAMETERS`].
     pub fn validate(&self) -> Result<(), String> {
         let all = [self.obs_len, self.n_actions]
             .into_iter()
@@ -58,7 +59,8 @@ impl NetConfig {
         if all.into_iter().any(|s| s == 0) {
             return Err("network sizes must be positive".into());
         }
-        Ok(())
+        berteam_kernels::mlp::check_size("policy network", &self.policy_sizes())?;
+        berteam_kernels::mlp::check_size("value network", &self.value_sizes())
     }
 }
 

@@ -485,6 +485,11 @@ impl PpoAgent {
                 "the networks or moments do not match the saved config".into(),
             ));
         }
+        let net = &agent.config.net;
+        agent
+            .buffer
+            .check(agent.config.n_steps, net.obs_len, net.n_actions)
+            .map_err(PpoError::Load)?;
         Ok(agent)
     }
 }

@@ -79,6 +79,46 @@ impl RolloutBuffer {
         self.len() >= self.capacity
     }
 
+    /// Checks a loaded buffer against the agent's `capacity`, `obs_len` and `n_actions`:
+    /// every column as long as the actions, at most `capacity` of them, every action below
+    /// `n_actions` and every number finite. Names the first disagreement.
+    pub fn check(&self, capacity: usize, obs_len: usize, n_actions: usize) -> Result<(), String> {
+        let n = self.len();
+        if (self.capacity, self.obs_len) != (capacity, obs_len) {
+            return Err(format!(
+                "the rollout buffer holds {} transitions of observation length {}, the config {capacity} of {obs_len}",
+                self.capacity, self.obs_len
+            ));
+        }
+        if n > capacity {
+            return Err(format!(
+                "the rollout buffer holds {n} transitions, more than its {capacity}"
+            ));
+        }
+        let columns = [
+            ("observations", self.obs.len(), n * obs_len),
+            ("rewards", self.rewards.len(), n),
+            ("values", self.values.len(), n),
+            ("log-probabilities", self.log_probs.len(), n),
+            ("episode starts", self.episode_starts.len(), n),
+        ];
+        if let Some((name, got, want)) = columns.iter().find(|(_, got, want)| got != want) {
+            return Err(format!(
+                "the rollout buffer has {got} {name} for {n} actions (expected {want})"
+            ));
+        }
+        if let Some(a) = self.actions.iter().find(|&&a| a as usize >= n_actions) {
+            return Err(format!(
+                "the rollout buffer holds action {a}, outside 0..{n_actions}"
+            ));
+        }
+        let numbers = [&self.obs, &self.rewards, &self.values, &self.log_probs];
+        if numbers.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+            return Err("the rollout buffer holds a number that is not finite".into());
+        }
+        Ok(())
+    }
+
     /// Appends a transition.
     pub fn push(&mut self, step: Step<'_>) {
         debug_assert_eq!(step.obs.len(), self.obs_len, "observation length");

@@ -242,3 +242,30 @@ fn potential_shaping_adds_the_discounted_difference_and_is_kept_apart() {
     step(&mut plain, &carrying, &next, 1.0, (true, false));
     assert_eq!(plain.record().unwrap().rewards, vec![1.0]);
 }
+
+#[test]
+fn a_damaged_rollout_buffer_is_refused_by_name() {
+    let mut agent = PpoAgent::new(small_config(), 6).unwrap();
+    let (_, records) = game(&agent, 0);
+    for rec in records.into_iter().flatten() {
+        agent.absorb(&rec).unwrap();
+    }
+    assert!(!agent.buffer().is_empty());
+    let saved: serde_json::Value = serde_json::from_slice(&agent.to_bytes()).unwrap();
+    let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = saved.clone();
+        edit(&mut v["buffer"]);
+        let err = PpoAgent::from_bytes(&serde_json::to_vec(&v).unwrap()).unwrap_err();
+        err.to_string()
+    };
+    assert!(damaged(&|b| b["obs_len"] = 3.into()).contains("observation length 3"));
+    assert!(damaged(&|b| {
+        b["rewards"].as_array_mut().unwrap().pop();
+    })
+    .contains("rewards"));
+    assert!(damaged(&|b| {
+        b["obs"].as_array_mut().unwrap().truncate(5);
+    })
+    .contains("observations"));
+    assert!(damaged(&|b| b["actions"][0] = 99.into()).contains("action 99"));
+}

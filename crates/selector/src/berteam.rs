@@ -617,6 +617,11 @@ impl BerteamSelector {
             }
         }
         let logp = self.fill(context, &mut rows, noise, None, rng);
+        // A diverged or damaged network gives NaN probabilities, which no team should come from.
+        let nan = |&(noisy, _, _): &(f64, f64, Option<usize>)| noisy.is_nan();
+        if logp.iter().any(nan) || captain_logp.iter().any(|p: &f64| p.is_nan()) {
+            return Err(SelectorError::NotFinite);
+        }
         Ok(rows
             .into_iter()
             .zip(logp)
@@ -652,7 +657,21 @@ impl BerteamSelector {
         weight: f64,
     ) -> Result<bool, SelectorError> {
         validate_record(&team, self.config.num_agents, outcome, weight)?;
+        self.check_team_size(&team)?;
         Ok(self.buffer.push(team, outcome, weight))
+    }
+
+    /// Refuses a team whose size differs from the buffer's teams (an update trains on
+    /// minibatches of one size).
+    fn check_team_size(&self, team: &[usize]) -> Result<(), SelectorError> {
+        match self.buffer.items().first() {
+            Some(item) if item.team.len() != team.len() => Err(SelectorError::Config(format!(
+                "a team of {} members ({team:?}); the buffer holds teams of {}",
+                team.len(),
+                item.team.len()
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// [`record`](Self::record) with what the team saw in its game (the model must have the
@@ -665,6 +684,7 @@ impl BerteamSelector {
         context: TeamContext,
     ) -> Result<bool, SelectorError> {
         validate_record(&team, self.config.num_agents, outcome, weight)?;
+        self.check_team_size(&team)?;
         self.check_context(Some(&context))?;
         Ok(self
             .buffer
@@ -695,15 +715,16 @@ impl BerteamSelector {
         minibatch: usize,
         rng: &mut SelectorRng,
     ) -> Result<Option<f32>, SelectorError> {
-        if batch > MAX_BATCH {
+        if batch > MAX_BATCH || minibatch == 0 {
             return Err(SelectorError::Config(format!(
-                "a batch of {batch} is above the limit of {MAX_BATCH}"
+                "a batch of {batch} in minibatches of {minibatch}: the batch is limited to \
+                 {MAX_BATCH} and a minibatch holds at least one item"
             )));
         }
         if self.buffer.is_empty() || batch == 0 {
             return Ok(None);
         }
-        let minibatch = minibatch.clamp(1, batch);
+        let minibatch = minibatch.min(batch);
         let (mut done, mut total) = (0, 0.0);
         while done < batch {
             let m = minibatch.min(batch - done);
@@ -1037,6 +1058,24 @@ mod tests {
     }
 
     #[test]
+    fn a_diverged_network_is_refused_by_sampling_as_by_the_distribution() {
+        let mut sel = selector();
+        for t in 0..64 {
+            sel.record(vec![t % 5, (t / 5) % 5], 1.0, 1e308).unwrap();
+        }
+        let mut rng = SelectorRng::seed_from_u64(1);
+        let _ = sel.update(64, 32, &mut rng);
+        let diverged = sel.exact_distribution(2, None, None).err();
+        assert_eq!(
+            diverged,
+            Some(SelectorError::NotFinite),
+            "weights of 1e308 diverge"
+        );
+        let sampled = sel.sample(4, 2, None, None, &mut rng);
+        assert_eq!(sampled.err(), Some(SelectorError::NotFinite));
+    }
+
+    #[test]
     fn bad_results_are_refused_where_they_enter() {
         let mut sel = selector();
         let n = sel.num_agents();
@@ -1049,6 +1088,12 @@ mod tests {
         assert!(sel.record(vec![0, 1], 1.0, f64::INFINITY).is_err());
         assert!(sel.buffer().is_empty(), "nothing bad was stored");
         assert_eq!(sel.record(vec![0, 1], 1.0, 1.0), Ok(true));
+        let err = sel.record(vec![2], 1.0, 1.0).unwrap_err().to_string();
+        assert!(
+            err.contains("a team of 1 members ([2]); the buffer holds teams of 2"),
+            "{err}"
+        );
+        assert_eq!(sel.buffer().len(), 1);
     }
 
     #[test]

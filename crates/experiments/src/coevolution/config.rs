@@ -269,23 +269,14 @@ impl CoevolutionConfig {
                 ));
             }
         }
-        let t = &self.team_training;
-        if t.train_freq == 0 || t.batch_size == 0 || t.minibatch == 0 || t.capacity == 0 {
-            return bad("train_freq, batch_size, minibatch and capacity must be at least 1".into());
-        }
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        if !positive(t.learning_rate) || !positive(t.noise_half_life) {
-            return bad("the learning rate and the noise half-life must be positive".into());
-        }
-        if t.ipw_cap.is_some_and(|c| !positive(c))
-            || t.buffer_half_life.is_some_and(|h| !positive(h))
-        {
-            return bad("the IPW cap and the buffer half-life must be positive".into());
-        }
-        self.breeding.validate().map_err(CoevolutionError::Config)?;
-        if !(self.k_captain.is_finite() && self.k_member.is_finite()) {
-            return bad("the Elo steps must be finite".into());
-        }
+        self.team_training
+            .validate()
+            .map_err(CoevolutionError::Config)?;
+        self.breeding
+            .validate(self.population())
+            .map_err(CoevolutionError::Config)?;
+        crate::population::check_elo_steps(&[self.k_captain, self.k_member])
+            .map_err(CoevolutionError::Config)?;
         if self.generations == 0 {
             return bad("generations must be at least 1".into());
         }

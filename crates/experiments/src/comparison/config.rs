@@ -321,7 +321,11 @@ impl ComparisonConfig {
         if self.generations > 10_000_000 {
             return bad("generations are limited to 10,000,000".into());
         }
-        self.breeding.validate().map_err(ComparisonError::Config)?;
+        self.breeding.validate(n).map_err(ComparisonError::Config)?;
+        self.team_training
+            .validate()
+            .map_err(ComparisonError::Config)?;
+        crate::population::check_elo_steps(&[self.k_captain]).map_err(ComparisonError::Config)?;
         // The research's comparison runs mutate nothing and push no old rollouts; this run does
         // not implement either, so it refuses them rather than ignore them.
         if self.breeding.mutation_prob != 0.0 || self.breeding.push_old_rollout {
@@ -335,9 +339,6 @@ impl ComparisonConfig {
                 "inverse-probability weights are not implemented in the comparison (the research runs it without)"
                     .into(),
             );
-        }
-        if self.team_training.train_freq == 0 {
-            return bad("the team selector's train_freq must be at least 1".into());
         }
         let unit = |v: f64| (0.0..=1.0).contains(&v);
         if !unit(self.fitness_rate) || !unit(self.fitness_start) {
@@ -384,5 +385,20 @@ mod tests {
             assert_eq!(Algorithm::from_slug(&a.slug()), Some(a));
         }
         assert_eq!(Algorithm::TABLE2[3].name(), "MCAA + MAP-Elites");
+    }
+
+    #[test]
+    fn bad_selector_elo_and_breeding_settings_are_refused_by_name() {
+        let c = ComparisonConfig::new(Algorithm::TABLE2[0]);
+        let err = |edit: &dyn Fn(&mut ComparisonConfig)| {
+            let mut bad = c.clone();
+            edit(&mut bad);
+            bad.validate().unwrap_err().to_string()
+        };
+        assert!(err(&|b| b.k_captain = f64::NAN).contains("Elo steps"));
+        assert!(err(&|b| b.k_captain = -5.0).contains("Elo steps"));
+        assert!(err(&|b| b.team_training.learning_rate = f64::INFINITY).contains("learning rate"));
+        assert!(err(&|b| b.team_training.minibatch = 0).contains("minibatch"));
+        assert!(err(&|b| b.breeding.clone_replacements = 100).contains("population of 60"));
     }
 }

@@ -85,8 +85,14 @@ impl BreedingConfig {
         Ok(favourite_partners(&share, self.protect_partners))
     }
 
-    /// Checks the settings, naming the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the settings for a population of `population` agents, naming the first bad one.
+    pub fn validate(&self, population: usize) -> Result<(), String> {
+        if self.clone_replacements > population || self.elite_protection > population {
+            return Err(format!(
+                "clone_replacements ({}) and elite_protection ({}) cannot exceed the population of {population}",
+                self.clone_replacements, self.elite_protection
+            ));
+        }
         if self.clone_every == 0 {
             return Err(
                 "clone_every must be at least 1 (1: a cloning round every generation)".into(),
@@ -462,9 +468,11 @@ mod tests {
         c.clone_every = 20;
         let due: Vec<usize> = (0..61).filter(|&g| c.clones_due(g)).collect();
         assert_eq!(due, [0, 20, 40, 60]);
-        assert!(c.validate().is_ok());
+        assert!(c.validate(50).is_ok());
         c.clone_every = 0;
-        assert!(c.validate().unwrap_err().contains("clone_every"));
+        assert!(c.validate(50).unwrap_err().contains("clone_every"));
+        c.clone_every = 1;
+        assert!(c.validate(2).unwrap_err().contains("elite_protection (3)"));
         // The research's setting is not written, so earlier configs and digests stay.
         let json = serde_json::to_string(&BreedingConfig::default()).unwrap();
         assert!(!json.contains("clone_every"), "{json}");

@@ -21,6 +21,17 @@ pub use breeding::BreedingConfig;
 pub use scoring::Scoring;
 pub use team_training::TeamTrainingConfig;
 
+/// Checks captain-Elo steps (classic points per game): finite and not negative.
+pub(crate) fn check_elo_steps(steps: &[f64]) -> Result<(), String> {
+    if steps.iter().all(|k| k.is_finite() && *k >= 0.0) {
+        Ok(())
+    } else {
+        Err(format!(
+            "the Elo steps must be finite and not negative, got {steps:?}"
+        ))
+    }
+}
+
 /// The largest population accepted (each PPO agent holds its own networks and buffer).
 pub const MAX_POPULATION: usize = 10_000;
 

@@ -46,6 +46,32 @@ impl Default for TeamTrainingConfig {
 }
 
 impl TeamTrainingConfig {
+    /// Checks the settings, naming the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        let counts = [
+            self.train_freq,
+            self.batch_size,
+            self.minibatch,
+            self.capacity,
+        ];
+        if counts.contains(&0) {
+            return Err("train_freq, batch_size, minibatch and capacity must be at least 1".into());
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(self.learning_rate) || !positive(self.noise_half_life) {
+            return Err(format!(
+                "the learning rate ({}) and the noise half-life ({}) must be positive and finite",
+                self.learning_rate, self.noise_half_life
+            ));
+        }
+        if self.ipw_cap.is_some_and(|c| !positive(c))
+            || self.buffer_half_life.is_some_and(|h| !positive(h))
+        {
+            return Err("the IPW cap and the buffer half-life must be positive and finite".into());
+        }
+        Ok(())
+    }
+
     /// A fresh BERTeam of `model` with this buffer and learning rate (the rest of its
     /// training at the selector's defaults), its weights drawn from `seed`.
     pub fn new_berteam(

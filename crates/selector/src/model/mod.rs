@@ -78,6 +78,11 @@ pub struct ObservationConfig {
     pub lstm_layers: usize,
 }
 
+/// The most parameters (approximately: weight matrices) a BERTeam network may have: 2^26,
+/// fifty times the paper's (about 1.3 million), so that a typo in a width is refused rather
+/// than exhausting memory.
+pub const MAX_PARAMETERS: u128 = 1 << 26;
+
 impl BerteamConfig {
     /// The experiments' architecture for `num_agents` agents.
     pub fn new(num_agents: usize) -> Self {
@@ -145,7 +150,25 @@ impl BerteamConfig {
                 return Err(format!("{field} {value} is above the limit of {limit}"));
             }
         }
+        let params = self.approx_parameters();
+        if params > MAX_PARAMETERS {
+            return Err(format!(
+                "d_model {}, d_ff {}, {} + {} layers and {} agents make about {params} parameters, \
+                 more than the limit of {MAX_PARAMETERS}",
+                self.d_model, self.d_ff, self.encoder_layers, self.decoder_layers, self.num_agents
+            ));
+        }
         Ok(())
+    }
+
+    /// The weight matrices' parameter count, biases and norms left out: an encoder layer has
+    /// 4·d² (attention) + 2·d·d_ff (feed-forward), a decoder layer 8·d² + 2·d·d_ff (self- and
+    /// cross-attention), the embeddings and the output layer about 2·(agents + 3)·d.
+    fn approx_parameters(&self) -> u128 {
+        let (d, ff) = (self.d_model as u128, self.d_ff as u128);
+        let enc = self.encoder_layers as u128 * (4 * d * d + 2 * d * ff);
+        let dec = self.decoder_layers as u128 * (8 * d * d + 2 * d * ff);
+        enc + dec + 2 * (self.num_agents as u128 + 3) * d
     }
 
     /// Builds the network.
@@ -349,5 +372,25 @@ impl Berteam {
     /// Per-position distributions over agents (softmax of [`logits`](Self::logits)).
     pub fn probabilities(&self, teams: Tensor<2, Int>, memory: &Memory) -> Tensor<3> {
         burn::tensor::activation::softmax(self.logits(teams, memory, None), 2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn networks_beyond_the_parameter_limit_are_refused_by_their_sizes() {
+        let paper = BerteamConfig::new(50);
+        assert!(paper.validate().is_ok());
+        assert!(paper.approx_parameters() < 2_000_000);
+        let huge = BerteamConfig {
+            d_model: 8192,
+            n_heads: 1,
+            d_ff: 32_768,
+            ..BerteamConfig::new(7)
+        };
+        let err = huge.validate().unwrap_err();
+        assert!(err.contains("d_model 8192, d_ff 32768"), "{err}");
     }
 }
