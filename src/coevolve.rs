@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::network_args::NetworkArgs;
-use anyhow::{Context, Result};
-use berteam_experiments::coevolution::analysis::analysis_games;
+use anyhow::{bail, Context, Result};
+use berteam_experiments::coevolution::analysis::{analysis_games, Analysis};
 use berteam_experiments::coevolution::summary::{self, SeedTargets};
 use berteam_experiments::coevolution::timeline;
 use berteam_experiments::coevolution::{
@@ -239,7 +239,7 @@ impl CoevolveArgs {
         let mut game = match &self.config {
             None => preset,
             Some(path) => {
-                let text = std::fs::read_to_string(path)
+                let text = berteam_io::read_text(path)
                     .with_context(|| format!("cannot read config {}", path.display()))?;
                 let keys: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text)
                     .with_context(|| format!("{}: expected a JSON object", path.display()))?;
@@ -531,8 +531,24 @@ const OUTPUT: &str = "a coevolution output";
 /// `berteam coevolve-summary`: the Figure 2 targets of every run folder, and their spread.
 pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let mut targets = Vec::with_capacity(runs.len());
+    let mut first: Option<(usize, Scoring)> = None;
     for dir in runs {
-        let analysis = read_json(&dir.join("results.json"), OUTPUT)?;
+        let analysis: Analysis = read_json(&dir.join("results.json"), OUTPUT)?;
+        // Targets of other team sizes or scoring scales do not average.
+        let setup = (analysis.best_team.len(), analysis.config.scoring);
+        match first {
+            None => first = Some(setup),
+            Some(f) if f != setup => bail!(
+                "{} analyses teams of {} on the {:?} scale, the first run teams of {} on the {:?} \
+                 scale: such runs are not summarised together",
+                dir.display(),
+                setup.0,
+                setup.1,
+                f.0,
+                f.1
+            ),
+            Some(_) => {}
+        }
         let history = read_json(&dir.join("history.json"), OUTPUT)?;
         let label = dir
             .file_name()

@@ -350,6 +350,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             })
             .collect::<Result<Vec<_>>>()?;
         generations = generations.min(runs.iter().map(|r| r.generation()).min().unwrap_or(0));
+        for r in runs.iter().filter(|r| r.generation() != args.generations) {
+            eprintln!(
+                "note: {} (seed {seed}) is evaluated at its checkpoint's generation {}, not \
+                 --generations {}",
+                r.config().algorithm.name(),
+                r.generation(),
+                args.generations
+            );
+        }
         let k = runs[0].config().game.team_size;
         let bar = progress(
             evaluation_games(runs.len(), k, &eval) as u64,
@@ -367,9 +376,11 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             &seeds,
             evaluations,
             &times,
-            // Every config has the one `--dqn-training`; the lists are never empty.
+            // Every config has the one `--dqn-training`, game and islands; the lists are
+            // never empty.
             configs[0][0].dqn.training,
-        ),
+        )
+        .with_setup(&configs[0][0]),
         &args.out,
     )
 }

@@ -100,8 +100,7 @@ const CHECKPOINT_TAGS: [(&[u8; 7], &str); 4] = [
 fn folder_command(dir: &Path) -> Result<Option<String>> {
     let named = dir.join(COMMAND_FILE);
     if named.exists() {
-        let text = std::fs::read_to_string(&named)
-            .with_context(|| format!("cannot read {}", named.display()))?;
+        let text = berteam_io::read_text(&named)?;
         return Ok(Some(text.trim().to_string()));
     }
     let mut head = [0u8; 7];
@@ -141,13 +140,12 @@ pub fn claim(dir: &Path, command: &str) -> Result<()> {
 /// The bytes of the checkpoint in `dir`, without locking it (to read a finished run).
 pub fn read_checkpoint(dir: &Path) -> Result<Vec<u8>> {
     let ckpt = dir.join(CHECKPOINT);
-    std::fs::read(&ckpt).with_context(|| format!("cannot read {}", ckpt.display()))
+    Ok(berteam_io::read_file(&ckpt)?)
 }
 
 /// A JSON output of an earlier run (`what` names the kind, for the error).
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = berteam_io::read_text(path)?;
     serde_json::from_str(&text).with_context(|| format!("{}: not {what}", path.display()))
 }
 

@@ -43,7 +43,7 @@ pub fn load_config(path: Option<&Path>) -> Result<CtfConfig> {
     match path {
         None => Ok(CtfConfig::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
+            let text = berteam_io::read_text(p)
                 .with_context(|| format!("cannot read config {}", p.display()))?;
             CtfConfig::from_json(&text).with_context(|| format!("in {}", p.display()))
         }

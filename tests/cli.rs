@@ -1028,6 +1028,22 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     let out = berteam(&["coevolve-summary", "/no/such/run"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/run/results.json"));
+    // Runs of another team size do not average with these.
+    let bigger = tmp("coevolve-summary-3v3");
+    std::fs::create_dir_all(&bigger).unwrap();
+    std::fs::copy(dir.join("history.json"), bigger.join("history.json")).unwrap();
+    let mut results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("results.json")).unwrap()).unwrap();
+    results["best_team"].as_array_mut().unwrap().push(0.into());
+    std::fs::write(bigger.join("results.json"), results.to_string()).unwrap();
+    let out = berteam(&[
+        "coevolve-summary",
+        &dir.display().to_string(),
+        &bigger.display().to_string(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("are not summarised together"), "{err}");
 }
 
 #[test]

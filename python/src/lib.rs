@@ -61,7 +61,8 @@ fn actions_from(values: &[i64], players: usize) -> PyResult<Vec<Action>> {
         .map(|(i, &a)| {
             u8::try_from(a).ok().and_then(Action::new).ok_or_else(|| {
                 value_error(format!(
-                    "action {a} of player {i} is outside 0..{NUM_ACTIONS}"
+                    "action {a} of player {i} is outside 0 to {}",
+                    NUM_ACTIONS - 1
                 ))
             })
         })

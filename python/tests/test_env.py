@@ -59,6 +59,10 @@ def test_rgb_array_and_svg():
     assert frame.std() > 0
     assert env.svg().startswith("<svg")
     assert parallel_env().render() is None
+    # A vast field is drawn at fewer pixels a metre, never more than 4,096 a side.
+    vast = parallel_env({"world_size": [20000.0, 10000.0]}, render_mode="rgb_array")
+    vast.reset()
+    assert vast.render().shape == (2048, 4096, 3)
 
 
 @pytest.mark.parametrize(

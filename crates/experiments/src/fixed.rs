@@ -190,6 +190,11 @@ impl FixedConfig {
         if self.model.num_agents != FixedAgent::ALL.len() {
             return bad("the fixed population has 7 agents");
         }
+        if self.model.observations.is_some() {
+            return bad(
+                "the fixed experiment records no observations: model.observations must be unset",
+            );
+        }
         if self.truth_samples == 0 {
             return bad("truth_samples must be at least 1");
         }

@@ -13,6 +13,44 @@ fn annotate<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(Error) -> Err
     move |e| Error::new(e.kind(), format!("cannot {what} {}: {e}", path.display()))
 }
 
+/// The largest file [`read_file`] reads (16 GiB: far above any checkpoint this project
+/// writes, below what would exhaust a machine's memory).
+pub const MAX_FILE_BYTES: u64 = 16 << 30;
+
+/// Reads a whole regular file. Anything else (a folder, a FIFO, a device such as
+/// `/dev/zero`, a file larger than [`MAX_FILE_BYTES`]) is refused with the path named
+/// instead of blocking or filling memory; symbolic links are followed.
+pub fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = fs::metadata(path).map_err(annotate("read", path))?;
+    if !meta.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("{} is not a regular file", path.display()),
+        ));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!(
+                "{} has {} bytes, more than the {MAX_FILE_BYTES} this program reads",
+                path.display(),
+                meta.len()
+            ),
+        ));
+    }
+    fs::read(path).map_err(annotate("read", path))
+}
+
+/// [`read_file`] as UTF-8 text.
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_file(path)?).map_err(|_| {
+        Error::new(
+            ErrorKind::InvalidData,
+            format!("{} is not UTF-8 text", path.display()),
+        )
+    })
+}
+
 /// Writes `bytes` to `path` atomically (temp file in the same folder, synced, then renamed
 /// over the target), creating parent folders. The error names the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -144,6 +182,31 @@ pub fn unframe<'a>(magic: &[u8; 8], bytes: &'a [u8]) -> Result<Vec<&'a [u8]>, St
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_regular_files_are_read() {
+        let dir = std::env::temp_dir().join(format!("berteam-io-read-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("a.json");
+        fs::write(&file, b"{}").unwrap();
+        assert_eq!(read_file(&file).unwrap(), b"{}");
+        assert_eq!(read_text(&file).unwrap(), "{}");
+        let err = read_file(&dir).unwrap_err().to_string();
+        assert!(err.contains("is not a regular file"), "{err}");
+        if Path::new("/dev/zero").exists() {
+            assert!(read_file(Path::new("/dev/zero")).is_err());
+        }
+        fs::write(&file, [0xff, 0xfe]).unwrap();
+        assert!(read_text(&file)
+            .unwrap_err()
+            .to_string()
+            .contains("not UTF-8"));
+        assert!(read_file(&dir.join("missing"))
+            .unwrap_err()
+            .to_string()
+            .contains("missing"));
+        fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn a_locked_folder_refuses_a_second_lock_until_released() {

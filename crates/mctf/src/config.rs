@@ -221,6 +221,14 @@ impl CtfConfig {
     /// Parses a JSON config; missing keys take their defaults, unknown keys are refused.
     /// The result is validated.
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        // serde would also take a JSON array as the fields in order; a config names its keys.
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            if !value.is_object() {
+                return Err(ConfigError::Parse(
+                    "a config is a JSON object of settings (e.g. {\"team_size\": 3})".into(),
+                ));
+            }
+        }
         let config: Self = serde_json::from_str(text).map_err(|e| {
             ConfigError::Parse(match Self::offending_key(text) {
                 Some(key) => format!("key {key:?}: {e}"),
@@ -482,6 +490,13 @@ mod tests {
         assert!(err.contains("unknown field `max_tme`"), "{err}");
         assert!(CtfConfig::from_json(r#"{"tau": -1}"#).is_err());
         assert!(CtfConfig::from_json("{not json").is_err());
+        for positional in ["[3]", "[]", "3"] {
+            let err = CtfConfig::from_json(positional).unwrap_err().to_string();
+            assert!(
+                err.contains("a JSON object of settings"),
+                "{positional}: {err}"
+            );
+        }
         for (json, field) in [
             (r#"{"turn_rate": 1e308}"#, "turn_rate"),
             (r#"{"tau": 1e12}"#, "tau"),

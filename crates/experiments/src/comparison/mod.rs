@@ -120,7 +120,8 @@ pub fn table_of_runs(
         vec![result],
         &[summaries],
         runs[0].config().dqn.training,
-    ))
+    )
+    .with_setup(runs[0].config()))
 }
 
 /// Runs every config (one seed's algorithms, each to its `generations`) in memory, then the

@@ -5,7 +5,7 @@ use berteam_dqn::DqnTraining;
 use serde::{Deserialize, Serialize};
 
 use super::algorithm_elo::{AlgorithmElo, Opponent};
-use super::config::Algorithm;
+use super::config::{Algorithm, ComparisonConfig, IslandConfig};
 use super::run::ComparisonStats;
 use super::ComparisonError;
 use crate::population::fixed_teams::record_index;
@@ -92,6 +92,24 @@ pub struct Table2 {
     /// (files from before it was recorded are SB3-DQN tables).
     #[serde(default, skip_serializing_if = "is_sb3")]
     pub dqn_training: DqnTraining,
+    /// The game, when it is not the research's (`None`: the research's 2v2 game; files from
+    /// before it was recorded are of that game).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub game: Option<mctf::CtfConfig>,
+    /// The islands, when they are not the research's four (`None`: those).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub islands: Option<Vec<IslandConfig>>,
+}
+
+impl Table2 {
+    /// The table with `config`'s game and islands recorded where they differ from the
+    /// research's, so that tables of other setups never merge with it.
+    pub fn with_setup(mut self, config: &ComparisonConfig) -> Self {
+        let research = ComparisonConfig::new(config.algorithm);
+        self.game = (config.game != research.game).then(|| config.game.clone());
+        self.islands = (config.islands != research.islands).then(|| config.islands.clone());
+        self
+    }
 }
 
 fn is_sb3(training: &DqnTraining) -> bool {
@@ -140,6 +158,8 @@ pub fn table2(
         rows,
         evaluations,
         dqn_training,
+        game: None,
+        islands: None,
     }
 }
 
@@ -172,14 +192,18 @@ pub fn merge(parts: &[Table2]) -> Result<Table2, ComparisonError> {
             summaries.push(t.rows.iter().map(summary).collect::<Vec<_>>());
         }
     }
-    Ok(table2(
-        &algorithms,
-        first.generations,
-        &seeds,
-        evaluations,
-        &summaries,
-        first.dqn_training,
-    ))
+    Ok(Table2 {
+        game: first.game.clone(),
+        islands: first.islands.clone(),
+        ..table2(
+            &algorithms,
+            first.generations,
+            &seeds,
+            evaluations,
+            &summaries,
+            first.dqn_training,
+        )
+    })
 }
 
 /// That table `i` (counted from 0) of a merge has `algorithms` in order, at the `first`
@@ -213,6 +237,11 @@ fn check_part(
             t.dqn_training.slug(),
             first.dqn_training.slug()
         ));
+    }
+    if (&t.game, &t.islands) != (&first.game, &first.islands) {
+        return fail(
+            "its game or islands differ from the first table's; such tables do not merge".into(),
+        );
     }
     if t.seeds.is_empty() || t.evaluations.len() != t.seeds.len() {
         return fail(format!(
@@ -611,6 +640,23 @@ mod tests {
         assert!(markdown(&merged).contains("DQN islands: `--dqn-training research`."));
         let back: Table2 = serde_json::from_str(&serde_json::to_string(&merged).unwrap()).unwrap();
         assert_eq!(back, merged);
+    }
+
+    #[test]
+    fn tables_of_other_games_or_islands_record_them_and_do_not_merge() {
+        let (zero, one) = seed_zero_and(1, 0.0, 1.0);
+        let research = ComparisonConfig::new(zero.rows[0].algorithm);
+        let same = zero.clone().with_setup(&research);
+        assert_eq!((&same.game, &same.islands), (&None, &None));
+        assert!(!serde_json::to_string(&same).unwrap().contains("\"game\""));
+        let mut three = research.clone();
+        three.game.team_size = 3;
+        let other = one.with_setup(&three);
+        assert_eq!(other.game.as_ref().map(|g| g.team_size), Some(3));
+        let err = merge(&[same, other.clone()]).unwrap_err().to_string();
+        assert!(err.contains("game or islands differ"), "{err}");
+        let back: Table2 = serde_json::from_str(&serde_json::to_string(&other).unwrap()).unwrap();
+        assert_eq!(back, other);
     }
 
     #[test]
