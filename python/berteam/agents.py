@@ -7,7 +7,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from berteam import _core
-from berteam.config import config_json
+from berteam.config import config_json, index
 
 #: Agent indices: 0-2 attackers easy/medium/hard, 3-5 defenders easy/medium/hard, 6 random.
 FIXED_AGENTS = {
@@ -32,15 +32,16 @@ class FixedAgent:
     """
 
     def __init__(self, agent: int, player: int, config: Optional[Mapping[str, Any]] = None, seed: int = 0):
-        if agent not in FIXED_AGENTS:
+        if isinstance(agent, (bool, np.bool_)) or agent not in FIXED_AGENTS:
             raise ValueError(f"agent {agent!r} is not a fixed agent (0-6)")
-        if not isinstance(player, (int, np.integer)) or player < 0:
-            raise ValueError(f"player {player!r} must be a non-negative integer")
-        self.agent, self.player = agent, int(player)
-        self._inner = _core.FixedPlayer(agent, self.player, config_json(config), seed)
+        self.agent, self.player = int(agent), index("player", player)
+        self._inner = _core.FixedPlayer(agent, self.player, config_json(config), index("seed", seed))
 
     def act(self, obs) -> int:
-        return int(self._inner.act(np.ascontiguousarray(obs, dtype=np.float32).reshape(-1)))
+        arr = np.ascontiguousarray(obs, dtype=np.float32)
+        if arr.ndim != 1:
+            raise ValueError(f"act takes one observation (1-D), got shape {arr.shape}; act_batch takes a batch")
+        return int(self._inner.act(arr))
 
     def act_batch(self, obs) -> np.ndarray:
         arr = np.ascontiguousarray(obs, dtype=np.float32)

@@ -7,7 +7,6 @@ clipped, as in Pyquaticus)."""
 from __future__ import annotations
 
 import functools
-import operator
 from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
@@ -16,17 +15,9 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from berteam import _core
-from berteam.config import config_json
+from berteam.config import config_json, integer
 from berteam.render import rgb_frame
 
-
-
-def _integer(x) -> int:
-    """`x` as an int if it is an integer (Python's or numpy's, not a bool); floats and strings
-    are refused rather than truncated or parsed."""
-    if isinstance(x, (bool, np.bool_)):
-        raise TypeError(f"{x!r} is a bool")
-    return operator.index(x)
 
 class MarineCTF(ParallelEnv):
     """Marine Capture-the-Flag, one game at a time.
@@ -90,7 +81,7 @@ class MarineCTF(ParallelEnv):
         if extra:
             raise ValueError(f"actions for unknown agents {extra}")
         try:
-            arr = np.array([_integer(actions[a]) for a in self.agents], dtype=np.int64)
+            arr = np.array([integer(actions[a]) for a in self.agents], dtype=np.int64)
         except (TypeError, ValueError, OverflowError) as e:
             raise ValueError(f"actions must be integers in 0..{_core.NUM_ACTIONS - 1}: {e}") from None
         obs, rewards, terminated, truncated = self._game.step(arr)

@@ -14,6 +14,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from berteam import _core
+from berteam.config import index
 
 #: BERTeam's defaults, read from the Rust library's configs (one source for both languages).
 BERTEAM_DEFAULTS = json.loads(_core.selector_defaults())["berteam"]
@@ -29,10 +30,12 @@ class _Selector:
         return self._inner.num_agents
 
     def sample(self, count: int, k: int, captain: Optional[int] = None) -> List[Team]:
-        return self._inner.sample(count, k, captain)
+        captain = None if captain is None else index("captain", captain)
+        return self._inner.sample(index("count", count), index("k", k), captain)
 
     def record(self, team: Sequence[int], outcome: float, weight: float = 1.0) -> bool:
-        return self._inner.record(list(team), float(outcome), float(weight))
+        members = [index("a team member", m) for m in team]
+        return self._inner.record(members, float(outcome), float(weight))
 
     def distribution(self, k: int) -> np.ndarray:
         n = self.num_agents
@@ -51,7 +54,9 @@ class BERTeam(_Selector):
     def __init__(self, num_agents: int, d_model: Optional[int] = None, n_heads: Optional[int] = None,
                  layers: Optional[int] = None, dropout: Optional[float] = None,
                  learning_rate: Optional[float] = None, capacity: Optional[int] = None, seed: int = 0):
-        self._inner = _core.BERTeam(num_agents, d_model, n_heads, layers, dropout, learning_rate, capacity, seed)
+        self._inner = _core.BERTeam(
+            index("num_agents", num_agents), d_model, n_heads, layers, dropout, learning_rate, capacity, index("seed", seed)
+        )
 
     def update(self, batch: Optional[int] = None, minibatch: Optional[int] = None) -> Optional[float]:
         sizes = {k: v for k, v in (("batch", batch), ("minibatch", minibatch)) if v is not None}
@@ -69,7 +74,7 @@ class MCAA(_Selector):
     uniformly within it. `island_of[agent]` numbers the islands from 0."""
 
     def __init__(self, island_of: Sequence[int], update_rate: Optional[float] = None, seed: int = 0):
-        self._inner = _core.MCAA(list(island_of), update_rate, seed)
+        self._inner = _core.MCAA([index("an island", i) for i in island_of], update_rate, index("seed", seed))
 
     def island_probs(self) -> List[float]:
         return self._inner.island_probs()

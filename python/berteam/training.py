@@ -23,14 +23,15 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from berteam import _core
-from berteam.config import config_json
+from berteam.config import config_json, index
 
 
 def _learner_games(num_envs, learners: Sequence[int], fixed: Mapping[int, int], config, reward, seed, autoreset):
     if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool):
         raise TypeError(f"num_envs must be an integer, not {type(num_envs).__name__}")
-    pairs = [(int(seat), int(agent)) for seat, agent in fixed.items()]
-    return _core.LearnerGames(int(num_envs), [int(s) for s in learners], pairs, config_json(config), reward, int(seed), autoreset)
+    pairs = [(index("a seat", seat), index("a fixed agent", agent)) for seat, agent in fixed.items()]
+    seats = [index("a learning seat", s) for s in learners]
+    return _core.LearnerGames(index("num_envs", num_envs), seats, pairs, config_json(config), reward, index("seed", seed), autoreset)
 
 
 class LearnerVectorEnv(VectorEnv):

@@ -107,9 +107,14 @@ def test_fixed_agents_check_their_input():
         FixedAgent(7, 0)
     with pytest.raises(ValueError, match="does not exist"):
         FixedAgent(2, 4)
+    for agent, player, seed in ((True, 0, 0), (2, -1, 0), (2, 0, -1), (2, 1.5, 0)):
+        with pytest.raises(ValueError, match="fixed agent|player|seed"):
+            FixedAgent(agent, player, seed=seed)
     agent = FixedAgent(2, 0)
     with pytest.raises(ValueError, match="45"):
         agent.act(np.zeros(10, np.float32))
+    with pytest.raises(ValueError, match="1-D"):
+        agent.act(np.zeros((3, 15), np.float32))
     env = parallel_env()
     obs, _ = env.reset()
     batch = np.stack([obs[0], obs[0]])

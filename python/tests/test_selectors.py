@@ -54,6 +54,10 @@ def test_bad_results_are_refused(make):
         sel.record([0, 1], 1.0, float("nan"))
     with pytest.raises(ValueError):
         sel.sample(1, 2, captain=9)
+    with pytest.raises(ValueError, match="team member"):
+        sel.record([0, -1], 1.0)
+    with pytest.raises(ValueError, match="count"):
+        sel.sample(-1, 2)
     with pytest.raises(ValueError):
         type(sel).load(b"not a selector")
 
@@ -80,6 +84,10 @@ def test_absurd_requests_are_refused():
         sel.sample(10**9, 2)
     with pytest.raises(ValueError, match="limit"):
         sel.update(10**9, 1)
+    with pytest.raises(ValueError, match="minibatch"):
+        sel.update(8, 0)
+    with pytest.raises(ValueError, match="buffer holds teams of 2"):
+        sel.record([3], 1.0)
     with pytest.raises(ValueError, match="limit"):
         MCAA([0, 1]).sample(10**9, 2)
 
