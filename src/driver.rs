@@ -96,7 +96,7 @@ const CHECKPOINT_TAGS: [(&[u8; 7], &str); 4] = [
 ];
 
 /// The command whose outputs `dir` holds, if any: its [`COMMAND_FILE`], else its
-/// checkpoint's format tag, else `compare` for a folder of `seed-*` runs.
+/// checkpoint's format tag, else `compare` for a folder of `seed-*` folders of runs.
 fn folder_command(dir: &Path) -> Result<Option<String>> {
     let named = dir.join(COMMAND_FILE);
     if named.exists() {
@@ -113,12 +113,20 @@ fn folder_command(dir: &Path) -> Result<Option<String>> {
     {
         return Ok(Some(command.to_string()));
     }
-    let seeds = std::fs::read_dir(dir).map(|entries| {
+    // `compare`'s layout: `seed-<s>/<algorithm>/checkpoint.bin`.
+    let runs_below = |d: &Path| {
+        std::fs::read_dir(d).is_ok_and(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.path().join(CHECKPOINT).is_file())
+        })
+    };
+    let compare = std::fs::read_dir(dir).is_ok_and(|entries| {
         entries
             .flatten()
-            .any(|e| e.file_name().to_string_lossy().starts_with("seed-"))
+            .any(|e| e.file_name().to_string_lossy().starts_with("seed-") && runs_below(&e.path()))
     });
-    Ok(seeds.unwrap_or(false).then(|| "compare".to_string()))
+    Ok(compare.then(|| "compare".to_string()))
 }
 
 /// Claims `dir` (created if needed) for the outputs of `berteam command`: a folder holding

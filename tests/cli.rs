@@ -554,6 +554,16 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
         );
     }
     assert!(!whole.join("results.json").exists());
+    // A comparison folder from before the command file is recognised by its layout.
+    let table = tmp("compare-legacy");
+    std::fs::create_dir_all(table.join("seed-0/bc")).unwrap();
+    std::fs::write(table.join("seed-0/bc/checkpoint.bin"), b"BTCOMPA\x01").unwrap();
+    let out = berteam(&["fixed", "--games=25", "--out", &table.display().to_string()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("holds the outputs of `berteam compare`"),
+        "{err}"
+    );
 }
 
 #[test]
