@@ -29,10 +29,10 @@ impl RunFolder {
     /// Creates `dir` if needed, claims it for `command` ([`claim`]) and locks it; a folder
     /// another run holds is refused.
     pub fn lock(dir: &Path, command: &str) -> Result<Self> {
-        let lock = lock_folder(dir)?;
+        // Claimed first, so that a refused folder gets no lock file.
         claim(dir, command)?;
         Ok(Self {
-            _lock: lock,
+            _lock: lock_folder(dir)?,
             dir: dir.to_path_buf(),
         })
     }
@@ -132,7 +132,8 @@ fn folder_command(dir: &Path) -> Result<Option<String>> {
 /// Claims `dir` (created if needed) for the outputs of `berteam command`: a folder holding
 /// another command's outputs is refused rather than written over.
 pub fn claim(dir: &Path, command: &str) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create folder {}", dir.display()))?;
     match folder_command(dir)? {
         Some(other) if other != command => bail!(
             "{} holds the outputs of `berteam {other}`; `berteam {command}` will not write into \

@@ -11,6 +11,10 @@ use mctf::{CtfConfig, FixedAgent, GameError, GameOptions, GameResult};
 use crate::runner::play_keyed;
 use crate::seed::Seed;
 
+/// The most results a memo keeps (a few hundred MiB; 2v2's 1,296 match-ups are far below):
+/// past it, new deterministic games are played each time, as without a memo.
+pub const MAX_KEPT: usize = 1 << 20;
+
 /// The results of the deterministic games of one game setting, by their seats (blue then
 /// red, research indices).
 #[derive(Debug, Clone)]
@@ -83,7 +87,9 @@ impl GameMemo {
         }
         let played = play_keyed(&self.config, self.options, to_play, seed, on_game)?;
         for (key, i) in new_seats {
-            self.results.insert(key, played[i].0.clone());
+            if self.results.len() < MAX_KEPT {
+                self.results.insert(key, played[i].0.clone());
+            }
         }
         Ok(games
             .iter()

@@ -201,8 +201,12 @@ impl FixedConfig {
         self.game
             .validate()
             .map_err(|e| FixedError::Config(format!("game: {e}")))?;
-        berteam_arena::round_robin_games(7, self.team_size(), self.truth_samples)
-            .map_err(|e| FixedError::Config(format!("the true-strength tournament: {e}")))?;
+        berteam_arena::round_robin_games(
+            FixedAgent::ALL.len(),
+            self.team_size(),
+            self.truth_samples,
+        )
+        .map_err(|e| FixedError::Config(format!("the true-strength tournament: {e}")))?;
         self.model.validate().map_err(FixedError::Config)
     }
 

@@ -86,7 +86,7 @@ impl RolloutBuffer {
         let n = self.len();
         if (self.capacity, self.obs_len) != (capacity, obs_len) {
             return Err(format!(
-                "the rollout buffer holds {} transitions of observation length {}, the config {capacity} of {obs_len}",
+                "the rollout buffer has room for {} transitions of observation length {}, the config {capacity} of {obs_len}",
                 self.capacity, self.obs_len
             ));
         }

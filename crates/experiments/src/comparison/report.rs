@@ -240,7 +240,9 @@ fn check_part(
     }
     if (&t.game, &t.islands) != (&first.game, &first.islands) {
         return fail(
-            "its game or islands differ from the first table's; such tables do not merge".into(),
+            "its game or islands differ from the first table's; such tables do not merge (a \
+             table written before 2026-12-20 records neither and counts as the research's)"
+                .into(),
         );
     }
     if t.seeds.is_empty() || t.evaluations.len() != t.seeds.len() {

@@ -87,10 +87,12 @@ impl BreedingConfig {
 
     /// Checks the settings for a population of `population` agents, naming the first bad one.
     pub fn validate(&self, population: usize) -> Result<(), String> {
-        if self.clone_replacements > population || self.elite_protection > population {
+        // More elites than agents only means nothing is cloned (a small population keeps
+        // the default of 3); more clones than agents is a slip.
+        if self.clone_replacements > population {
             return Err(format!(
-                "clone_replacements ({}) and elite_protection ({}) cannot exceed the population of {population}",
-                self.clone_replacements, self.elite_protection
+                "clone_replacements ({}) cannot exceed the population of {population}",
+                self.clone_replacements
             ));
         }
         if self.clone_every == 0 {
@@ -472,7 +474,15 @@ mod tests {
         c.clone_every = 0;
         assert!(c.validate(50).unwrap_err().contains("clone_every"));
         c.clone_every = 1;
-        assert!(c.validate(2).unwrap_err().contains("elite_protection (3)"));
+        assert!(
+            c.validate(2).is_ok(),
+            "a population of 2 keeps the default elite of 3"
+        );
+        c.clone_replacements = 3;
+        assert!(c
+            .validate(2)
+            .unwrap_err()
+            .contains("clone_replacements (3)"));
         // The research's setting is not written, so earlier configs and digests stay.
         let json = serde_json::to_string(&BreedingConfig::default()).unwrap();
         assert!(!json.contains("clone_every"), "{json}");
