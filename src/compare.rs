@@ -391,13 +391,13 @@ fn merge(files: &[PathBuf], out: &Path) -> Result<()> {
         .iter()
         .map(|f| read_json(f, "a Table 2 results file"))
         .collect::<Result<Vec<Table2>>>()?;
+    claim(out, "compare")?;
     write_table(&report::merge(&parts)?, out)
 }
 
 /// Writes `table2.md`, `results.json` and the plot to `out`, and prints the table.
 fn write_table(table: &Table2, out: &Path) -> Result<()> {
     let text = markdown(table);
-    claim(out, "compare")?;
     write_atomic(&out.join("table2.md"), text.as_bytes())?;
     write_atomic(
         &out.join("results.json"),

@@ -5,6 +5,7 @@ ringed). Four pixels a metre, fewer for fields wider than 1,024 m, so that a fra
 
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -31,12 +32,18 @@ def _disc(frame: np.ndarray, scale: float, x: float, y: float, r: float, colour,
     frame[y0:y1, x0:x1][mask] = colour
 
 
+@functools.lru_cache(maxsize=8)
+def _agent_radius(config_json: str) -> float:
+    """The config's `agent_radius` (parsed once per config, not once per frame)."""
+    return json.loads(config_json)["agent_radius"]
+
+
 def rgb_frame(game) -> np.ndarray:
     """The game's current state as an `(H, W, 3)` uint8 image."""
     w_m, h_m = game.world_size
     scale = min(_SCALE, _MAX_SIDE / max(w_m, h_m))
     w, h = max(int(w_m * scale), 1), max(int(h_m * scale), 1)
-    radius = json.loads(game.config_json())["agent_radius"]
+    radius = _agent_radius(game.config_json())
     frame = np.full((h, w, 3), 255, np.uint8)
     # Blue's flag and half are on the right (x > W/2), red's on the left.
     frame[:, : w // 2] = (250, 235, 235)

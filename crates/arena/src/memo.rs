@@ -30,8 +30,8 @@ enum Source {
     Played(usize),
     /// A repeat of the `i`-th game played in this round.
     Repeat(usize),
-    /// The memo, under the game's seats.
-    Memo,
+    /// The memo's result.
+    Memo(GameResult),
 }
 
 impl GameMemo {
@@ -71,8 +71,8 @@ impl GameMemo {
         for (g, seats) in games.iter().enumerate() {
             let key: Vec<u8> = seats.iter().map(|a| a.index()).collect();
             if seats.iter().all(|a| a.is_deterministic()) {
-                if self.results.contains_key(&key) {
-                    sources.push(Source::Memo);
+                if let Some(result) = self.results.get(&key) {
+                    sources.push(Source::Memo(result.clone()));
                     continue;
                 }
                 if let Some(&i) = new_seats.get(&key) {
@@ -91,19 +91,17 @@ impl GameMemo {
                 self.results.insert(key, played[i].0.clone());
             }
         }
-        Ok(games
-            .iter()
-            .zip(sources)
-            .map(|(seats, source)| match source {
+        Ok(sources
+            .into_iter()
+            .map(|source| match source {
                 Source::Played(i) => played[i].0.clone(),
                 Source::Repeat(i) => {
                     on_game();
                     played[i].0.clone()
                 }
-                Source::Memo => {
+                Source::Memo(result) => {
                     on_game();
-                    let key: Vec<u8> = seats.iter().map(|a| a.index()).collect();
-                    self.results[&key].clone()
+                    result
                 }
             })
             .collect())

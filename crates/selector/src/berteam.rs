@@ -618,8 +618,8 @@ impl BerteamSelector {
         }
         let logp = self.fill(context, &mut rows, noise, None, rng);
         // A diverged or damaged network gives NaN probabilities, which no team should come from.
-        let nan = |&(noisy, _, _): &(f64, f64, Option<usize>)| noisy.is_nan();
-        if logp.iter().any(nan) || captain_logp.iter().any(|p: &f64| p.is_nan()) {
+        let nan_path = logp.iter().any(|&(noisy, _, _)| noisy.is_nan());
+        if nan_path || captain_logp.iter().any(|p| p.is_nan()) {
             return Err(SelectorError::NotFinite);
         }
         Ok(rows
