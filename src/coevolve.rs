@@ -40,6 +40,8 @@ enum PotentialArg {
     Own,
     /// The team's: its member nearest the opponents' flag, or its carrier.
     Team,
+    /// The team's minus the opponents' (zero-sum between the teams: defending earns it too).
+    ZeroSum,
 }
 
 /// The rating scales of `--scoring` (the library's [`Scoring`]).
@@ -197,9 +199,10 @@ pub struct CoevolveArgs {
     /// home while carrying; it keeps the optimal policy). 0: off.
     #[arg(long)]
     potential_shaping: Option<f32>,
-    /// Whose distances the shaping potential measures: `own` (the player's) or `team` (the
+    /// Whose distances the shaping potential measures: `own` (the player's), `team` (the
     /// team member nearest the opponents' flag, or the carrier: one attacker earns it for
-    /// the team, so a teammate may defend) [default: the preset's, own].
+    /// the team, so a teammate may defend) or `zero-sum` (the team's minus the opponents',
+    /// so keeping them from the own flag earns it too) [default: the preset's, own].
     #[arg(long, value_enum)]
     shaping_potential: Option<PotentialArg>,
     /// Hidden layer sizes of the PPO policy and value networks (the presets': 64,64).
@@ -315,6 +318,7 @@ impl CoevolveArgs {
             c.ppo.shaping_potential = match p {
                 PotentialArg::Own => Potential::Own,
                 PotentialArg::Team => Potential::Team,
+                PotentialArg::ZeroSum => Potential::ZeroSum,
             };
         }
         if self.push_old_rollout {

@@ -245,33 +245,73 @@ fn potential(obs: &[f32], kind: Potential) -> f32 {
         Potential::Own if obs[idx::HAS_FLAG] > 0.0 => 1.0 - obs[idx::OWN_HOME_DISTANCE],
         Potential::Own => -obs[idx::OPPONENT_HOME_DISTANCE],
         Potential::Team => team_potential(obs),
+        Potential::ZeroSum => team_potential(obs) - opponents_potential(obs),
     }
+}
+
+/// The normalised distance from the other player `j` (its block in the observation) to the
+/// point at normalised distance `obs[dist]` and bearing `obs[bearing]` from me.
+fn from_other(obs: &[f32], j: usize, dist: usize, bearing: usize) -> f32 {
+    use mctf::observation::idx::{self, other};
+    let block = idx::OTHERS + j * idx::OTHER_LEN;
+    // A normalised distance `n` is `d / H − 1` and a bearing `b / 180°`, the same `H` for
+    // every distance, so distances in units of `H` are `n + 1` (law of cosines).
+    let (a, c) = (obs[dist] + 1.0, obs[block + other::DISTANCE] + 1.0);
+    let angle = (obs[bearing] - obs[block + other::BEARING]) * std::f32::consts::PI;
+    (a * a + c * c - 2.0 * a * c * angle.cos()).max(0.0).sqrt() - 1.0
 }
 
 /// [`Potential::Team`]: the teammates' blocks come first among the other players.
 fn team_potential(obs: &[f32]) -> f32 {
     use mctf::observation::idx::{self, other};
-    let others = (obs.len() - idx::OTHERS) / idx::OTHER_LEN;
-    // `2k − 1` other players, `k − 1` of them teammates.
-    let teammates = others.div_ceil(2) - 1;
-    let block = |j: usize| idx::OTHERS + j * idx::OTHER_LEN;
-    // A normalised distance `n` is `d / H − 1` and a bearing `b / 180°`, the same `H` for
-    // every distance, so distances in units of `H` are `n + 1`.
-    let from_teammate = |j: usize, dist: usize, bearing: usize| -> f32 {
-        let (a, c) = (obs[dist] + 1.0, obs[block(j) + other::DISTANCE] + 1.0);
-        let angle = (obs[bearing] - obs[block(j) + other::BEARING]) * std::f32::consts::PI;
-        (a * a + c * c - 2.0 * a * c * angle.cos()).max(0.0).sqrt() - 1.0
-    };
+    let teammates = teammates(obs);
+    let carries = |j: usize| obs[idx::OTHERS + j * idx::OTHER_LEN + other::HAS_FLAG] > 0.0;
     if obs[idx::HAS_FLAG] > 0.0 {
         return 1.0 - obs[idx::OWN_HOME_DISTANCE];
     }
-    if let Some(j) = (0..teammates).find(|&j| obs[block(j) + other::HAS_FLAG] > 0.0) {
-        return 1.0 - from_teammate(j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
+    if let Some(j) = (0..teammates).find(|&j| carries(j)) {
+        return 1.0 - from_other(obs, j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
     }
     let nearest = (0..teammates)
-        .map(|j| from_teammate(j, idx::OPPONENT_HOME_DISTANCE, idx::OPPONENT_HOME_BEARING))
+        .map(|j| {
+            from_other(
+                obs,
+                j,
+                idx::OPPONENT_HOME_DISTANCE,
+                idx::OPPONENT_HOME_BEARING,
+            )
+        })
         .fold(obs[idx::OPPONENT_HOME_DISTANCE], f32::min);
     -nearest
+}
+
+/// The opponents' [`Potential::Team`], seen from my observation (their blocks follow the
+/// teammates'): the carrier of my flag's `1 − d(carrier, their flag home)`, else
+/// `−min over them of d(opponent, my flag home)`.
+fn opponents_potential(obs: &[f32]) -> f32 {
+    use mctf::observation::idx::{self, other};
+    let opponents = teammates(obs)..(obs.len() - idx::OTHERS) / idx::OTHER_LEN;
+    let carries = |j: usize| obs[idx::OTHERS + j * idx::OTHER_LEN + other::HAS_FLAG] > 0.0;
+    if let Some(j) = opponents.clone().find(|&j| carries(j)) {
+        return 1.0
+            - from_other(
+                obs,
+                j,
+                idx::OPPONENT_HOME_DISTANCE,
+                idx::OPPONENT_HOME_BEARING,
+            );
+    }
+    let nearest = opponents
+        .map(|j| from_other(obs, j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING))
+        .fold(f32::INFINITY, f32::min);
+    -nearest
+}
+
+/// The teammates in an observation: of its `2k − 1` other players, the first `k − 1`.
+fn teammates(obs: &[f32]) -> usize {
+    use mctf::observation::idx;
+    let others = (obs.len() - idx::OTHERS) / idx::OTHER_LEN;
+    others.div_ceil(2) - 1
 }
 
 /// Magic string and format version of a saved agent.
@@ -528,5 +568,31 @@ mod tests {
         carrying[idx::OWN_HOME_DISTANCE] = 0.0;
         carrying[idx::OWN_HOME_BEARING] = 0.25;
         assert!((potential(&carrying, Potential::Team) - 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_zero_sum_potential_subtracts_the_opponents() {
+        // Teammate far behind; my own flag home at normalised distance 0 (H) due south.
+        let mut obs = observation((1.0, -0.75));
+        obs[idx::OWN_HOME_DISTANCE] = 0.0;
+        obs[idx::OWN_HOME_BEARING] = 1.0;
+        let opponent = |j: usize| idx::OTHERS + j * idx::OTHER_LEN;
+        // Opponent 1 on my flag home (normalised distance −1 from it), opponent 2 beside
+        // me (0): their potential is −(−1) = 1.
+        obs[opponent(1) + other::DISTANCE] = 0.0;
+        obs[opponent(1) + other::BEARING] = 1.0;
+        obs[opponent(2) + other::DISTANCE] = -1.0;
+        let team = potential(&obs, Potential::Team);
+        assert_eq!(team, 0.0);
+        assert!((potential(&obs, Potential::ZeroSum) - (team - 1.0)).abs() < 1e-5);
+        // Both opponents beside me: at H from my flag home, their potential is 0.
+        obs[opponent(1) + other::DISTANCE] = -1.0;
+        assert!(potential(&obs, Potential::ZeroSum).abs() < 1e-5);
+        // Opponent 2 carries my flag at 45° and H: their potential is 1 − its distance to
+        // their flag home (mine to it is H at 45°, so zero apart): 2.
+        obs[opponent(2) + other::HAS_FLAG] = 1.0;
+        obs[opponent(2) + other::DISTANCE] = 0.0;
+        obs[opponent(2) + other::BEARING] = 0.25;
+        assert!((potential(&obs, Potential::ZeroSum) - (team - 2.0)).abs() < 1e-5);
     }
 }

@@ -76,6 +76,11 @@ pub enum Potential {
     /// potential, so a teammate may defend. The teammates' distances are computed from the
     /// observation's bearings and distances (law of cosines).
     Team,
+    /// The team's potential minus the opponents' (theirs measured the same way, towards my
+    /// flag home and, for my flag's carrier, towards theirs): the shaping is zero-sum
+    /// between the teams, as the game's reward is, and pays for keeping the opponents away
+    /// from the own flag (tagging one sends it home), so defending earns it too.
+    ZeroSum,
 }
 
 impl Potential {
