@@ -152,7 +152,7 @@ fn checkpoint_seconds(text: &str) -> Result<f64, String> {
     }
 }
 
-/// An epoch a step; a checkpoint may follow an epoch that ended with an update.
+/// A round of epochs (to the next update) a step; a checkpoint may follow any.
 impl Steps for FixedRun {
     fn progress(&self) -> (u64, u64) {
         (self.epoch() as u64, self.config().epochs() as u64)
@@ -163,7 +163,7 @@ impl Steps for FixedRun {
     }
 
     fn step(&mut self) -> Result<bool> {
-        Ok(self.step_epoch()?)
+        Ok(self.step_round()?)
     }
 
     fn save(&self, folder: &RunFolder) -> Result<()> {

@@ -28,8 +28,8 @@ use std::time::Instant;
 use berteam_arena::{CaptainElo, GameMemo, Seed};
 use berteam_io::{frame, unframe};
 use berteam_selector::{
-    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SelectorRng, TrainBackend,
-    TrainConfig,
+    BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng,
+    TeamDistribution, TrainBackend, TrainConfig,
 };
 use burn::prelude::Device;
 use mctf::{CtfConfig, FixedAgent, GameOptions};
@@ -381,71 +381,99 @@ impl FixedRun {
         Ok(())
     }
 
-    /// Plays one epoch (and the update that follows it, when due). Returns whether the
-    /// selector was updated.
-    pub fn step_epoch(&mut self) -> Result<bool, FixedError> {
-        let n = self.config.model.num_agents;
-        let games = self
-            .config
-            .games_per_epoch
-            .min(self.config.games - self.games_played);
-        if games == 0 {
+    /// Plays the epochs up to the next update (or to the last game) as one round of games,
+    /// then the update. Returns whether the selector was updated (false once finished).
+    ///
+    /// The selector does not change between updates, so every epoch's teams can be drawn
+    /// before any of the round's games is played: the draws, the games' streams and the
+    /// order of the records are those of playing the epochs one by one, and one round of
+    /// `train_freq` epochs keeps both cores busy where one of 25 games left them idle.
+    pub fn step_round(&mut self) -> Result<bool, FixedError> {
+        let start = Instant::now();
+        let epochs = self.draw_round()?;
+        self.timings.training += start.elapsed().as_secs_f64();
+        if epochs.is_empty() {
             return Ok(false);
         }
-        let start = Instant::now();
-        let ages = vec![self.epoch as f64; n];
-        let noise = NoiseModel::from_ages(&ages, self.config.noise_half_life);
-        let k = self.config.team_size();
-        let sampler = self.selector.exact_distribution(k, Some(&noise), None)?;
-        let teams = self
-            .selector
-            .sample(2 * games, k, None, Some(&noise), &mut self.rng)?;
-        self.timings.training += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let first_game = self.games_played as u64;
         let game_seed = Seed(self.config.seed).derive(GAME_STREAM);
-        let seats: Vec<Vec<_>> = (0..games)
-            .map(|g| {
-                let members = teams[2 * g].members.iter().chain(&teams[2 * g + 1].members);
+        let seats: Vec<Vec<_>> = epochs
+            .iter()
+            .flat_map(|(teams, _)| teams.chunks(2))
+            .map(|pair| {
+                let members = pair[0].members.iter().chain(&pair[1].members);
                 members.map(|&a| FixedAgent::ALL[a]).collect()
             })
             .collect();
         let results = self
             .memo
-            .play_round(&seats, game_seed, first_game, &|| {})?;
+            .play_round(&seats, game_seed, self.games_played as u64, &|| {})?;
         self.timings.simulation += start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let all_teams = (n as f64).powi(k as i32);
-        for (g, result) in results.iter().enumerate() {
-            let (blue, red) = (&teams[2 * g], &teams[2 * g + 1]);
-            let s = result.blue_outcome;
-            self.elo
-                .update(&blue.members, blue.first, &red.members, red.first, s);
-            for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-                let p = match self.config.ipw_team {
-                    IpwTeam::Ordered => sampler.prob(&team.members),
-                    IpwTeam::Unordered => sampler.unordered_prob(&team.members),
-                };
-                let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
-                self.selector
-                    .record(team.members.clone(), outcome, weight)?;
+        let mut results = results.iter();
+        for (teams, sampler) in &epochs {
+            for (pair, result) in teams.chunks(2).zip(results.by_ref()) {
+                self.absorb(&pair[0], &pair[1], result.blue_outcome, sampler)?;
+            }
+            self.games_played += teams.len() / 2;
+            self.epoch += 1;
+        }
+        let loss =
+            self.selector
+                .update(self.config.batch_size, self.config.minibatch, &mut self.rng)?;
+        self.record(loss)?;
+        self.timings.training += start.elapsed().as_secs_f64();
+        Ok(true)
+    }
+
+    /// Every epoch's teams (blue, red, blue, red, …) and the exact distribution they were
+    /// drawn from, from this epoch to the next that ends with an update.
+    fn draw_round(&mut self) -> Result<Vec<(Vec<SampledTeam>, TeamDistribution)>, FixedError> {
+        let (n, k) = (self.config.model.num_agents, self.config.team_size());
+        let mut epochs = Vec::new();
+        let (mut epoch, mut played) = (self.epoch, self.games_played);
+        loop {
+            let games = self.config.games_per_epoch.min(self.config.games - played);
+            if games == 0 {
+                return Ok(epochs);
+            }
+            let noise = NoiseModel::from_ages(&vec![epoch as f64; n], self.config.noise_half_life);
+            let sampler = self.selector.exact_distribution(k, Some(&noise), None)?;
+            let teams = self
+                .selector
+                .sample(2 * games, k, None, Some(&noise), &mut self.rng)?;
+            epochs.push((teams, sampler));
+            (epoch, played) = (epoch + 1, played + games);
+            if epoch.is_multiple_of(self.config.train_freq) || played == self.config.games {
+                return Ok(epochs);
             }
         }
-        self.games_played += games;
-        self.epoch += 1;
-        let due = self.epoch.is_multiple_of(self.config.train_freq) || self.finished();
-        if due {
-            let loss = self.selector.update(
-                self.config.batch_size,
-                self.config.minibatch,
-                &mut self.rng,
-            )?;
-            self.record(loss)?;
+    }
+
+    /// One game's outcome `s` for blue: the captains' Elo, and both teams into the buffer
+    /// with their inverse-probability weights under `sampler`.
+    fn absorb(
+        &mut self,
+        blue: &SampledTeam,
+        red: &SampledTeam,
+        s: f64,
+        sampler: &TeamDistribution,
+    ) -> Result<(), FixedError> {
+        let all_teams = (self.config.model.num_agents as f64).powi(self.config.team_size() as i32);
+        self.elo
+            .update(&blue.members, blue.first, &red.members, red.first, s);
+        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
+            let p = match self.config.ipw_team {
+                IpwTeam::Ordered => sampler.prob(&team.members),
+                IpwTeam::Unordered => sampler.unordered_prob(&team.members),
+            };
+            let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
+            self.selector
+                .record(team.members.clone(), outcome, weight)?;
         }
-        self.timings.training += start.elapsed().as_secs_f64();
-        Ok(due)
+        Ok(())
     }
 }
 
@@ -538,7 +566,7 @@ pub fn run_in_memory(config: FixedConfig) -> Result<crate::FixedResults, FixedEr
     let started = std::time::Instant::now();
     let mut run = FixedRun::new(config)?;
     while !run.finished() {
-        run.step_epoch()?;
+        run.step_round()?;
     }
     let t0 = std::time::Instant::now();
     let truth = crate::true_strength(run.config(), &|| {})?;

@@ -44,7 +44,7 @@ fn play(config: &FixedConfig, threads: usize) -> FixedRun {
     pool.install(|| {
         let mut run = FixedRun::new(config.clone()).unwrap();
         while !run.finished() {
-            run.step_epoch().unwrap();
+            run.step_round().unwrap();
         }
         run
     })
@@ -90,15 +90,13 @@ fn resume_equals_an_uninterrupted_run() {
     let config = short();
     let straight = play(&config, 2);
     let mut first = FixedRun::new(config.clone()).unwrap();
-    for _ in 0..3 {
-        first.step_epoch().unwrap();
-    }
+    assert!(first.step_round().unwrap(), "a round ends with an update");
     let bytes = first.to_bytes().unwrap();
     drop(first);
     let mut resumed = FixedRun::from_bytes(&bytes, &config).unwrap();
-    assert_eq!(resumed.games_played(), 75);
+    assert_eq!((resumed.games_played(), resumed.epoch()), (50, 2));
     while !resumed.finished() {
-        resumed.step_epoch().unwrap();
+        resumed.step_round().unwrap();
     }
     assert_eq!(fingerprint(&resumed), fingerprint(&straight));
     let other = FixedConfig {
@@ -130,7 +128,7 @@ fn an_inconsistent_checkpoint_header_is_refused_by_name() {
     let config = short();
     let mut run = FixedRun::new(config.clone()).unwrap();
     for _ in 0..2 {
-        run.step_epoch().unwrap();
+        run.step_round().unwrap();
     }
     let bytes = run.to_bytes().unwrap();
     let err = |b: Vec<u8>| FixedRun::from_bytes(&b, &config).err().unwrap().to_string();
