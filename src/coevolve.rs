@@ -164,6 +164,10 @@ pub struct CoevolveArgs {
     /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
     #[arg(long)]
     buffer_half_life: Option<f64>,
+    /// Outcomes BERTeam's buffer keeps: those above this (0.5: wins only, as the original;
+    /// e.g. 0.25 keeps ties too).
+    #[arg(long)]
+    min_outcome: Option<f64>,
     /// Exploration-noise half-life in generations.
     #[arg(long)]
     noise_half_life: Option<f64>,
@@ -329,6 +333,9 @@ impl CoevolveArgs {
         }
         if self.buffer_half_life.is_some() {
             c.team_training.buffer_half_life = self.buffer_half_life;
+        }
+        if let Some(m) = self.min_outcome {
+            c.team_training.min_outcome = m;
         }
         if let Some(list) = &self.hidden {
             let hidden = parse_widths(list, "--hidden")?;

@@ -28,6 +28,20 @@ pub struct TeamTrainingConfig {
     pub buffer_half_life: Option<f64>,
     /// Exploration noise `t_i = 2^(−age_i / half_life)`, ages in generations. Default 400.
     pub noise_half_life: f64,
+    /// Outcomes the buffer keeps: those above this. Default 0.5, wins only, as the original;
+    /// below 0.5 keeps ties too (BERTeam then learns the teams that do not lose).
+    #[serde(default = "wins_only", skip_serializing_if = "is_wins_only")]
+    pub min_outcome: f64,
+}
+
+fn wins_only() -> f64 {
+    0.5
+}
+
+// Serde's `skip_serializing_if` passes a reference.
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_wins_only(min_outcome: &f64) -> bool {
+    *min_outcome == wins_only()
 }
 
 impl Default for TeamTrainingConfig {
@@ -41,6 +55,7 @@ impl Default for TeamTrainingConfig {
             ipw_cap: None,
             buffer_half_life: None,
             noise_half_life: 400.0,
+            min_outcome: wins_only(),
         }
     }
 }
@@ -69,6 +84,12 @@ impl TeamTrainingConfig {
         {
             return Err("the IPW cap and the buffer half-life must be positive and finite".into());
         }
+        if !(0.0..1.0).contains(&self.min_outcome) {
+            return Err(format!(
+                "the buffer's least kept outcome ({}) must lie in [0, 1)",
+                self.min_outcome
+            ));
+        }
         Ok(())
     }
 
@@ -86,8 +107,57 @@ impl TeamTrainingConfig {
         let buffer = BufferConfig {
             capacity: self.capacity,
             half_life: self.buffer_half_life,
+            min_outcome: self.min_outcome,
             ..BufferConfig::default()
         };
         BerteamSelector::new(model.clone(), train, buffer, &Device::flex(), seed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_least_kept_outcome_reaches_the_buffer_and_is_checked() {
+        let default = TeamTrainingConfig::default();
+        let json = serde_json::to_string(&default).unwrap();
+        assert!(
+            !json.contains("min_outcome"),
+            "the default writes what it always wrote"
+        );
+        let back: TeamTrainingConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, default);
+
+        let ties = TeamTrainingConfig {
+            min_outcome: 0.25,
+            ..default.clone()
+        };
+        ties.validate().unwrap();
+        let model = BerteamConfig {
+            d_model: 16,
+            n_heads: 2,
+            encoder_layers: 1,
+            decoder_layers: 1,
+            d_ff: 16,
+            ..BerteamConfig::new(4)
+        };
+        for (config, kept) in [(&default, 1), (&ties, 2)] {
+            let mut selector = config.new_berteam(&model, 0).unwrap();
+            selector.record(vec![0, 1], 1.0, 1.0).unwrap();
+            selector.record(vec![2, 3], 0.5, 1.0).unwrap();
+            selector.record(vec![1, 2], 0.0, 1.0).unwrap();
+            assert_eq!(selector.buffer().len(), kept);
+        }
+        for bad in [1.0, -0.1, f64::NAN] {
+            let config = TeamTrainingConfig {
+                min_outcome: bad,
+                ..default.clone()
+            };
+            assert!(config
+                .validate()
+                .unwrap_err()
+                .contains("least kept outcome"));
+        }
     }
 }
