@@ -29,7 +29,7 @@ use berteam_arena::{CaptainElo, GameMemo, Seed};
 use berteam_io::{frame, unframe};
 use berteam_selector::{
     BerteamConfig, BerteamSelector, BufferConfig, NoiseModel, SampledTeam, SelectorRng,
-    TeamDistribution, TrainBackend, TrainConfig,
+    TrainBackend, TrainConfig,
 };
 use burn::prelude::Device;
 use mctf::{CtfConfig, FixedAgent, GameOptions};
@@ -400,9 +400,9 @@ impl FixedRun {
         let game_seed = Seed(self.config.seed).derive(GAME_STREAM);
         let seats: Vec<Vec<_>> = epochs
             .iter()
-            .flat_map(|(teams, _)| teams.chunks(2))
+            .flat_map(|teams| teams.chunks(2))
             .map(|pair| {
-                let members = pair[0].members.iter().chain(&pair[1].members);
+                let members = pair[0].0.members.iter().chain(&pair[1].0.members);
                 members.map(|&a| FixedAgent::ALL[a]).collect()
             })
             .collect();
@@ -413,9 +413,9 @@ impl FixedRun {
 
         let start = Instant::now();
         let mut results = results.iter();
-        for (teams, sampler) in &epochs {
+        for teams in &epochs {
             for (pair, result) in teams.chunks(2).zip(results.by_ref()) {
-                self.absorb(&pair[0], &pair[1], result.blue_outcome, sampler)?;
+                self.absorb(&pair[0], &pair[1], result.blue_outcome)?;
             }
             self.games_played += teams.len() / 2;
             self.epoch += 1;
@@ -428,9 +428,10 @@ impl FixedRun {
         Ok(true)
     }
 
-    /// Every epoch's teams (blue, red, blue, red, …) and the exact distribution they were
-    /// drawn from, from this epoch to the next that ends with an update.
-    fn draw_round(&mut self) -> Result<Vec<(Vec<SampledTeam>, TeamDistribution)>, FixedError> {
+    /// Every epoch's teams (blue, red, blue, red, …), each with its probability under the
+    /// epoch's exact distribution (for its inverse-probability weight), from this epoch to
+    /// the next that ends with an update.
+    fn draw_round(&mut self) -> Result<Vec<Vec<(SampledTeam, f64)>>, FixedError> {
         let (n, k) = (self.config.model.num_agents, self.config.team_size());
         let mut epochs = Vec::new();
         let (mut epoch, mut played) = (self.epoch, self.games_played);
@@ -444,7 +445,19 @@ impl FixedRun {
             let teams = self
                 .selector
                 .sample(2 * games, k, None, Some(&noise), &mut self.rng)?;
-            epochs.push((teams, sampler));
+            let prob = |team: &SampledTeam| match self.config.ipw_team {
+                IpwTeam::Ordered => sampler.prob(&team.members),
+                IpwTeam::Unordered => sampler.unordered_prob(&team.members),
+            };
+            epochs.push(
+                teams
+                    .into_iter()
+                    .map(|team| {
+                        let p = prob(&team);
+                        (team, p)
+                    })
+                    .collect(),
+            );
             (epoch, played) = (epoch + 1, played + games);
             if epoch.is_multiple_of(self.config.train_freq) || played == self.config.games {
                 return Ok(epochs);
@@ -453,22 +466,17 @@ impl FixedRun {
     }
 
     /// One game's outcome `s` for blue: the captains' Elo, and both teams into the buffer
-    /// with their inverse-probability weights under `sampler`.
+    /// with their inverse-probability weights (from the probabilities they were drawn with).
     fn absorb(
         &mut self,
-        blue: &SampledTeam,
-        red: &SampledTeam,
+        (blue, blue_p): &(SampledTeam, f64),
+        (red, red_p): &(SampledTeam, f64),
         s: f64,
-        sampler: &TeamDistribution,
     ) -> Result<(), FixedError> {
         let all_teams = (self.config.model.num_agents as f64).powi(self.config.team_size() as i32);
         self.elo
             .update(&blue.members, blue.first, &red.members, red.first, s);
-        for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-            let p = match self.config.ipw_team {
-                IpwTeam::Ordered => sampler.prob(&team.members),
-                IpwTeam::Unordered => sampler.unordered_prob(&team.members),
-            };
+        for (team, p, outcome) in [(blue, blue_p, s), (red, red_p, 1.0 - s)] {
             let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
             self.selector
                 .record(team.members.clone(), outcome, weight)?;

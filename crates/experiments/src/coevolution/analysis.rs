@@ -168,8 +168,8 @@ pub struct Analysis {
     pub seconds: f64,
 }
 
-/// BERTeam's occurrence beside its own training data, the winning teams of its replay
-/// buffer, both over the unordered teams: a selector much flatter than its buffer would be
+/// BERTeam's occurrence beside its own training data, the teams of its replay
+/// buffer (the winning ones unless `min_outcome` keeps ties), both over the unordered teams: a selector much flatter than its buffer would be
 /// underfit, a flat buffer means the population's wins are spread over many teams.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BufferFit {

@@ -88,7 +88,7 @@ fn repeatability(a: &Analysis) -> String {
     }
 }
 
-/// BERTeam's occurrence beside its buffer's winning teams.
+/// BERTeam's occurrence beside its buffer's teams.
 fn buffer_fit(a: &Analysis) -> Option<String> {
     let f = a.buffer_fit.as_ref()?;
     Some(format!(
