@@ -516,6 +516,10 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
         (vec!["coevolve", "--fixed", "9"], "unknown agent 9"),
         (vec!["coevolve", "--hidden", "64,x"], "--hidden"),
         (vec!["coevolve", "--flag-keepout", "80"], "do not fit"),
+        (
+            vec!["coevolve", "--min-outcome", "1"],
+            "least kept outcome (1) must lie in [0, 1)",
+        ),
     ] {
         let out = berteam(&args);
         assert!(!out.status.success(), "{args:?}");
