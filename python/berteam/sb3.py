@@ -70,12 +70,15 @@ class SharedPolicyVecEnv(VecEnv):
             actions = whole.astype(np.int64)
         obs, rewards, terminated, truncated, final = self._games.step(np.ascontiguousarray(actions, dtype=np.int64))
         width = len(self._learners)
-        ended = np.repeat(terminated | truncated, width)
-        time_limit = np.repeat(truncated & ~terminated, width)
-        final = final.reshape(self.num_envs, -1)
+        done = terminated | truncated
+        ended = np.repeat(done, width)
         infos: List[dict] = [{} for _ in range(self.num_envs)]
-        for slot in np.flatnonzero(ended):
-            infos[slot] = {"terminal_observation": final[slot], "TimeLimit.truncated": bool(time_limit[slot])}
+        # A game ends once in its 420 steps: most steps have no final observation to hand out.
+        if done.any():
+            time_limit = np.repeat(truncated & ~terminated, width)
+            final = final.reshape(self.num_envs, -1)
+            for slot in np.flatnonzero(ended):
+                infos[slot] = {"terminal_observation": final[slot], "TimeLimit.truncated": bool(time_limit[slot])}
         return obs.reshape(self.num_envs, -1), rewards.reshape(-1).astype(np.float32), ended, infos
 
     def close(self) -> None:
