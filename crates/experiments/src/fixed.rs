@@ -25,6 +25,7 @@
 
 use std::time::Instant;
 
+use crate::population::team_training::wins_only;
 use berteam_arena::{CaptainElo, GameMemo, Seed};
 use berteam_io::{frame, unframe};
 use berteam_selector::{
@@ -73,10 +74,6 @@ pub enum IpwTeam {
     /// The unordered team's probability (sum over its distinct orderings). The learned
     /// unordered occurrence then tracks the win rate itself, without the ordering factor.
     Unordered,
-}
-
-fn wins_only() -> f64 {
-    0.5
 }
 
 /// Every setting of the run, with the research's values as defaults.
@@ -428,11 +425,12 @@ impl FixedRun {
         Ok(true)
     }
 
-    /// Every epoch's teams (blue, red, blue, red, …), each with its probability under the
-    /// epoch's exact distribution (for its inverse-probability weight), from this epoch to
-    /// the next that ends with an update.
+    /// Every epoch's teams (blue, red, blue, red, …), each with its inverse-probability
+    /// weight under the epoch's exact distribution, from this epoch to the next that ends
+    /// with an update.
     fn draw_round(&mut self) -> Result<Vec<Vec<(SampledTeam, f64)>>, FixedError> {
         let (n, k) = (self.config.model.num_agents, self.config.team_size());
+        let all_teams = (n as f64).powi(k as i32);
         let mut epochs = Vec::new();
         let (mut epoch, mut played) = (self.epoch, self.games_played);
         loop {
@@ -445,19 +443,14 @@ impl FixedRun {
             let teams = self
                 .selector
                 .sample(2 * games, k, None, Some(&noise), &mut self.rng)?;
-            let prob = |team: &SampledTeam| match self.config.ipw_team {
-                IpwTeam::Ordered => sampler.prob(&team.members),
-                IpwTeam::Unordered => sampler.unordered_prob(&team.members),
+            let weighed = |team: SampledTeam| {
+                let p = match self.config.ipw_team {
+                    IpwTeam::Ordered => sampler.prob(&team.members),
+                    IpwTeam::Unordered => sampler.unordered_prob(&team.members),
+                };
+                (team, (1.0 / (p * all_teams)).min(self.config.ipw_cap))
             };
-            epochs.push(
-                teams
-                    .into_iter()
-                    .map(|team| {
-                        let p = prob(&team);
-                        (team, p)
-                    })
-                    .collect(),
-            );
+            epochs.push(teams.into_iter().map(weighed).collect());
             (epoch, played) = (epoch + 1, played + games);
             if epoch.is_multiple_of(self.config.train_freq) || played == self.config.games {
                 return Ok(epochs);
@@ -466,18 +459,16 @@ impl FixedRun {
     }
 
     /// One game's outcome `s` for blue: the captains' Elo, and both teams into the buffer
-    /// with their inverse-probability weights (from the probabilities they were drawn with).
+    /// with their weights.
     fn absorb(
         &mut self,
-        (blue, blue_p): &(SampledTeam, f64),
-        (red, red_p): &(SampledTeam, f64),
+        (blue, blue_weight): &(SampledTeam, f64),
+        (red, red_weight): &(SampledTeam, f64),
         s: f64,
     ) -> Result<(), FixedError> {
-        let all_teams = (self.config.model.num_agents as f64).powi(self.config.team_size() as i32);
         self.elo
             .update(&blue.members, blue.first, &red.members, red.first, s);
-        for (team, p, outcome) in [(blue, blue_p, s), (red, red_p, 1.0 - s)] {
-            let weight = (1.0 / (p * all_teams)).min(self.config.ipw_cap);
+        for (team, &weight, outcome) in [(blue, blue_weight, s), (red, red_weight, 1.0 - s)] {
             self.selector
                 .record(team.members.clone(), outcome, weight)?;
         }

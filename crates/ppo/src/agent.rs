@@ -261,49 +261,53 @@ fn from_other(obs: &[f32], j: usize, dist: usize, bearing: usize) -> f32 {
     (a * a + c * c - 2.0 * a * c * angle.cos()).max(0.0).sqrt() - 1.0
 }
 
-/// [`Potential::Team`]: the teammates' blocks come first among the other players.
+/// [`Potential::Team`]: my team's, from my own distances and my teammates' blocks (which come
+/// first among the other players).
 fn team_potential(obs: &[f32]) -> f32 {
-    use mctf::observation::idx::{self, other};
-    let teammates = teammates(obs);
-    let carries = |j: usize| obs[idx::OTHERS + j * idx::OTHER_LEN + other::HAS_FLAG] > 0.0;
+    use mctf::observation::idx;
     if obs[idx::HAS_FLAG] > 0.0 {
         return 1.0 - obs[idx::OWN_HOME_DISTANCE];
     }
-    if let Some(j) = (0..teammates).find(|&j| carries(j)) {
-        return 1.0 - from_other(obs, j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
-    }
-    let nearest = (0..teammates)
-        .map(|j| {
-            from_other(
-                obs,
-                j,
-                idx::OPPONENT_HOME_DISTANCE,
-                idx::OPPONENT_HOME_BEARING,
-            )
-        })
-        .fold(obs[idx::OPPONENT_HOME_DISTANCE], f32::min);
-    -nearest
+    let towards = (idx::OPPONENT_HOME_DISTANCE, idx::OPPONENT_HOME_BEARING);
+    let home = (idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
+    side_potential(
+        obs,
+        0..teammates(obs),
+        home,
+        towards,
+        obs[idx::OPPONENT_HOME_DISTANCE],
+    )
 }
 
 /// The opponents' [`Potential::Team`], seen from my observation (their blocks follow the
-/// teammates'): the carrier of my flag's `1 − d(carrier, their flag home)`, else
-/// `−min over them of d(opponent, my flag home)`.
+/// teammates'): their flag home is the one I attack, and they attack mine.
 fn opponents_potential(obs: &[f32]) -> f32 {
-    use mctf::observation::idx::{self, other};
+    use mctf::observation::idx;
     let opponents = teammates(obs)..(obs.len() - idx::OTHERS) / idx::OTHER_LEN;
-    let carries = |j: usize| obs[idx::OTHERS + j * idx::OTHER_LEN + other::HAS_FLAG] > 0.0;
-    if let Some(j) = opponents.clone().find(|&j| carries(j)) {
-        return 1.0
-            - from_other(
-                obs,
-                j,
-                idx::OPPONENT_HOME_DISTANCE,
-                idx::OPPONENT_HOME_BEARING,
-            );
+    let towards = (idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING);
+    let home = (idx::OPPONENT_HOME_DISTANCE, idx::OPPONENT_HOME_BEARING);
+    side_potential(obs, opponents, home, towards, f32::INFINITY)
+}
+
+/// A side's team potential from the other players' blocks `members` (the flag points given
+/// as the observation's distance and bearing indices): a carrier's `1 − d(carrier, home)`,
+/// else `−min(nearest, min over members of d(member, towards))`, `nearest` being what the
+/// side's members outside `members` (me, in my team) already reach.
+fn side_potential(
+    obs: &[f32],
+    members: std::ops::Range<usize>,
+    home: (usize, usize),
+    towards: (usize, usize),
+    nearest: f32,
+) -> f32 {
+    use mctf::observation::idx::{self, other};
+    let carries = |j: &usize| obs[idx::OTHERS + j * idx::OTHER_LEN + other::HAS_FLAG] > 0.0;
+    if let Some(j) = members.clone().find(carries) {
+        return 1.0 - from_other(obs, j, home.0, home.1);
     }
-    let nearest = opponents
-        .map(|j| from_other(obs, j, idx::OWN_HOME_DISTANCE, idx::OWN_HOME_BEARING))
-        .fold(f32::INFINITY, f32::min);
+    let nearest = members
+        .map(|j| from_other(obs, j, towards.0, towards.1))
+        .fold(nearest, f32::min);
     -nearest
 }
 

@@ -34,8 +34,9 @@ pub struct TeamTrainingConfig {
     pub min_outcome: f64,
 }
 
-fn wins_only() -> f64 {
-    0.5
+/// The buffer's default least kept outcome: wins only.
+pub(crate) fn wins_only() -> f64 {
+    BufferConfig::default().min_outcome
 }
 
 // Serde's `skip_serializing_if` passes a reference.
