@@ -168,9 +168,10 @@ pub struct Analysis {
     pub seconds: f64,
 }
 
-/// BERTeam's occurrence beside its own training data, the teams of its replay
-/// buffer (the winning ones unless `min_outcome` keeps ties), both over the unordered teams: a selector much flatter than its buffer would be
-/// underfit, a flat buffer means the population's wins are spread over many teams.
+/// BERTeam's occurrence beside its own training data, the teams of its replay buffer (the
+/// winning ones unless `min_outcome` keeps ties), both over the unordered teams: a selector
+/// much flatter than its buffer would be underfit, a flat buffer means the population's wins
+/// are spread over many teams.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BufferFit {
     /// Items in the buffer (two per win in coevolution: with and without the observation).
