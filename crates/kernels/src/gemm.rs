@@ -29,6 +29,8 @@ const KC: usize = 256;
 thread_local! {
     /// `bᵀ` for `Op::T` right operands (rows of the product must be contiguous).
     static TRANSPOSED: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+    /// `a` column by column, for a lone last column (see `lone_column` in the vector kernel).
+    static COLUMNS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
 /// `c[m][n] = op(a)·op(b)`, or `c += op(a)·op(b)` with `accumulate`, with the bits of
@@ -162,7 +164,8 @@ fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool
 /// `#[target_feature]` functions of the module's features.
 macro_rules! vector_kernel {
     ($feature:literal, $lanes:expr, $rows:expr, $vector:ty,
-     zero: $zero:ident, splat: $splat:ident, fma: $fma:ident, add: $add:ident) => {
+     zero: $zero:ident, splat: $splat:ident, fma: $fma:ident, add: $add:ident,
+     lone_column: $lone:expr) => {
         /// `f32` lanes of a register.
         const LANES: usize = $lanes;
 
@@ -196,7 +199,10 @@ macro_rules! vector_kernel {
         const ROWS: usize = $rows;
 
         /// [`super::blocks`] in `LANES`-wide registers: tiles of `ROWS` rows (then 4, then
-        /// 1 for the last rows) × two registers.
+        /// 1 for the last rows) × two registers. Where the module computes a lone last
+        /// column apart (`lone_column: true`) and `n` is one more than a multiple of
+        /// `LANES` (17 actions, one value), that column goes `LANES` rows at a time through
+        /// [`lone_column`] instead of one lane of a register per row.
         ///
         /// # Safety
         /// The CPU has the module's features. (The shapes are checked here.)
@@ -208,8 +214,20 @@ macro_rules! vector_kernel {
             n: usize,
             accumulate: bool,
         ) {
+            if $lone && n % LANES == 1 && a.rs != 1 {
+                // The column's chains read `a` down its columns: copy it column by column.
+                return super::COLUMNS.with_borrow_mut(|t| {
+                    t.resize(a.values.len(), 0.0);
+                    crate::transpose::transpose(t, a.values, a.m, a.k);
+                    let columns = Left::new(t, crate::matmul::Op::T, a.m, a.k);
+                    // SAFETY: the same CPU; `columns` has `a`'s shape and values.
+                    unsafe { blocks(c, &columns, b, n, accumulate) }
+                });
+            }
             // What every pointer offset below relies on.
             assert!(c.len() >= a.m * n && b.len() >= a.k * n, "product shapes");
+            let lone = $lone && n % LANES == 1;
+            let cols = if lone { n - 1 } else { n };
             let (c, b) = (c.as_mut_ptr(), b.as_ptr());
             let mut add_c = accumulate;
             for p0 in (0..a.k).step_by(KC) {
@@ -217,23 +235,70 @@ macro_rules! vector_kernel {
                 let mut i = 0;
                 while i + ROWS <= a.m {
                     // SAFETY: rows i..i + ROWS < m; shapes checked above.
-                    unsafe { row_tiles::<ROWS>(c, a, b, n, i, ps, add_c) };
+                    unsafe { row_tiles::<ROWS>(c, a, b, (n, cols), i, ps, add_c) };
                     i += ROWS;
                 }
                 while ROWS > 4 && i + 4 <= a.m {
                     // SAFETY: rows i..i + 4 < m; shapes checked above.
-                    unsafe { row_tiles::<4>(c, a, b, n, i, ps, add_c) };
+                    unsafe { row_tiles::<4>(c, a, b, (n, cols), i, ps, add_c) };
                     i += 4;
                 }
                 for i in i..a.m {
                     // SAFETY: row i < m; shapes checked above.
-                    unsafe { row_tiles::<1>(c, a, b, n, i, ps, add_c) };
+                    unsafe { row_tiles::<1>(c, a, b, (n, cols), i, ps, add_c) };
+                }
+                if lone {
+                    // SAFETY: `a.rs == 1` (made so above); shapes checked above.
+                    unsafe { lone_column(c, a, b, n, ps, add_c) };
                 }
                 add_c = true;
             }
         }
 
-        /// `R` rows from `i`, over `k` in `ps`, in tiles of two registers (one at a narrow end).
+        /// The last column, `n − 1`, over `k` in `ps`: `LANES` rows' chains in one register,
+        /// each `fma(a(i, p), b(p, n − 1), chain)` over `p` in order from zero — the
+        /// operations of a row tile's lane, so the same bits — then stored, or added to `c`
+        /// (`add_c`). For the kernels whose epilogue keeps a chain as it is.
+        ///
+        /// # Safety
+        /// The CPU has the module's features; `a.rs == 1` (each column of `a` contiguous),
+        /// `n ≥ 1`, `ps` within `0..a.k`, `c` holds `a.m × n` values and `b` `a.k × n`.
+        #[target_feature(enable = $feature)]
+        #[inline]
+        unsafe fn lone_column(
+            c: *mut f32,
+            a: &Left,
+            b: *const f32,
+            n: usize,
+            (p0, p1): (usize, usize),
+            add_c: bool,
+        ) {
+            debug_assert!(a.rs == 1 && n >= 1);
+            let (j, column) = (n - 1, a.values.as_ptr());
+            let mut i = 0;
+            while i < a.m {
+                let w = (a.m - i).min(LANES);
+                let mut chain = zero();
+                for p in p0..p1 {
+                    // SAFETY: rows i..i + w ≤ m of column p < k lie at p·cs + i.. (rs = 1),
+                    // inside `a`'s m × k values; p·n + j < k·n.
+                    let (x, y) = unsafe { (load(column.add(p * a.cs + i), w), *b.add(p * n + j)) };
+                    chain = fma(x, splat(y), chain);
+                }
+                let mut lanes = [0.0f32; LANES];
+                // SAFETY: `lanes` holds LANES values.
+                unsafe { store(lanes.as_mut_ptr(), LANES, chain) };
+                for (r, &v) in lanes[..w].iter().enumerate() {
+                    // SAFETY: row i + r < m and column j < n.
+                    let out = unsafe { &mut *c.add((i + r) * n + j) };
+                    *out = if add_c { *out + v } else { v };
+                }
+                i += w;
+            }
+        }
+
+        /// `R` rows from `i`, over `k` in `ps`, in tiles of two registers (one at a narrow
+        /// end), across the first `cols ≤ n` columns of the `n`.
         ///
         /// # Safety
         /// The CPU has the module's features; `i + R ≤ a.m`, `ps` within `0..a.k`, `c` holds
@@ -244,14 +309,14 @@ macro_rules! vector_kernel {
             c: *mut f32,
             a: &Left,
             b: *const f32,
-            n: usize,
+            (n, cols): (usize, usize),
             i: usize,
             ps: (usize, usize),
             add_c: bool,
         ) {
             let mut j = 0;
-            while j < n {
-                let width = (n - j).min(2 * LANES);
+            while j < cols {
+                let width = (cols - j).min(2 * LANES);
                 // SAFETY: columns j..j + width ≤ n; the rest is this function's contract.
                 unsafe {
                     if width > LANES {
@@ -331,7 +396,8 @@ mod avx512 {
     use super::{Left, KC};
 
     vector_kernel!("avx512f", 16, 8, __m512,
-        zero: _mm512_setzero_ps, splat: _mm512_set1_ps, fma: _mm512_fmadd_ps, add: _mm512_add_ps);
+        zero: _mm512_setzero_ps, splat: _mm512_set1_ps, fma: _mm512_fmadd_ps, add: _mm512_add_ps,
+        lone_column: true);
 
     /// The chain as it is: `sgemm`'s AVX-512 kernel multiplies it by `α = 1`.
     #[target_feature(enable = "avx512f")]
@@ -380,8 +446,10 @@ mod avx2 {
     use super::arch::*;
     use super::{Left, KC};
 
+    // `lone_column: false`: this kernel's epilogue depends on where a chain lies.
     vector_kernel!("avx2,fma", 8, 4, __m256,
-        zero: _mm256_setzero_ps, splat: _mm256_set1_ps, fma: _mm256_fmadd_ps, add: _mm256_add_ps);
+        zero: _mm256_setzero_ps, splat: _mm256_set1_ps, fma: _mm256_fmadd_ps, add: _mm256_add_ps,
+        lone_column: false);
 
     /// `sgemm`'s AVX2 kernels' tile: 8 rows × 8 columns.
     const TILE: usize = 8;
@@ -592,7 +660,8 @@ mod tests {
     }
 
     /// Every kernel of [`kernels`] equals `sgemm` bit for bit: all four layouts, with and
-    /// without accumulation, `k` across the 256 blocks, both vector widths' edges, values
+    /// without accumulation, `k` across the 256 blocks, both vector widths' edges, lone last
+    /// columns (`n` one more than a multiple of 16) over any number of rows, values
     /// whose chains end in ±0 added to outputs holding −0, and an output longer than the
     /// product whose tail must stay untouched. (Run with `MMTEST_FEATURE=avx2,fma`, `avx` or
     /// `sse2` and another `CARGO_TARGET_DIR` to check the AVX2 and unfused kernels on an
@@ -613,6 +682,8 @@ mod tests {
             (17, 256, 9),
             (12, 512, 24),
             (11, 7, 23),
+            (21, 300, 17),
+            (3, 2, 49),
         ];
         for (s, &(m, k, n)) in shapes.iter().enumerate() {
             for scale in [1.0, 1e-23] {
