@@ -214,19 +214,19 @@ macro_rules! vector_kernel {
             n: usize,
             accumulate: bool,
         ) {
-            if $lone && n % LANES == 1 && a.rs != 1 {
+            let lone = $lone && n % LANES == 1;
+            if lone && a.rs != 1 {
                 // The column's chains read `a` down its columns: copy it column by column.
                 return super::COLUMNS.with_borrow_mut(|t| {
                     t.resize(a.values.len(), 0.0);
                     crate::transpose::transpose(t, a.values, a.m, a.k);
-                    let columns = Left::new(t, crate::matmul::Op::T, a.m, a.k);
+                    let columns = Left::new(t, super::Op::T, a.m, a.k);
                     // SAFETY: the same CPU; `columns` has `a`'s shape and values.
                     unsafe { blocks(c, &columns, b, n, accumulate) }
                 });
             }
             // What every pointer offset below relies on.
             assert!(c.len() >= a.m * n && b.len() >= a.k * n, "product shapes");
-            let lone = $lone && n % LANES == 1;
             let cols = if lone { n - 1 } else { n };
             let (c, b) = (c.as_mut_ptr(), b.as_ptr());
             let mut add_c = accumulate;
