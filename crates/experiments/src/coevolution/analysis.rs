@@ -99,6 +99,10 @@ pub struct TeamRow {
     pub team_type: usize,
     /// Wins, ties and losses against the fixed teams.
     pub record: [usize; 3],
+    /// Its share of the (weighted) items of BERTeam's replay buffer, the selector's training
+    /// data (absent while the buffer is empty, and in analyses saved before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buffer_share: Option<f64>,
 }
 
 /// Summary statistics under one of the two occurrences (plain or compensated).
@@ -188,6 +192,28 @@ pub struct BufferFit {
     /// Spearman correlation of the buffer's team shares with the occurrence, over every team
     /// (none where either is constant).
     pub spearman: Option<f64>,
+    /// Spearman correlation of the buffer's team shares with the teams' true Elo: how well the
+    /// population's wins, which BERTeam learns from, order the teams by the fixed teams'
+    /// yardstick (none where either is constant, and in analyses saved before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elo_spearman: Option<f64>,
+}
+
+/// How BERTeam orders the teams of its favourite agent, where most of its mass sits, beside
+/// their true Elo (derived from the team rows).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartnerOrder {
+    /// BERTeam's favourite agent ([`AgentRanking::favourite`]).
+    pub agent: usize,
+    /// The teams that hold it.
+    pub teams: usize,
+    /// Their share of BERTeam's (plain) occurrence.
+    pub share: f64,
+    /// Spearman correlation, over those teams, of the occurrence with the true Elo (NaN where
+    /// either is constant).
+    pub occurrence_spearman: f64,
+    /// The same for the buffer's shares (`None` where the rows have none).
+    pub buffer_spearman: Option<f64>,
 }
 
 /// One agent's strength as the population's teams show it (derived from the team rows, so
@@ -275,6 +301,26 @@ impl Analysis {
             favourite,
         })
     }
+
+    /// [`PartnerOrder`] of BERTeam's favourite agent; `None` when no agent is in a team.
+    pub fn partner_order(&self) -> Option<PartnerOrder> {
+        let agent = self.agent_ranking()?.favourite().agent;
+        let rows: Vec<&TeamRow> = self
+            .teams
+            .iter()
+            .filter(|t| t.team.contains(&agent))
+            .collect();
+        let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
+        let occurrence: Vec<f64> = rows.iter().map(|t| t.occurrence).collect();
+        let buffer: Option<Vec<f64>> = rows.iter().map(|t| t.buffer_share).collect();
+        Some(PartnerOrder {
+            agent,
+            teams: rows.len(),
+            share: occurrence.iter().sum(),
+            occurrence_spearman: spearman(&occurrence, &elo),
+            buffer_spearman: buffer.map(|b| spearman(&b, &elo)),
+        })
+    }
 }
 
 /// The exponential of the entropy of the distribution `p`.
@@ -283,13 +329,9 @@ fn perplexity(p: &[f64]) -> f64 {
     h.exp()
 }
 
-/// [`BufferFit`] of `buffer` against `occurrence` over `teams` (sorted member lists); `None`
-/// when the buffer holds no weight.
-fn buffer_fit(
-    buffer: &ReplayBuffer,
-    teams: &[Vec<usize>],
-    occurrence: &[f64],
-) -> Option<BufferFit> {
+/// Each of `teams`' (sorted member lists) share of `buffer`'s weighted items; `None` when the
+/// buffer holds no weight.
+fn buffer_shares(buffer: &ReplayBuffer, teams: &[Vec<usize>]) -> Option<Vec<f64>> {
     let index: HashMap<&[usize], usize> = teams
         .iter()
         .enumerate()
@@ -308,13 +350,21 @@ fn buffer_fit(
         return None;
     }
     share.iter_mut().for_each(|x| *x /= total);
-    Some(BufferFit {
-        items: buffer.len(),
+    Some(share)
+}
+
+/// [`BufferFit`] of a buffer of `items` whose team shares are `share`, against `occurrence`
+/// and the true `elo` (all over the same teams).
+fn buffer_fit(items: usize, share: &[f64], occurrence: &[f64], elo: &[f64]) -> BufferFit {
+    let finite = |r: f64| Some(r).filter(|r| r.is_finite());
+    BufferFit {
+        items,
         buffer_max: share.iter().copied().fold(0.0, f64::max),
-        buffer_perplexity: perplexity(&share),
+        buffer_perplexity: perplexity(share),
         occurrence_perplexity: perplexity(occurrence),
-        spearman: Some(spearman(&share, occurrence)).filter(|r| r.is_finite()),
-    })
+        spearman: finite(spearman(share, occurrence)),
+        elo_spearman: finite(spearman(share, elo)),
+    }
 }
 
 /// The split-half repeatability of the teams' true Elo: the trials are split in two halves
@@ -501,6 +551,8 @@ impl CoevolutionRun {
                     .collect()
             })
             .collect();
+        let buffer = self.selector().buffer();
+        let shares = buffer_shares(buffer, &teams);
         let rows: Vec<TeamRow> = teams
             .iter()
             .zip(&scores)
@@ -517,6 +569,7 @@ impl CoevolutionRun {
                     compensated: compensated[i],
                     team_type: team_type(team, &agg),
                     record,
+                    buffer_share: shares.as_ref().map(|b| b[i]),
                 }
             })
             .collect();
@@ -565,7 +618,9 @@ impl CoevolutionRun {
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,
             reliability: reliability(&scores, config.trials, rate),
-            buffer_fit: buffer_fit(self.selector().buffer(), &teams, &occurrence),
+            buffer_fit: shares
+                .as_ref()
+                .map(|b| buffer_fit(buffer.len(), b, &occurrence, &elo)),
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })
@@ -592,11 +647,19 @@ pub(crate) mod tests {
         assert!(!buffer.push(vec![0, 0], 0.5, 1.0), "a tie is not kept");
         let teams = unordered_teams(3, 2);
         let at = |t: &[usize]| teams.iter().position(|u| u == t).unwrap();
+        let share = buffer_shares(&buffer, &teams).unwrap();
+        assert!((share[at(&[0, 1])] - 2.0 / 3.0).abs() < 1e-12);
+        assert!((share[at(&[2, 2])] - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(share.iter().filter(|&&x| x == 0.0).count(), 4);
         let mut occurrence = vec![0.0; teams.len()];
         occurrence[at(&[0, 1])] = 0.5;
         occurrence[at(&[2, 2])] = 0.3;
         occurrence[at(&[0, 0])] = 0.2;
-        let fit = buffer_fit(&buffer, &teams, &occurrence).unwrap();
+        // The buffer's order of the teams is the Elo's exactly: {0,1} first, {2,2} second.
+        let mut elo = vec![900.0, 950.0, 910.0, 920.0, 930.0, 940.0];
+        elo[at(&[0, 1])] = 1100.0;
+        elo[at(&[2, 2])] = 1000.0;
+        let fit = buffer_fit(buffer.len(), &share, &occurrence, &elo);
         assert_eq!(fit.items, 3);
         assert!((fit.buffer_max - 2.0 / 3.0).abs() < 1e-12);
         let h = -(2.0 / 3.0 * (2.0f64 / 3.0).ln() + 1.0 / 3.0 * (1.0f64 / 3.0).ln());
@@ -604,8 +667,14 @@ pub(crate) mod tests {
         assert!(fit.occurrence_perplexity > fit.buffer_perplexity);
         let rho = fit.spearman.unwrap();
         assert!(rho > 0.5 && rho < 1.0, "{rho}");
+        // Ranks of the shares (2.5 ×4, 6, 5) against the Elo's (1, 6, 2, 3, 4, 5).
+        let rho_elo = fit.elo_spearman.unwrap();
+        assert!(
+            (rho_elo - 12.5 / (12.5f64 * 17.5).sqrt()).abs() < 1e-12,
+            "{rho_elo}"
+        );
         let empty = ReplayBuffer::new(berteam_selector::BufferConfig::default());
-        assert!(buffer_fit(&empty, &teams, &occurrence).is_none());
+        assert!(buffer_shares(&empty, &teams).is_none());
     }
 
     /// A committed analysis cut to three agents and their six teams, with the given Elo and
@@ -627,6 +696,29 @@ pub(crate) mod tests {
             })
             .collect();
         a
+    }
+
+    #[test]
+    fn the_partner_order_ranks_the_favourites_teams() {
+        // Teams {0,0}, {0,1}, {0,2}, {1,1}, {1,2}, {2,2}; agent 0's teams hold 0.7, the most.
+        let mut a = three_agent_analysis(
+            [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0],
+            [0.1, 0.4, 0.2, 0.0, 0.2, 0.1],
+        );
+        let order = a.partner_order().unwrap();
+        assert_eq!((order.agent, order.teams), (0, 3));
+        assert!((order.share - 0.7).abs() < 1e-12);
+        // Occurrence ranks 1, 3, 2 against Elo ranks 1, 2, 3: 1 − 6·2/(3·8).
+        assert!((order.occurrence_spearman - 0.5).abs() < 1e-12);
+        assert_eq!(
+            order.buffer_spearman, None,
+            "the committed rows have no buffer shares"
+        );
+        for (row, b) in a.teams.iter_mut().zip([0.1, 0.2, 0.3, 0.0, 0.1, 0.3]) {
+            row.buffer_share = Some(b);
+        }
+        let order = a.partner_order().unwrap();
+        assert!((order.buffer_spearman.unwrap() - 1.0).abs() < 1e-12);
     }
 
     #[test]

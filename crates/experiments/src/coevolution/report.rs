@@ -91,10 +91,16 @@ fn repeatability(a: &Analysis) -> String {
 /// BERTeam's occurrence beside its buffer's teams.
 fn buffer_fit(a: &Analysis) -> Option<String> {
     let f = a.buffer_fit.as_ref()?;
+    let against_elo = f.elo_spearman.map_or(String::new(), |r| {
+        format!(
+            " The buffer's shares against the teams' true Elo: Spearman {}.",
+            Num(r)
+        )
+    });
     Some(format!(
         "BERTeam against its buffer: the buffer's {} items put at most {:.4} on one team \
          (perplexity {:.0} of {} teams); BERTeam's occurrence at most {:.4} (perplexity {:.0}); \
-         Spearman between the two {}.",
+         Spearman between the two {}.{against_elo}",
         f.items,
         f.buffer_max,
         f.buffer_perplexity,
@@ -102,6 +108,22 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
         a.plain.most_probable_p,
         f.occurrence_perplexity,
         Num(f.spearman.unwrap_or(f64::NAN))
+    ))
+}
+
+/// How BERTeam orders its favourite agent's teams, beside their true Elo.
+fn partner_order(a: &Analysis) -> Option<String> {
+    let p = a.partner_order()?;
+    let buffer = p.buffer_spearman.map_or(String::new(), |r| {
+        format!(" (the buffer's shares of them: {})", Num(r))
+    });
+    Some(format!(
+        "Over the {} teams of BERTeam's favourite agent {} (they hold {:.3} of its mass), \
+         occurrence against true Elo: Spearman {}{buffer}.",
+        p.teams,
+        p.agent,
+        p.share,
+        Num(p.occurrence_spearman)
     ))
 }
 
@@ -182,7 +204,10 @@ pub fn markdown(a: &Analysis) -> String {
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
     let _ = writeln!(o, "\n{}", repeatability(a));
-    for line in [buffer_fit(a), agent_strength(a)].into_iter().flatten() {
+    for line in [buffer_fit(a), agent_strength(a), partner_order(a)]
+        .into_iter()
+        .flatten()
+    {
         let _ = writeln!(o, "\n{line}");
     }
     let is_argmax = a.plain.most_probable == a.best_team;
@@ -245,6 +270,30 @@ mod tests {
         assert!(markdown(&a).contains(&line));
     }
 
+    #[test]
+    fn the_partner_line_orders_the_favourites_teams() {
+        use crate::coevolution::analysis::tests::three_agent_analysis;
+        let mut a = three_agent_analysis(
+            [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0],
+            [0.1, 0.4, 0.2, 0.0, 0.2, 0.1],
+        );
+        let line = partner_order(&a).expect("a line");
+        assert_eq!(
+            line,
+            "Over the 3 teams of BERTeam's favourite agent 0 (they hold 0.700 of its mass), \
+             occurrence against true Elo: Spearman 0.500."
+        );
+        assert!(markdown(&a).contains(&line));
+        for row in &mut a.teams {
+            row.buffer_share = Some(row.elo / 1e4);
+        }
+        let line = partner_order(&a).expect("a line");
+        assert!(
+            line.ends_with("Spearman 0.500 (the buffer's shares of them: 1.000)."),
+            "{line}"
+        );
+    }
+
     /// Every committed Figure 2 report is what `markdown` writes for its committed results.
     /// With `BERTEAM_BLESS=1` the test rewrites the reports instead (after a change of the
     /// report's format; review the diff before committing it).
@@ -267,6 +316,9 @@ mod tests {
             "study/team-ppw3-s1",
             "study/team-ppw3-s2",
             "study/ipw-s0",
+            "study/wdqn-s0",
+            "study/wdqn-s1",
+            "study/wdqn-s2",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -285,8 +337,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 17,
-            "three capture seeds on two scales, the recorded run, the study's ten analyses"
+            checked, 23,
+            "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
+             study's ten other analyses"
         );
     }
 }

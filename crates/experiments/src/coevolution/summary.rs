@@ -54,6 +54,16 @@ pub struct SeedTargets {
     /// those ratings (none where undefined).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub agent_spearman: Option<f64>,
+    /// Not a target: over the teams of BERTeam's favourite agent, the Spearman correlation of
+    /// its occurrence with their true Elo ([`Analysis::partner_order`]; none where undefined,
+    /// and in summaries saved before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partner_spearman: Option<f64>,
+    /// Not a target: the Spearman correlation of the replay buffer's team shares with the
+    /// teams' true Elo ([`super::analysis::BufferFit::elo_spearman`]; none in analyses saved
+    /// before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buffer_spearman: Option<f64>,
 }
 
 impl SeedTargets {
@@ -86,6 +96,11 @@ impl SeedTargets {
                 .filter(|_| analysis.type_names.len() == 3),
             favourite_rank: ranking.as_ref().map(|r| r.favourite + 1),
             agent_spearman: ranking.map(|r| r.spearman).filter(|r| r.is_finite()),
+            partner_spearman: analysis
+                .partner_order()
+                .map(|p| p.occurrence_spearman)
+                .filter(|r| r.is_finite()),
+            buffer_spearman: analysis.buffer_fit.as_ref().and_then(|f| f.elo_spearman),
         }
     }
 }
@@ -201,6 +216,20 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
             numeric(&|r| r.agent_spearman, 3),
         );
     }
+    if runs.iter().any(|r| r.partner_spearman.is_some()) {
+        row(
+            "not a target: Spearman over the favourite agent's teams, occurrence against true Elo",
+            "—",
+            numeric(&|r| r.partner_spearman, 3),
+        );
+    }
+    if runs.iter().any(|r| r.buffer_spearman.is_some()) {
+        row(
+            "not a target: Spearman, the buffer's team shares against true Elo",
+            "—",
+            numeric(&|r| r.buffer_spearman, 3),
+        );
+    }
     o
 }
 
@@ -233,6 +262,8 @@ mod tests {
             balanced_share: balanced,
             favourite_rank: balanced.map(|_| 3),
             agent_spearman: None,
+            partner_spearman: None,
+            buffer_spearman: balanced.map(|_| 0.4),
         };
         let table = markdown(&[run("a", Some(0.5)), run("b", None)]);
         assert!(table.contains("| 0.73 | 0.500 | — | 0.500 ± "), "{table}");
@@ -248,6 +279,11 @@ mod tests {
         );
         assert!(
             table.contains("against that rating | — | — | — | "),
+            "{table}"
+        );
+        assert!(!table.contains("favourite agent's teams"), "{table}");
+        assert!(
+            table.contains("shares against true Elo | — | 0.400 | — | 0.400 ± "),
             "{table}"
         );
     }
