@@ -2,11 +2,12 @@
 
     python3 docs/coevolve/study/rank_resolution.py docs/coevolve/study/team-ppw3-s1/results.json
 
-A normal model built from the analysis itself (a `--trials 2` results.json, which measures the
-ratings' split-half reliability R): each team's true Elo is drawn from its posterior given its
-rating (shrunk by R toward the mean), then measured again with the noise variance (1 - R) of the
-ratings' spread; the truly best team's rank among the re-measured ratings is counted, 2,000
-times. With R of the full estimate (two games per pairing) and of one half (one game). The
+A normal model built from the analysis itself (a results.json of `--trials 2` or more, which
+measures the ratings' split-half reliability R): each team's true Elo is drawn from its posterior
+given its rating (shrunk by R toward the mean), then measured again with the noise variance
+(1 - R) of the ratings' spread; the truly best team's rank among the re-measured ratings is
+counted, 2,000 times. With R of the full estimate (all the analysis' games per pairing) and of
+one half (half of them). The
 noise is taken as the same for every team, an approximation: extreme teams' ratings are
 noisier."""
 import json, sys, random, statistics as st
@@ -14,7 +15,9 @@ a = json.load(open(sys.argv[1]))
 r = [t["elo"] for t in a["teams"]]
 m, var = st.fmean(r), st.pvariance(r)
 rel = a["reliability"]
-for label, R in (("two games (full)", rel["full"]), ("one game (a half)", rel["split_half"])):
+half = rel["trials_per_half"]
+games = lambda n: f"{n} game{'s' if n > 1 else ''}"
+for label, R in ((f"{games(a['config']['trials'])} (full)", rel["full"]), (f"{games(half)} (a half)", rel["split_half"])):
     rng = random.Random(0)
     ranks = []
     for _ in range(2000):
