@@ -161,6 +161,11 @@ pub struct CoevolveArgs {
     /// Inverse-probability weights with this cap (off unless given; v3 used 13).
     #[arg(long)]
     ipw_cap: Option<f64>,
+    /// Also train a rater: a second BERTeam on the same outcomes weighted by inverse formation
+    /// probability with this cap, forming no teams (the training is unchanged); the analysis
+    /// reports its selection beside BERTeam's (off unless given).
+    #[arg(long, value_name = "CAP")]
+    rater_ipw_cap: Option<f64>,
     /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
     #[arg(long)]
     buffer_half_life: Option<f64>,
@@ -330,6 +335,9 @@ impl CoevolveArgs {
         }
         if self.ipw_cap.is_some() {
             c.team_training.ipw_cap = self.ipw_cap;
+        }
+        if self.rater_ipw_cap.is_some() {
+            c.rater_ipw_cap = self.rater_ipw_cap;
         }
         if self.buffer_half_life.is_some() {
             c.team_training.buffer_half_life = self.buffer_half_life;

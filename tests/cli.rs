@@ -520,6 +520,10 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
             vec!["coevolve", "--min-outcome", "1"],
             "least kept outcome (1) must lie in [0, 1)",
         ),
+        (
+            vec!["coevolve", "--rater-ipw-cap", "0"],
+            "the rater's IPW cap (0) must be positive and finite",
+        ),
     ] {
         let out = berteam(&args);
         assert!(!out.status.success(), "{args:?}");

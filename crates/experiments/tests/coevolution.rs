@@ -475,3 +475,66 @@ fn a_resume_may_change_the_measurements_cadence_and_trains_the_same() {
     assert_eq!(resumed.agent_elo(), run.agent_elo());
     assert!(resumed.history().probes.len() < run.history().probes.len());
 }
+
+#[test]
+fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
+    let config = CoevolutionConfig {
+        rater_ipw_cap: Some(13.0),
+        ..small()
+    };
+    let without = in_pool(1, || {
+        let mut run = CoevolutionRun::new(small()).unwrap();
+        run_to_end(&mut run);
+        run
+    });
+    let one = in_pool(1, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        run_to_end(&mut run);
+        run
+    });
+    // It forms no teams and draws from streams of its own: the training is the same.
+    assert_eq!(fingerprint(&one), fingerprint(&without));
+    let rater = one.rater().expect("a rater");
+    assert!(without.rater().is_none());
+    assert_eq!(rater.buffer().len(), one.selector().buffer().len());
+    let dist = |s: &berteam_selector::BerteamSelector| s.exact_distribution(2, None, None).unwrap();
+    assert_ne!(
+        dist(rater).probs,
+        dist(one.selector()).probs,
+        "weighted, it learns otherwise"
+    );
+    assert_ne!(one.state_digest().unwrap(), without.state_digest().unwrap());
+
+    // Two threads, stopped, saved, restored and finished: the same state, the rater included.
+    let two = in_pool(2, || {
+        let mut run = CoevolutionRun::new(config.clone()).unwrap();
+        for _ in 0..3 {
+            run.step_generation(&|| {}).unwrap();
+        }
+        let bytes = run.to_bytes().unwrap();
+        let refused = CoevolutionRun::from_bytes(&bytes, &small()).err().unwrap();
+        assert!(refused.to_string().contains("other settings"), "{refused}");
+        let mut resumed = CoevolutionRun::from_bytes(&bytes, &config).unwrap();
+        assert_eq!(resumed.state_digest().unwrap(), run.state_digest().unwrap());
+        run_to_end(&mut resumed);
+        resumed
+    });
+    assert_eq!(two.state_digest().unwrap(), one.state_digest().unwrap());
+
+    let a = one
+        .analyze(
+            &AnalysisConfig {
+                trials: 1,
+                fixed_samples: 1,
+                scoring: Scoring::Mle,
+            },
+            &|| {},
+        )
+        .unwrap();
+    let r = a.rater.as_ref().expect("the rater's statistics");
+    assert!(a.teams.iter().any(|t| t.team == r.most_probable));
+    assert!((r.type_mass.iter().sum::<f64>() - 1.0).abs() < 1e-6);
+    let report = berteam_experiments::coevolution::report::markdown(&a);
+    assert!(report.contains("| rater |"), "{report}");
+    assert!(report.contains("The rater, a second BERTeam"), "{report}");
+}

@@ -155,6 +155,10 @@ pub struct Analysis {
     pub plain: OccurrenceStats,
     /// Under the compensated occurrence.
     pub compensated: OccurrenceStats,
+    /// Under the rater's plain occurrence, when the run has a rater
+    /// ([`super::CoevolutionConfig::rater_ipw_cap`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater: Option<OccurrenceStats>,
     /// Fixed teams rated below the best team.
     pub best_beats: Vec<Vec<usize>>,
     /// Fixed teams rated at or above it.
@@ -535,6 +539,10 @@ impl CoevolutionRun {
         )?;
         let dist = self.selector().exact_distribution(k, None, None)?;
         let occurrence = occurrence_of(&dist, &teams);
+        let rater = match self.rater() {
+            Some(r) => Some(occurrence_of(&r.exact_distribution(k, None, None)?, &teams)),
+            None => None,
+        };
         let compensated = compensate(&teams, &occurrence);
         let rate = |s: &[(f64, f64)]| match config.scoring {
             Scoring::Mle => fit_against_known(s),
@@ -614,6 +622,7 @@ impl CoevolutionRun {
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
             plain: occurrence_stats(&rows, &occurrence, k + 1),
             compensated: occurrence_stats(&rows, &compensated, k + 1),
+            rater: rater.map(|p| occurrence_stats(&rows, &p, k + 1)),
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,

@@ -44,9 +44,11 @@ impl CoevolutionRun {
         let header = serde_json::to_vec(&header).map_err(|e| bad(e.to_string()))?;
         let agents: Vec<Vec<u8>> = self.members.iter().map(Member::to_bytes).collect();
         let selector = self.selector.to_bytes(None)?;
+        let rater = self.rater.as_ref().map(|r| r.to_bytes(None)).transpose()?;
         let mut sections: Vec<&[u8]> = vec![&header];
         sections.extend(agents.iter().map(Vec::as_slice));
         sections.push(&selector);
+        sections.extend(rater.as_deref());
         Ok(frame(MAGIC, &sections))
     }
 
@@ -86,6 +88,13 @@ impl CoevolutionRun {
             bytes.extend_from_slice(&p.to_le_bytes());
         }
         bytes.extend(serde_json::to_vec(self.selector.buffer()).map_err(|e| bad(e.to_string()))?);
+        if let Some(rater) = &self.rater {
+            let k = self.config.game.team_size;
+            for p in rater.exact_distribution(k, None, None)?.probs {
+                bytes.extend_from_slice(&p.to_le_bytes());
+            }
+            bytes.extend(serde_json::to_vec(rater.buffer()).map_err(|e| bad(e.to_string()))?);
+        }
         Ok(format!("{:016x}", fnv1a(&bytes)))
     }
 
@@ -127,7 +136,11 @@ impl CoevolutionRun {
             )));
         }
         let n = config.population();
-        if sections.len() != n + 2 || header.slots.len() != n || header.elo.ratings.len() != n {
+        let raters = usize::from(config.rater_ipw_cap.is_some());
+        if sections.len() != n + 2 + raters
+            || header.slots.len() != n
+            || header.elo.ratings.len() != n
+        {
             return Err(bad(
                 "the checkpoint's population does not match its settings",
             ));
@@ -150,14 +163,19 @@ impl CoevolutionRun {
                 Member::Fixed(config.fixed[i - config.learners()])
             });
         }
-        let (selector, _) =
-            BerteamSelector::from_bytes(sections[n + 1], &Device::flex(), Some(&config.model))?;
+        let selector_at = |i: usize| {
+            BerteamSelector::from_bytes(sections[i], &Device::flex(), Some(&config.model))
+                .map(|(s, _)| s)
+        };
+        let selector = selector_at(n + 1)?;
+        let rater = (raters == 1).then(|| selector_at(n + 2)).transpose()?;
         Ok(Self {
             config: config.clone(),
             members,
             slots: header.slots,
             elo: header.elo,
             selector,
+            rater,
             generation: header.generation,
             history: header.history,
         })

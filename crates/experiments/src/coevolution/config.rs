@@ -68,6 +68,15 @@ pub struct CoevolutionConfig {
     /// the captain-Elo elite).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub protect_probed_partners: usize,
+    /// A second BERTeam, the rater, trained on the same schedule on every team's outcome
+    /// weighted by its inverse formation probability with this cap (the weight of
+    /// [`TeamTrainingConfig::ipw_cap`]), from streams of its own. It forms no teams, so the
+    /// run's training is the same with it or without it; the analysis reports its selection
+    /// beside BERTeam's. BERTeam's buffer counts wins, so the partners it favours, which play
+    /// most, win most (`docs/coevolve/study.md`); the rater's weights count how often a team
+    /// wins when it plays. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater_ipw_cap: Option<f64>,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -168,6 +177,7 @@ impl CoevolutionConfig {
             probe_every: probe_every(),
             probe_teams: probe_teams(),
             protect_probed_partners: 0,
+            rater_ipw_cap: None,
         }
     }
 
@@ -201,6 +211,11 @@ impl CoevolutionConfig {
             return bad(format!(
                 "probe_teams {} must lie in 1..={MAX_PROBE_TEAMS}",
                 self.probe_teams
+            ));
+        }
+        if let Some(cap) = self.rater_ipw_cap.filter(|c| !(c.is_finite() && *c > 0.0)) {
+            return bad(format!(
+                "the rater's IPW cap ({cap}) must be positive and finite"
             ));
         }
         if self.protect_probed_partners > 0 && self.probe_every == 0 {

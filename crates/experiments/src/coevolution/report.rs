@@ -203,6 +203,25 @@ pub fn markdown(a: &Analysis) -> String {
     let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
+    if let Some(r) = &a.rater {
+        stats_row(&mut o, "rater", r);
+        let rank = |s: &OccurrenceStats| {
+            1 + a
+                .teams
+                .iter()
+                .filter(|t| t.elo > s.most_probable_elo)
+                .count()
+        };
+        let _ = writeln!(
+            o,
+            "\nThe rater, a second BERTeam trained on the same outcomes weighted by inverse \
+             formation probability (it forms no teams): its most probable team ranks {} of {} \
+             by true Elo, BERTeam's {}.",
+            rank(r),
+            a.teams.len(),
+            rank(&a.plain)
+        );
+    }
     let _ = writeln!(o, "\n{}", repeatability(a));
     for line in [buffer_fit(a), agent_strength(a), partner_order(a)]
         .into_iter()

@@ -27,6 +27,8 @@ const CLONE_STREAM: u64 = 13;
 const SNAPSHOT_STREAM: u64 = 14;
 const SELECTOR_WEIGHTS_STREAM: u64 = 15;
 const PROBE_STREAM: u64 = 16;
+const RATER_WEIGHTS_STREAM: u64 = 17;
+const RATER_STREAM: u64 = 18;
 
 /// A slot of the population: its member and the bookkeeping of breeding.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -172,6 +174,8 @@ pub struct CoevolutionRun {
     pub(crate) slots: Vec<SlotInfo>,
     pub(crate) elo: CaptainElo,
     pub(crate) selector: BerteamSelector,
+    /// The rater ([`CoevolutionConfig::rater_ipw_cap`]), when asked for.
+    pub(crate) rater: Option<BerteamSelector>,
     pub(crate) generation: usize,
     pub(crate) history: History,
 }
@@ -181,6 +185,16 @@ pub(crate) fn new_selector(
 ) -> Result<BerteamSelector, CoevolutionError> {
     let seed = Seed(config.seed).derive(SELECTOR_WEIGHTS_STREAM).0;
     Ok(config.team_training.new_berteam(&config.model, seed)?)
+}
+
+/// A fresh rater, when the settings ask for one: BERTeam's network and buffer, weights of its
+/// own stream.
+fn new_rater(config: &CoevolutionConfig) -> Result<Option<BerteamSelector>, CoevolutionError> {
+    if config.rater_ipw_cap.is_none() {
+        return Ok(None);
+    }
+    let seed = Seed(config.seed).derive(RATER_WEIGHTS_STREAM).0;
+    Ok(Some(config.team_training.new_berteam(&config.model, seed)?))
 }
 
 /// A fresh learner for `slot` (PPO or DQN by the slot's place in the population), seeded
@@ -212,6 +226,7 @@ impl CoevolutionRun {
         let n = members.len();
         Ok(Self {
             selector: new_selector(&config)?,
+            rater: new_rater(&config)?,
             elo: CaptainElo::new(n, config.k_captain, config.k_member),
             slots: vec![
                 SlotInfo {
@@ -262,6 +277,11 @@ impl CoevolutionRun {
     /// BERTeam.
     pub fn selector(&self) -> &BerteamSelector {
         &self.selector
+    }
+
+    /// The rater, if the run has one ([`CoevolutionConfig::rater_ipw_cap`]).
+    pub fn rater(&self) -> Option<&BerteamSelector> {
+        self.rater.as_ref()
     }
 
     /// The record so far.
@@ -447,10 +467,14 @@ impl Rules for CoevolutionRun {
     ) -> Result<(), CoevolutionError> {
         self.elo
             .update(&blue.members, blue.first, &red.members, red.first, s);
+        let n = self.members.len();
         for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
             let weight = self.ipw_weight(team);
             self.selector
                 .record(team.members.clone(), outcome, weight)?;
+            if let (Some(rater), Some(cap)) = (&mut self.rater, self.config.rater_ipw_cap) {
+                rater.record(team.members.clone(), outcome, captained_ipw(team, n, cap))?;
+            }
         }
         Ok(())
     }
@@ -525,7 +549,16 @@ impl Rules for CoevolutionRun {
 
     fn update_selector(&mut self, rng: &mut SelectorRng) -> Result<Option<f32>, CoevolutionError> {
         let t = &self.config.team_training;
-        Ok(self.selector.update(t.batch_size, t.minibatch, rng)?)
+        let loss = self.selector.update(t.batch_size, t.minibatch, rng)?;
+        if let Some(rater) = &mut self.rater {
+            // Its own stream, so that the run's draws are the same with or without it.
+            let seed = Seed(self.config.seed)
+                .derive(RATER_STREAM)
+                .derive(self.generation as u64);
+            let mut rater_rng = SelectorRng::seed_from_u64(seed.0);
+            rater.update(t.batch_size, t.minibatch, &mut rater_rng)?;
+        }
+        Ok(loss)
     }
 }
 

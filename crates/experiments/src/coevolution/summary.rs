@@ -64,6 +64,10 @@ pub struct SeedTargets {
     /// before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_spearman: Option<f64>,
+    /// Not a target: the rank by true Elo of the rater's most probable team, for runs with a
+    /// rater ([`super::CoevolutionConfig::rater_ipw_cap`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater_rank: Option<usize>,
 }
 
 impl SeedTargets {
@@ -85,7 +89,7 @@ impl SeedTargets {
                 .best_trails
                 .iter()
                 .all(|t| t.contains(&HARD_ATTACKER)),
-            most_probable_rank: 1 + analysis.teams.iter().filter(|t| t.elo > mp_elo).count(),
+            most_probable_rank: rank_of(analysis, mp_elo),
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
             balanced_share: analysis
@@ -101,8 +105,17 @@ impl SeedTargets {
                 .map(|p| p.occurrence_spearman)
                 .filter(|r| r.is_finite()),
             buffer_spearman: analysis.buffer_fit.as_ref().and_then(|f| f.elo_spearman),
+            rater_rank: analysis
+                .rater
+                .as_ref()
+                .map(|r| rank_of(analysis, r.most_probable_elo)),
         }
     }
+}
+
+/// The rank (1 = best) among the analysis' teams of a team rated `elo`.
+fn rank_of(analysis: &Analysis, elo: f64) -> usize {
+    1 + analysis.teams.iter().filter(|t| t.elo > elo).count()
 }
 
 /// `mean ± standard deviation` with `digits` decimals.
@@ -223,6 +236,13 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
             numeric(&|r| r.partner_spearman, 3),
         );
     }
+    if runs.iter().any(|r| r.rater_rank.is_some()) {
+        row(
+            "not a target: rank of the rater's most probable team by true Elo",
+            "—",
+            numeric(&|r| r.rater_rank.map(|k| k as f64), 0),
+        );
+    }
     if runs.iter().any(|r| r.buffer_spearman.is_some()) {
         row(
             "not a target: Spearman, the buffer's team shares against true Elo",
@@ -264,6 +284,7 @@ mod tests {
             agent_spearman: None,
             partner_spearman: None,
             buffer_spearman: balanced.map(|_| 0.4),
+            rater_rank: None,
         };
         let table = markdown(&[run("a", Some(0.5)), run("b", None)]);
         assert!(table.contains("| 0.73 | 0.500 | — | 0.500 ± "), "{table}");
