@@ -338,6 +338,8 @@ mod tests {
             "study/wdqn-s0",
             "study/wdqn-s1",
             "study/wdqn-s2",
+            "study/rater-s0",
+            "study/rater-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -356,9 +358,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 23,
+            checked, 25,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's ten other analyses"
+             study's twelve other analyses"
         );
     }
 }
