@@ -3,7 +3,7 @@
 //! diverging network stops the run with a clear error, and the analysis is consistent.
 
 use berteam_experiments::coevolution::{
-    AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member,
+    Analysis, AnalysisConfig, CoevolutionConfig, CoevolutionError, CoevolutionRun, Member,
 };
 use berteam_experiments::population::{PopulationError, Scoring};
 use berteam_selector::BerteamConfig;
@@ -86,6 +86,16 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
         .build()
         .unwrap()
         .install(f)
+}
+
+/// The analysis with one game per pairing and one per side of the fixed teams' tournament.
+fn one_game_analysis(run: &CoevolutionRun, scoring: Scoring) -> Analysis {
+    let config = AnalysisConfig {
+        trials: 1,
+        fixed_samples: 1,
+        scoring,
+    };
+    run.analyze(&config, &|| {}).unwrap()
 }
 
 fn run_to_end(run: &mut CoevolutionRun) {
@@ -314,16 +324,7 @@ fn the_analysis_covers_every_team_and_agent() {
     config.generations = 2;
     let mut run = CoevolutionRun::new(config).unwrap();
     run_to_end(&mut run);
-    let a = run
-        .analyze(
-            &AnalysisConfig {
-                trials: 1,
-                fixed_samples: 1,
-                scoring: Scoring::Mle,
-            },
-            &|| {},
-        )
-        .unwrap();
+    let a = one_game_analysis(&run, Scoring::Mle);
     assert_eq!(a.agents.len(), 8);
     assert_eq!(a.teams.len(), 36, "8·9/2 unordered teams");
     assert_eq!(a.fixed_teams.len(), 28);
@@ -341,16 +342,7 @@ fn the_analysis_covers_every_team_and_agent() {
     assert!(a.agents[7].aggressive, "{:?}", a.agents[7]);
 
     // The research's scale: the same teams and games, other ratings.
-    let r = run
-        .analyze(
-            &AnalysisConfig {
-                trials: 1,
-                fixed_samples: 1,
-                scoring: Scoring::Research,
-            },
-            &|| {},
-        )
-        .unwrap();
+    let r = one_game_analysis(&run, Scoring::Research);
     assert_eq!(r.teams.len(), 36);
     assert!(r.teams.iter().all(|t| t.elo.is_finite()));
     let mean = r.fixed_teams.iter().map(|t| t.1).sum::<f64>() / 28.0;
@@ -521,16 +513,7 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     });
     assert_eq!(two.state_digest().unwrap(), one.state_digest().unwrap());
 
-    let a = one
-        .analyze(
-            &AnalysisConfig {
-                trials: 1,
-                fixed_samples: 1,
-                scoring: Scoring::Mle,
-            },
-            &|| {},
-        )
-        .unwrap();
+    let a = one_game_analysis(&one, Scoring::Mle);
     let r = a.rater.as_ref().expect("the rater's statistics");
     assert!(a.teams.iter().any(|t| t.team == r.most_probable));
     assert!((r.type_mass.iter().sum::<f64>() - 1.0).abs() < 1e-6);
