@@ -51,6 +51,7 @@ def settings_for(
     if kind == "coevolve":
         given = overrides.get("config", {})
         config = _fit_inputs(_merge(base["config"], {**given, "seed": seed}), given)
+        config = _fit_population(config, given)
         return {"config": config, "analysis": _merge(base["analysis"], overrides.get("analysis", {}))}
     per_config = {k: v for k, v in overrides.items() if k != "eval"}
     configs = [_fit_inputs(_merge(c, {**per_config, "seed": seed}), per_config) for c in base["configs"]]
@@ -69,6 +70,16 @@ def _fit_inputs(config: Dict[str, Any], given: Mapping[str, Any]) -> Dict[str, A
         config["ppo"]["net"]["obs_len"] = length
     if isinstance(config.get("dqn"), dict) and "obs_len" not in dqn:
         config["dqn"]["obs_len"] = length
+    return config
+
+
+def _fit_population(config: Dict[str, Any], given: Mapping[str, Any]) -> Dict[str, Any]:
+    """Sizes BERTeam's network to the population (PPO, DQN and fixed members) unless the
+    overrides name its agent count themselves, as the CLI does for `--ppo-agents`."""
+    if "num_agents" in (given.get("model") or {}):
+        return config
+    population = config["ppo_agents"] + config.get("dqn_agents", 0) + len(config["fixed"])
+    config["model"]["num_agents"] = population
     return config
 
 

@@ -36,3 +36,15 @@ def test_a_game_of_other_team_sizes_reaches_every_experiment():
     small = {"trials": 1, "fixed_samples": 1}
     analysis = sw.run("coevolve", sw.settings_for("coevolve", {"config": tiny, "analysis": small}, 0))
     assert len(analysis["fixed_teams"]) == 84
+
+
+def test_berteam_follows_the_population_unless_its_size_is_named():
+    small = {"d_model": 16, "n_heads": 2, "encoder_layers": 1, "decoder_layers": 1, "d_ff": 32}
+    grown = {"ppo_agents": 4, "dqn_agents": 2, "fixed": [2], "model": small}
+    s = sw.settings_for("coevolve", {"config": {**grown, "generations": 1, "snapshot_every": 0}}, 0)
+    assert s["config"]["model"]["num_agents"] == 7
+    assert sw.defaults("coevolve")["config"]["model"]["num_agents"] == 50
+    s["analysis"].update(trials=1, fixed_samples=1)
+    assert len(sw.run("coevolve", s)["agents"]) == 7, "the CLI's sizing, so the run starts"
+    named = {"ppo_agents": 6, "model": {"num_agents": 7}}
+    assert sw.settings_for("coevolve", {"config": named}, 0)["config"]["model"]["num_agents"] == 7
