@@ -203,8 +203,8 @@ pub struct BufferFit {
     pub elo_spearman: Option<f64>,
 }
 
-/// How BERTeam orders the teams of its favourite agent, where most of its mass sits, beside
-/// their true Elo (derived from the team rows).
+/// How BERTeam orders the teams of its favourite agent, among which its most probable teams
+/// are, beside their true Elo (derived from the team rows).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PartnerOrder {
     /// BERTeam's favourite agent ([`AgentRanking::favourite`]).
@@ -304,6 +304,12 @@ impl Analysis {
             by_strength,
             favourite,
         })
+    }
+
+    /// The rank (1 = best) among the teams of a team rated `elo`: one more than the teams
+    /// rated above it.
+    pub fn rank_of(&self, elo: f64) -> usize {
+        1 + self.teams.iter().filter(|t| t.elo > elo).count()
     }
 
     /// [`PartnerOrder`] of BERTeam's favourite agent; `None` when no agent is in a team.
@@ -539,10 +545,11 @@ impl CoevolutionRun {
         )?;
         let dist = self.selector().exact_distribution(k, None, None)?;
         let occurrence = occurrence_of(&dist, &teams);
-        let rater = match self.rater() {
-            Some(r) => Some(occurrence_of(&r.exact_distribution(k, None, None)?, &teams)),
-            None => None,
-        };
+        let rater = self
+            .rater()
+            .map(|r| r.exact_distribution(k, None, None))
+            .transpose()?
+            .map(|d| occurrence_of(&d, &teams));
         let compensated = compensate(&teams, &occurrence);
         let rate = |s: &[(f64, f64)]| match config.scoring {
             Scoring::Mle => fit_against_known(s),

@@ -81,19 +81,12 @@ impl CoevolutionRun {
         for m in &self.members {
             bytes.extend_from_slice(&m.to_bytes());
         }
-        let dist = self
-            .selector
-            .exact_distribution(self.config.game.team_size, None, None)?;
-        for p in dist.probs {
-            bytes.extend_from_slice(&p.to_le_bytes());
-        }
-        bytes.extend(serde_json::to_vec(self.selector.buffer()).map_err(|e| bad(e.to_string()))?);
-        if let Some(rater) = &self.rater {
-            let k = self.config.game.team_size;
-            for p in rater.exact_distribution(k, None, None)?.probs {
+        let k = self.config.game.team_size;
+        for selector in std::iter::once(&self.selector).chain(&self.rater) {
+            for p in selector.exact_distribution(k, None, None)?.probs {
                 bytes.extend_from_slice(&p.to_le_bytes());
             }
-            bytes.extend(serde_json::to_vec(rater.buffer()).map_err(|e| bad(e.to_string()))?);
+            bytes.extend(serde_json::to_vec(selector.buffer()).map_err(|e| bad(e.to_string()))?);
         }
         Ok(format!("{:016x}", fnv1a(&bytes)))
     }

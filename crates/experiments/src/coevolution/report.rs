@@ -205,21 +205,14 @@ pub fn markdown(a: &Analysis) -> String {
     stats_row(&mut o, "compensated", &a.compensated);
     if let Some(r) = &a.rater {
         stats_row(&mut o, "rater", r);
-        let rank = |s: &OccurrenceStats| {
-            1 + a
-                .teams
-                .iter()
-                .filter(|t| t.elo > s.most_probable_elo)
-                .count()
-        };
         let _ = writeln!(
             o,
             "\nThe rater, a second BERTeam trained on the same outcomes weighted by inverse \
              formation probability (it forms no teams): its most probable team ranks {} of {} \
              by true Elo, BERTeam's {}.",
-            rank(r),
+            a.rank_of(r.most_probable_elo),
             a.teams.len(),
-            rank(&a.plain)
+            a.rank_of(a.plain.most_probable_elo)
         );
     }
     let _ = writeln!(o, "\n{}", repeatability(a));

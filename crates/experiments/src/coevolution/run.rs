@@ -180,21 +180,13 @@ pub struct CoevolutionRun {
     pub(crate) history: History,
 }
 
-pub(crate) fn new_selector(
+/// A fresh BERTeam of the run's network and buffer, its weights drawn from `stream`.
+fn berteam_from(
     config: &CoevolutionConfig,
+    stream: u64,
 ) -> Result<BerteamSelector, CoevolutionError> {
-    let seed = Seed(config.seed).derive(SELECTOR_WEIGHTS_STREAM).0;
+    let seed = Seed(config.seed).derive(stream).0;
     Ok(config.team_training.new_berteam(&config.model, seed)?)
-}
-
-/// A fresh rater, when the settings ask for one: BERTeam's network and buffer, weights of its
-/// own stream.
-fn new_rater(config: &CoevolutionConfig) -> Result<Option<BerteamSelector>, CoevolutionError> {
-    if config.rater_ipw_cap.is_none() {
-        return Ok(None);
-    }
-    let seed = Seed(config.seed).derive(RATER_WEIGHTS_STREAM).0;
-    Ok(Some(config.team_training.new_berteam(&config.model, seed)?))
 }
 
 /// A fresh learner for `slot` (PPO or DQN by the slot's place in the population), seeded
@@ -225,8 +217,11 @@ impl CoevolutionRun {
         members.extend(config.fixed.iter().map(|&f| Member::Fixed(f)));
         let n = members.len();
         Ok(Self {
-            selector: new_selector(&config)?,
-            rater: new_rater(&config)?,
+            selector: berteam_from(&config, SELECTOR_WEIGHTS_STREAM)?,
+            rater: config
+                .rater_ipw_cap
+                .map(|_| berteam_from(&config, RATER_WEIGHTS_STREAM))
+                .transpose()?,
             elo: CaptainElo::new(n, config.k_captain, config.k_member),
             slots: vec![
                 SlotInfo {

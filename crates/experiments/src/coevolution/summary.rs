@@ -77,7 +77,6 @@ impl SeedTargets {
         let last = &g[g.len().saturating_sub(LAST_GENERATIONS)..];
         let games = saturating_sum(last.iter().map(|s| s.games));
         let decisive = saturating_sum(last.iter().map(GenerationStats::decisive));
-        let mp_elo = analysis.plain.most_probable_elo;
         let ranking = analysis.agent_ranking();
         Self {
             label: label.to_string(),
@@ -89,7 +88,7 @@ impl SeedTargets {
                 .best_trails
                 .iter()
                 .all(|t| t.contains(&HARD_ATTACKER)),
-            most_probable_rank: rank_of(analysis, mp_elo),
+            most_probable_rank: analysis.rank_of(analysis.plain.most_probable_elo),
             spearman: analysis.plain.spearman,
             spearman_ceiling: analysis.reliability.as_ref().map(|r| r.ceiling()),
             balanced_share: analysis
@@ -108,14 +107,9 @@ impl SeedTargets {
             rater_rank: analysis
                 .rater
                 .as_ref()
-                .map(|r| rank_of(analysis, r.most_probable_elo)),
+                .map(|r| analysis.rank_of(r.most_probable_elo)),
         }
     }
-}
-
-/// The rank (1 = best) among the analysis' teams of a team rated `elo`.
-fn rank_of(analysis: &Analysis, elo: f64) -> usize {
-    1 + analysis.teams.iter().filter(|t| t.elo > elo).count()
 }
 
 /// `mean ± standard deviation` with `digits` decimals.
@@ -229,26 +223,29 @@ pub fn markdown(runs: &[SeedTargets]) -> String {
             numeric(&|r| r.agent_spearman, 3),
         );
     }
-    if runs.iter().any(|r| r.partner_spearman.is_some()) {
-        row(
+    // Rows that summaries saved before their measure existed lack: shown where a run has one.
+    type Measure<'a> = &'a dyn Fn(&SeedTargets) -> Option<f64>;
+    let later: [(&str, Measure, usize); 3] = [
+        (
             "not a target: Spearman over the favourite agent's teams, occurrence against true Elo",
-            "—",
-            numeric(&|r| r.partner_spearman, 3),
-        );
-    }
-    if runs.iter().any(|r| r.rater_rank.is_some()) {
-        row(
+            &|r| r.partner_spearman,
+            3,
+        ),
+        (
             "not a target: rank of the rater's most probable team by true Elo",
-            "—",
-            numeric(&|r| r.rater_rank.map(|k| k as f64), 0),
-        );
-    }
-    if runs.iter().any(|r| r.buffer_spearman.is_some()) {
-        row(
+            &|r| r.rater_rank.map(|k| k as f64),
+            0,
+        ),
+        (
             "not a target: Spearman, the buffer's team shares against true Elo",
-            "—",
-            numeric(&|r| r.buffer_spearman, 3),
-        );
+            &|r| r.buffer_spearman,
+            3,
+        ),
+    ];
+    for (name, measure, digits) in later {
+        if runs.iter().any(|r| measure(r).is_some()) {
+            row(name, "—", numeric(measure, digits));
+        }
     }
     o
 }
