@@ -239,6 +239,10 @@ pub struct CoevolveArgs {
     /// written to figure2-research.md and results-research.json.
     #[arg(long, value_enum, default_value = "mle")]
     scoring: ScoringArg,
+    /// Analysis: games each team starts against a uniformly drawn other team of the
+    /// population, for its in-population rating beside the true Elo (0: none).
+    #[arg(long, default_value_t = AnalysisConfig::default().population_games)]
+    population_games: usize,
     /// Skip the analysis at the end of training.
     #[arg(long)]
     no_analysis: bool,
@@ -363,6 +367,7 @@ impl CoevolveArgs {
                 ScoringArg::Mle => Scoring::Mle,
                 ScoringArg::Research => Scoring::Research,
             },
+            population_games: self.population_games,
         }
     }
 }

@@ -1012,12 +1012,24 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
         "--analyze-only".into(),
         "--scoring".into(),
         "research".into(),
+        "--population-games".into(),
+        "2".into(),
     ]);
     let text = run(&args);
     assert!(text.contains("Rating scale: the research's"), "{text}");
+    assert!(
+        text.contains("Rated against the population's own teams (2 games"),
+        "{text}"
+    );
     let research: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("results-research.json")).unwrap()).unwrap();
     assert_eq!(research["config"]["scoring"], "research");
+    assert_eq!(research["in_population"]["games_per_team"], 2);
+    assert!(research["teams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|t| t["population_elo"].is_f64()));
     assert_eq!(
         research["teams"].as_array().unwrap().len(),
         15,

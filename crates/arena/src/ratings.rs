@@ -61,8 +61,10 @@ pub fn bradley_terry(
     options: BradleyTerryOptions,
 ) -> Result<Vec<f64>, RatingError> {
     let mut wins = vec![0.5 * options.prior_games; n];
-    // Pair counts, symmetric, as a dense matrix: the populations rated here are small.
-    let mut count = vec![0.0; n * n];
+    // Each entity's opponents with their game counts, in ascending order: the sums below
+    // then run over the same terms in the same order as over a dense matrix, without its
+    // n² cost for the thousand-team fields of the in-population ratings.
+    let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(2 * games.len());
     for g in games {
         for e in [g.a, g.b] {
             if e >= n {
@@ -74,19 +76,24 @@ pub fn bradley_terry(
         }
         wins[g.a] += g.score;
         wins[g.b] += 1.0 - g.score;
-        count[g.a * n + g.b] += 1.0;
-        count[g.b * n + g.a] += 1.0;
+        pairs.push((g.a, g.b));
+        pairs.push((g.b, g.a));
+    }
+    pairs.sort_unstable();
+    let mut opponents: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for (i, j) in pairs {
+        match opponents[i].last_mut() {
+            Some((last, c)) if *last == j => *c += 1.0,
+            _ => opponents[i].push((j, 1.0)),
+        }
     }
     let mut p = vec![1.0; n];
     for _ in 0..options.max_iterations {
         let mut next: Vec<f64> = (0..n)
             .map(|i| {
                 let mut denom = options.prior_games / (p[i] + 1.0);
-                for j in 0..n {
-                    let c = count[i * n + j];
-                    if c > 0.0 {
-                        denom += c / (p[i] + p[j]);
-                    }
+                for &(j, c) in &opponents[i] {
+                    denom += c / (p[i] + p[j]);
                 }
                 wins[i] / denom
             })
@@ -265,6 +272,66 @@ pub fn online_rating(games: &[(f64, f64)]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The MM iteration over a dense matrix of pair counts, as `bradley_terry` was first
+    /// written: the sparse one must give the same bits.
+    fn dense_bradley_terry(n: usize, games: &[Pairing], o: BradleyTerryOptions) -> Vec<f64> {
+        let mut wins = vec![0.5 * o.prior_games; n];
+        let mut count = vec![0.0; n * n];
+        for g in games {
+            wins[g.a] += g.score;
+            wins[g.b] += 1.0 - g.score;
+            count[g.a * n + g.b] += 1.0;
+            count[g.b * n + g.a] += 1.0;
+        }
+        let mut p = vec![1.0; n];
+        for _ in 0..o.max_iterations {
+            let mut next: Vec<f64> = (0..n)
+                .map(|i| {
+                    let mut denom = o.prior_games / (p[i] + 1.0);
+                    for j in 0..n {
+                        if count[i * n + j] > 0.0 {
+                            denom += count[i * n + j] / (p[i] + p[j]);
+                        }
+                    }
+                    wins[i] / denom
+                })
+                .collect();
+            let log_mean = next.iter().map(|v| v.ln()).sum::<f64>() / n as f64;
+            next.iter_mut().for_each(|v| *v /= log_mean.exp());
+            let change = next
+                .iter()
+                .zip(&p)
+                .map(|(a, b)| (a / b).ln().abs())
+                .fold(0.0, f64::max);
+            p = next;
+            if change < o.tolerance {
+                break;
+            }
+        }
+        let elo: Vec<f64> = p.iter().map(|v| 400.0 * v.log10()).collect();
+        let mean = elo.iter().sum::<f64>() / n as f64;
+        elo.iter().map(|e| e - mean + 1000.0).collect()
+    }
+
+    #[test]
+    fn the_sparse_fit_gives_the_dense_fits_bits() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 40;
+        // Repeated pairings, self-pairings, ties and entities that never play.
+        let games: Vec<Pairing> = (0..600)
+            .map(|_| Pairing {
+                a: rng.random_range(0..n - 3),
+                b: rng.random_range(0..n - 3),
+                score: [0.0, 0.5, 1.0][rng.random_range(0..3)],
+            })
+            .collect();
+        let o = BradleyTerryOptions::default();
+        let sparse = bradley_terry(n, &games, o).unwrap();
+        assert_eq!(sparse, dense_bradley_terry(n, &games, o));
+        assert!(sparse.iter().all(|e| e.is_finite()));
+    }
 
     #[test]
     fn the_field_fit_recovers_known_strengths() {

@@ -94,6 +94,7 @@ fn one_game_analysis(run: &CoevolutionRun, scoring: Scoring) -> Analysis {
         trials: 1,
         fixed_samples: 1,
         scoring,
+        population_games: 0,
     };
     run.analyze(&config, &|| {}).unwrap()
 }

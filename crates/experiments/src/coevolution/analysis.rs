@@ -28,6 +28,7 @@ use berteam_selector::ReplayBuffer;
 use mctf::GameOptions;
 use serde::{Deserialize, Serialize};
 
+use super::in_population::{self, InPopulation};
 use super::run::CoevolutionRun;
 use super::CoevolutionError;
 use crate::population::behaviour::{aggression, is_aggressive, team_type, type_names};
@@ -55,6 +56,10 @@ pub struct AnalysisConfig {
     /// (`population::scoring`).
     #[serde(default)]
     pub scoring: Scoring,
+    /// Games each team starts against a uniformly drawn other team of the population for its
+    /// in-population rating ([`InPopulation`]); 0 (the default) plays none.
+    #[serde(default)]
+    pub population_games: usize,
 }
 
 impl Default for AnalysisConfig {
@@ -63,6 +68,7 @@ impl Default for AnalysisConfig {
             trials: 1,
             fixed_samples: 5,
             scoring: Scoring::Mle,
+            population_games: 0,
         }
     }
 }
@@ -103,6 +109,10 @@ pub struct TeamRow {
     /// data (absent while the buffer is empty, and in analyses saved before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_share: Option<f64>,
+    /// Its rating from games against the population's teams
+    /// ([`AnalysisConfig::population_games`]; absent without them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population_elo: Option<f64>,
 }
 
 /// Summary statistics under one of the two occurrences (plain or compensated).
@@ -170,6 +180,10 @@ pub struct Analysis {
     /// analyses saved before it existed have none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_fit: Option<BufferFit>,
+    /// The teams rated against the population's own teams, beside the true Elo and BERTeam
+    /// (with [`AnalysisConfig::population_games`] only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub in_population: Option<InPopulation>,
     /// Games played for the analysis.
     pub games: usize,
     /// Wall-clock seconds.
@@ -487,7 +501,9 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
 pub fn analysis_games(n: usize, k: usize, config: &AnalysisConfig) -> usize {
     let fixed = fixed_teams(k).len();
     let teams = unordered_teams(n, k).len();
-    fixed * fixed * config.fixed_samples + (n + teams) * fixed * config.trials
+    fixed * fixed * config.fixed_samples
+        + (n + teams) * fixed * config.trials
+        + teams * config.population_games
 }
 
 const ANALYSIS_STREAM: u64 = 20;
@@ -568,7 +584,7 @@ impl CoevolutionRun {
             .collect();
         let buffer = self.selector().buffer();
         let shares = buffer_shares(buffer, &teams);
-        let rows: Vec<TeamRow> = teams
+        let mut rows: Vec<TeamRow> = teams
             .iter()
             .zip(&scores)
             .enumerate()
@@ -585,9 +601,33 @@ impl CoevolutionRun {
                     team_type: team_type(team, &agg),
                     record,
                     buffer_share: shares.as_ref().map(|b| b[i]),
+                    population_elo: None,
                 }
             })
             .collect();
+        let plain = occurrence_stats(&rows, &occurrence, k + 1);
+        let in_population = if config.population_games > 0 {
+            let (rating, reliability) = in_population::rate_in_population(
+                members,
+                game,
+                &teams,
+                config.population_games,
+                seed.derive(4),
+                on_game,
+            )?;
+            for (row, &r) in rows.iter_mut().zip(&rating) {
+                row.population_elo = Some(r);
+            }
+            Some(in_population::compare(
+                &rows,
+                &rating,
+                reliability,
+                config.population_games,
+                &plain.most_probable,
+            ))
+        } else {
+            None
+        };
         let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
         let best = (0..rows.len())
             .max_by(|&a, &b| elo[a].total_cmp(&elo[b]).then(b.cmp(&a)))
@@ -627,7 +667,7 @@ impl CoevolutionRun {
             best_team: rows[best].team.clone(),
             best_elo,
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
-            plain: occurrence_stats(&rows, &occurrence, k + 1),
+            plain,
             compensated: occurrence_stats(&rows, &compensated, k + 1),
             rater: rater.map(|p| occurrence_stats(&rows, &p, k + 1)),
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
@@ -637,6 +677,7 @@ impl CoevolutionRun {
             buffer_fit: shares
                 .as_ref()
                 .map(|b| buffer_fit(buffer.len(), b, &occurrence, &elo)),
+            in_population,
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
         })

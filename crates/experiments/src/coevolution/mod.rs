@@ -60,6 +60,7 @@
 pub mod analysis;
 pub mod checkpoint;
 pub mod config;
+pub mod in_population;
 pub mod report;
 pub mod run;
 pub mod summary;

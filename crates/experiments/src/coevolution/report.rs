@@ -111,6 +111,30 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
     ))
 }
 
+/// The teams rated against the population's own, beside the true Elo and BERTeam.
+fn in_population(a: &Analysis) -> Option<String> {
+    let p = a.in_population.as_ref()?;
+    let reliability = p.reliability.map_or(String::new(), |r| {
+        format!(" (split-half reliability {})", Num(r))
+    });
+    let buffer = p.buffer_spearman.map_or(String::new(), |r| {
+        format!(", the buffer's shares {}", Num(r))
+    });
+    Some(format!(
+        "Rated against the population's own teams ({} games started by each team against a \
+         uniformly drawn other team{reliability}): Spearman with the true Elo {}; with them, \
+         BERTeam's occurrence {}{buffer}. BERTeam's most probable team ranks {} of {} in the \
+         population; the population's best team {} ranks {} by true Elo.",
+        p.games_per_team,
+        Num(p.true_spearman),
+        Num(p.occurrence_spearman),
+        p.most_probable_rank,
+        a.teams.len(),
+        team(&p.best_team),
+        p.best_true_rank
+    ))
+}
+
 /// How BERTeam orders its favourite agent's teams, beside their true Elo.
 fn partner_order(a: &Analysis) -> Option<String> {
     let p = a.partner_order()?;
@@ -216,9 +240,14 @@ pub fn markdown(a: &Analysis) -> String {
         );
     }
     let _ = writeln!(o, "\n{}", repeatability(a));
-    for line in [buffer_fit(a), agent_strength(a), partner_order(a)]
-        .into_iter()
-        .flatten()
+    for line in [
+        buffer_fit(a),
+        agent_strength(a),
+        partner_order(a),
+        in_population(a),
+    ]
+    .into_iter()
+    .flatten()
     {
         let _ = writeln!(o, "\n{line}");
     }
