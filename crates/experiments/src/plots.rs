@@ -23,6 +23,31 @@ pub struct PlotError {
     message: String,
 }
 
+/// Draws a picture with `draw` at a temporary path and renames it over `path`
+/// ([`berteam_io::replace_with`]): an interrupted run never leaves half a picture, and a
+/// `path` that is not a regular file is refused.
+fn atomically(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
+    let mut failed = None;
+    let io = berteam_io::replace_with(path, |tmp| {
+        draw(tmp).map_err(|e| {
+            let io = std::io::Error::other(e.message.clone());
+            failed = Some(e);
+            io
+        })
+    });
+    match (io, failed) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(e)) => Err(e),
+        (Err(e), None) => Err(PlotError {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }),
+    }
+}
+
 fn ensure_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
@@ -90,34 +115,36 @@ fn unit_chart(
     };
     // Enough decimals for ticks about a tenth of the range apart.
     let decimals = (1.0 - (frame.x.1 - frame.x.0).log10().floor()).clamp(0.0, 6.0) as usize;
-    let root = BitMapBackend::new(path, (1100, 620)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(frame.title, ("sans-serif", 22))
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(frame.x.0..frame.x.1, frame.y.0..frame.y.1)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_labels(if frame.x_ticks { 10 } else { 0 })
-        .x_desc(frame.x_label)
-        .x_label_formatter(&|v| format!("{v:.decimals$}"))
-        .y_desc(frame.y_label)
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| err(&e))?;
-    series(&mut chart).map_err(|e| err(&e))?;
-    chart
-        .configure_series_labels()
-        .position(frame.legend)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
+    atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1100, 620)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(frame.title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(frame.x.0..frame.x.1, frame.y.0..frame.y.1)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_labels(if frame.x_ticks { 10 } else { 0 })
+            .x_desc(frame.x_label)
+            .x_label_formatter(&|v| format!("{v:.decimals$}"))
+            .y_desc(frame.y_label)
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(|e| err(&e))?;
+        series(&mut chart).map_err(|e| err(&e))?;
+        chart
+            .configure_series_labels()
+            .position(frame.legend)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))
+    })
 }
 
 /// A stacked-area chart: `series[i][t]` over `x[t]`, labelled `labels[i]`.
@@ -427,63 +454,81 @@ pub fn coevolution_training(
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let root = BitMapBackend::new(path, (1800, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let panels = root.split_evenly((2, 3));
-    // Means over windows of about 1/200 of the run (at least one generation).
-    let window = (h.generations.len() / 200).max(1);
-    let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
-        h.generations
-            .chunks(window)
+    atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1800, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let panels = root.split_evenly((2, 3));
+        // Means over windows of about 1/200 of the run (at least one generation).
+        let window = (h.generations.len() / 200).max(1);
+        let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
+            h.generations
+                .chunks(window)
+                .map(|c| {
+                    let x = c.last().map_or(0, |s| s.generation + 1) as f64;
+                    (x, c.iter().map(f).sum::<f64>() / c.len() as f64)
+                })
+                .collect()
+        };
+        let x_max = h.generations.len().max(1) as f64;
+        let entropy_window = (h.policy_entropy.len() / 200).max(1);
+        let entropy: Vec<(f64, f64)> = h
+            .policy_entropy
+            .chunks(entropy_window)
             .map(|c| {
-                let x = c.last().map_or(0, |s| s.generation + 1) as f64;
-                (x, c.iter().map(f).sum::<f64>() / c.len() as f64)
+                let x = c.last().map_or(0, |e| e.0 + 1) as f64;
+                (x, c.iter().map(|e| e.1).sum::<f64>() / c.len() as f64)
             })
-            .collect()
-    };
-    let x_max = h.generations.len().max(1) as f64;
-    let entropy_window = (h.policy_entropy.len() / 200).max(1);
-    let entropy: Vec<(f64, f64)> = h
-        .policy_entropy
-        .chunks(entropy_window)
-        .map(|c| {
-            let x = c.last().map_or(0, |e| e.0 + 1) as f64;
-            (x, c.iter().map(|e| e.1).sum::<f64>() / c.len() as f64)
-        })
-        .collect();
-    let probes: Vec<(f64, f64)> = h
-        .probes
-        .iter()
-        .map(|p| (p.generation as f64, p.win_rate()))
-        .collect();
-    let lines: [(&str, Vec<(f64, f64)>); 5] = [
-        (
-            "captain-Elo spread (std, classic points)",
-            smooth(&|s| s.elo_spread),
-        ),
-        (
-            "mean episode return of the PPO seats",
-            smooth(&|s| s.mean_return),
-        ),
-        (
-            "tie rate",
-            smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
-        ),
-        ("policy entropy of the PPO updates (nats)", entropy),
-        ("probes: share of games won against the fixed teams", probes),
-    ];
-    let line_panels = [&panels[0], &panels[2], &panels[3], &panels[4], &panels[5]];
-    for (panel, (title, points)) in line_panels.into_iter().zip(lines) {
-        let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 18))
+            .collect();
+        let probes: Vec<(f64, f64)> = h
+            .probes
+            .iter()
+            .map(|p| (p.generation as f64, p.win_rate()))
+            .collect();
+        let lines: [(&str, Vec<(f64, f64)>); 5] = [
+            (
+                "captain-Elo spread (std, classic points)",
+                smooth(&|s| s.elo_spread),
+            ),
+            (
+                "mean episode return of the PPO seats",
+                smooth(&|s| s.mean_return),
+            ),
+            (
+                "tie rate",
+                smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
+            ),
+            ("policy entropy of the PPO updates (nats)", entropy),
+            ("probes: share of games won against the fixed teams", probes),
+        ];
+        let line_panels = [&panels[0], &panels[2], &panels[3], &panels[4], &panels[5]];
+        for (panel, (title, points)) in line_panels.into_iter().zip(lines) {
+            let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(0.0..x_max, {
+                    let (a, b) = padded(&ys);
+                    a..b
+                })
+                .map_err(|e| err(&e))?;
+            chart
+                .configure_mesh()
+                .x_desc("generation")
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(LineSeries::new(points, PALETTE[0].stroke_width(2)))
+                .map_err(|e| err(&e))?;
+        }
+        let mut chart = ChartBuilder::on(&panels[1])
+            .caption("BERTeam's mass per team type", ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, {
-                let (a, b) = padded(&ys);
-                a..b
-            })
+            .build_cartesian_2d(0.0..x_max, 0.0..1.0)
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
@@ -491,52 +536,36 @@ pub fn coevolution_training(
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| err(&e))?;
+        for (ty, name) in type_names.iter().enumerate() {
+            let colour = PALETTE[ty % PALETTE.len()];
+            let points: Vec<(f64, f64)> = h
+                .snapshots
+                .iter()
+                .map(|s| {
+                    (
+                        s.generation as f64,
+                        s.type_mass.get(ty).copied().unwrap_or(0.0),
+                    )
+                })
+                .collect();
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
         chart
-            .draw_series(LineSeries::new(points, PALETTE[0].stroke_width(2)))
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
             .map_err(|e| err(&e))?;
-    }
-    let mut chart = ChartBuilder::on(&panels[1])
-        .caption("BERTeam's mass per team type", ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("generation")
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(|e| err(&e))?;
-    for (ty, name) in type_names.iter().enumerate() {
-        let colour = PALETTE[ty % PALETTE.len()];
-        let points: Vec<(f64, f64)> = h
-            .snapshots
-            .iter()
-            .map(|s| {
-                (
-                    s.generation as f64,
-                    s.type_mass.get(ty).copied().unwrap_or(0.0),
-                )
-            })
-            .collect();
-        chart
-            .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-            });
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))
+        root.present().map_err(|e| err(&e))
+    })
 }
 
 /// Table 2: each algorithm's `A[Elo]` per seed with its bootstrap interval, and the paper's

@@ -51,29 +51,79 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
     })
 }
 
-/// Writes `bytes` to `path` atomically (temp file in the same folder, synced, then renamed
-/// over the target), creating parent folders. The error names the path.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(annotate("create folder", dir))?;
+/// Creates `dir` and its parents; an existing file in its place is named as such.
+fn create_folder(dir: &Path) -> std::io::Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::new(
+            ErrorKind::AlreadyExists,
+            format!("{} exists and is not a folder", dir.display()),
+        ));
     }
-    let name = path.file_name().ok_or_else(|| {
-        Error::new(
+    fs::create_dir_all(dir).map_err(annotate("create folder", dir))
+}
+
+/// Where [`write_atomic`] puts `path`'s new content: `path` itself when it is absent or a
+/// regular file, the file a symbolic link points to (so the link stays a link); anything
+/// else (a folder, a device such as `/dev/full`, a pipe, a dangling link) is refused, since
+/// the rename would replace it by a plain file.
+fn write_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    let refuse = |what: &str| {
+        Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("{} {what}: choose another output path", path.display()),
+        ))
+    };
+    match fs::symlink_metadata(path) {
+        Err(e) if e.kind() == ErrorKind::NotFound => Ok(path.to_path_buf()),
+        Err(e) => Err(annotate("inspect", path)(e)),
+        Ok(meta) if meta.is_file() => Ok(path.to_path_buf()),
+        Ok(meta) if meta.file_type().is_symlink() => match fs::canonicalize(path) {
+            Ok(target) if target.is_file() => Ok(target),
+            Ok(_) => refuse("is a link to something that is not a regular file"),
+            Err(_) => refuse("is a link to a file that does not exist"),
+        },
+        Ok(meta) if meta.is_dir() => refuse("is a folder"),
+        Ok(_) => refuse("is not a regular file (a device, a pipe or a socket)"),
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temp file in the same folder, synced, then renamed
+/// over the target), creating parent folders; through a symbolic link, to the file it points
+/// to. A target that is not a regular file is refused. The error names the path.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    replace_with(path, |tmp| {
+        let mut f = fs::File::create(tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })
+}
+
+/// [`write_atomic`] for a writer that needs a path (a plot library's): `write` creates the
+/// file at the temporary path it is given, which ends in `path`'s own file name (so its
+/// extension, which such writers read, is the same), and it is then renamed over `path`.
+pub fn replace_with(
+    path: &Path,
+    write: impl FnOnce(&Path) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    if path.file_name().is_none() {
+        return Err(Error::new(
             ErrorKind::InvalidInput,
             format!("{} is not a file path", path.display()),
-        )
-    })?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
+        ));
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        create_folder(dir)?;
+    }
+    let target = write_target(path)?;
+    let name = target.file_name().expect("a resolved file path has a name");
+    let tmp = target.with_file_name(format!(
+        ".tmp{}-{}",
+        std::process::id(),
+        name.to_string_lossy()
     ));
-    let mut f = fs::File::create(&tmp).map_err(annotate("write", &tmp))?;
-    let written = f
-        .write_all(bytes)
-        .and_then(|_| f.sync_all())
-        .map_err(annotate("write", &tmp))
-        .and_then(|_| fs::rename(&tmp, path).map_err(annotate("replace", path)));
+    let written = write(&tmp)
+        .map_err(annotate("write", path))
+        .and_then(|_| fs::rename(&tmp, &target).map_err(annotate("replace", path)));
     if written.is_err() {
         // A full disk or a read-only folder: the previous file stays as it was.
         let _ = fs::remove_file(&tmp);
@@ -85,7 +135,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// returned file lives; the operating system releases it when the process ends, even by
 /// `kill -9`. A second run given the same folder is refused with an error naming it.
 pub fn lock_folder(dir: &Path) -> std::io::Result<fs::File> {
-    fs::create_dir_all(dir).map_err(annotate("create folder", dir))?;
+    create_folder(dir)?;
     let path = dir.join(".lock");
     let file = fs::OpenOptions::new()
         .create(true)
@@ -247,5 +297,57 @@ mod tests {
         write_atomic(&path, b"second").unwrap();
         assert_eq!(fs::read(&path).unwrap(), b"second");
         assert!(write_atomic(Path::new("/"), b"x").is_err());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn writes_go_through_links_and_never_replace_what_is_not_a_file() {
+        let dir = std::env::temp_dir().join(format!("berteam-io-kinds-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("real.txt");
+        let link = dir.join("link.txt");
+        fs::write(&file, b"old").unwrap();
+        let _ = fs::remove_file(&link);
+        std::os::unix::fs::symlink(&file, &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read(&file).unwrap(), b"new");
+
+        let dangling = dir.join("dangling.txt");
+        let _ = fs::remove_file(&dangling);
+        std::os::unix::fs::symlink(dir.join("missing"), &dangling).unwrap();
+        let err = write_atomic(&dangling, b"x").unwrap_err().to_string();
+        assert!(err.contains("does not exist"), "{err}");
+
+        let err = write_atomic(&dir, b"x").unwrap_err().to_string();
+        assert!(err.contains("is a folder"), "{err}");
+
+        let fifo = dir.join("pipe");
+        let _ = fs::remove_file(&fifo);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let err = write_atomic(&fifo, b"x").unwrap_err().to_string();
+            assert!(err.contains("not a regular file"), "{err}");
+            assert!(
+                !fs::symlink_metadata(&fifo).unwrap().is_file(),
+                "the pipe stays"
+            );
+        }
+
+        let err = write_atomic(&file.join("below"), b"x")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("exists and is not a folder"), "{err}");
+        assert!(
+            fs::read_dir(&dir).unwrap().all(|e| !e
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains(".tmp")),
+            "no temporary file is left"
+        );
     }
 }
