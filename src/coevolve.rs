@@ -84,8 +84,9 @@ pub struct CoevolveArgs {
     /// Continue from the checkpoint in --out (same settings; --generations may grow).
     #[arg(long)]
     resume: bool,
-    /// Only analyse the checkpoint in --out (no training).
-    #[arg(long)]
+    /// Only analyse the checkpoint in --out (no training), with the settings it was trained
+    /// with: the training options need not be repeated and are not used.
+    #[arg(long, conflicts_with_all = ["resume", "no_analysis"])]
     analyze_only: bool,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
@@ -255,16 +256,9 @@ impl CoevolveArgs {
         let mut game = match &self.config {
             None => preset,
             Some(path) => {
-                let text = berteam_io::read_text(path)
-                    .with_context(|| format!("cannot read config {}", path.display()))?;
-                let keys: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text)
-                    .with_context(|| format!("{}: expected a JSON object", path.display()))?;
-                let mut merged = serde_json::to_value(preset)?;
-                if let Some(defaults) = merged.as_object_mut() {
-                    defaults.extend(keys);
-                }
-                serde_json::from_value(merged)
-                    .with_context(|| format!("{}: not a valid game config", path.display()))?
+                let text = berteam_io::read_text(path)?;
+                CtfConfig::from_json_over(&preset, &text)
+                    .with_context(|| format!("in {}", path.display()))?
             }
         };
         if let Some(keepout) = self.flag_keepout {
@@ -385,6 +379,9 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     if args.checkpoint_every == 0 || args.report_every == 0 {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
+    if !args.no_analysis {
+        args.analysis().validate()?;
+    }
     let folder = RunFolder::lock(&args.out, "coevolve")?;
     let saved = if args.analyze_only {
         Some(folder.read_checkpoint()?)
@@ -395,7 +392,10 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
         Some(bytes) => {
             let mut c = config.clone();
             if args.analyze_only {
-                // Analyse whatever the checkpoint reached, whatever --generations says.
+                // Analyse the run as it was trained, whatever the training options say, and
+                // whatever generation it reached.
+                c = CoevolutionRun::saved_config(&bytes)
+                    .with_context(|| format!("in {}", folder.checkpoint().display()))?;
                 c.generations = usize::MAX;
             }
             let ckpt = folder.checkpoint();
@@ -556,24 +556,36 @@ const OUTPUT: &str = "a coevolution output";
 pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let mut targets = Vec::with_capacity(runs.len());
     let mut first: Option<(usize, Scoring)> = None;
-    for dir in runs {
+    for (i, dir) in runs.iter().enumerate() {
+        if runs[..i].contains(dir) {
+            bail!("{} is listed twice: each run counts once", dir.display());
+        }
         let analysis: Analysis = read_json(&dir.join("results.json"), OUTPUT)?;
         // Targets of other team sizes or scoring scales do not average.
         let setup = (analysis.best_team.len(), analysis.config.scoring);
         match first {
             None => first = Some(setup),
             Some(f) if f != setup => bail!(
-                "{} analyses teams of {} on the {:?} scale, the first run teams of {} on the {:?} \
-                 scale: such runs are not summarised together",
+                "{} analyses teams of {} with --scoring {}, the first run teams of {} with \
+                 --scoring {}: such runs are not summarised together",
                 dir.display(),
                 setup.0,
-                setup.1,
+                setup.1.slug(),
                 f.0,
-                f.1
+                f.1.slug()
             ),
             Some(_) => {}
         }
-        let history = read_json(&dir.join("history.json"), OUTPUT)?;
+        let history: History = read_json(&dir.join("history.json"), OUTPUT)?;
+        if history.generations.len() != analysis.generation {
+            bail!(
+                "{}: results.json analyses generation {}, but history.json reaches generation \
+                 {} (run `berteam coevolve --analyze-only` on it again)",
+                dir.display(),
+                analysis.generation,
+                history.generations.len()
+            );
+        }
         let label = dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
@@ -705,5 +717,16 @@ mod tests {
         std::fs::write(&file, r#"{"no_such_key": 1}"#).unwrap();
         let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
         assert!(format!("{:#}", cli.args.config().unwrap_err()).contains("no_such_key"));
+        // A repeated key is refused (a map would keep its last value), a wrong type names
+        // its key, and the file is named.
+        for (text, needle) in [
+            (r#"{"max_time": 1, "max_time": 2}"#, "duplicate field"),
+            (r#"{"max_time": "abc"}"#, "\"max_time\""),
+        ] {
+            std::fs::write(&file, text).unwrap();
+            let cli = Cli::try_parse_from(["coevolve", "--config", path]).unwrap();
+            let err = format!("{:#}", cli.args.config().unwrap_err());
+            assert!(err.contains(needle) && err.contains(path), "{err}");
+        }
     }
 }

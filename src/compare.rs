@@ -55,11 +55,11 @@ pub struct CompareArgs {
     #[arg(long)]
     resume: bool,
     /// Only evaluate the checkpoints in --out.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     evaluate_only: bool,
     /// Only merge these tables (`results.json` of earlier runs, each of its own seeds, the
     /// same algorithms at the same generation) into one in --out; nothing trains or plays.
-    #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with_all = ["resume", "evaluate_only"])]
+    #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with_all = ["resume", "evaluate_only", "algorithms", "seeds", "islands", "bootstrap"])]
     merge: Vec<PathBuf>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]

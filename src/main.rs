@@ -126,8 +126,19 @@ enum Command {
     },
 }
 
+/// The command line as parsed, with negative numbers taken as values (`--seed -1` is then
+/// refused by the option's own check, not as an unknown argument `-1`).
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let command = Cli::command().mut_subcommands(|c| {
+        c.allow_negative_numbers(true)
+            .mut_subcommands(|c| c.allow_negative_numbers(true))
+    });
+    Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     let result = match cli.command {
         Command::Fixed(args) => fixed::run(&args),
         Command::TrainPpo(args) => train_ppo::run(&args),

@@ -524,6 +524,27 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
             vec!["coevolve", "--rater-ipw-cap", "0"],
             "the rater's IPW cap (0) must be positive and finite",
         ),
+        (vec!["coevolve", "--ppo-lr", "inf"], "positive and finite"),
+        (
+            vec!["coevolve", "--ent-coef", "inf"],
+            "finite and not negative",
+        ),
+        // The analysis's settings are checked before hours of training, not after.
+        (
+            vec!["coevolve", "--trials", "0"],
+            "trials and fixed_samples in 1..=1000",
+        ),
+        (
+            vec!["coevolve", "--analyze-only", "--resume"],
+            "cannot be used with",
+        ),
+        (vec!["coevolve", "--seed", "-1"], "invalid value '-1'"),
+        (vec!["fixed", "--lr", "inf"], "the learning rate finite"),
+        (vec!["bench", "berteam", "--reps", "0"], "from 1 to 1000"),
+        (
+            vec!["bench", "coevolve", "--warmup", "18446744073709551615"],
+            "from 0 to 10000",
+        ),
     ] {
         let out = berteam(&args);
         assert!(!out.status.success(), "{args:?}");
@@ -719,6 +740,18 @@ fn compare_refuses_bad_settings_and_overwrites() {
         (
             vec!["compare", "--replay-buffer-capacity", "0"],
             "buffer_size",
+        ),
+        (
+            vec!["compare", "--generations", "0"],
+            "generations must be in",
+        ),
+        (
+            vec!["compare", "--mcaa-update-rate", "NaN"],
+            "MCAA update rate NaN",
+        ),
+        (
+            vec!["compare", "--evaluate-only", "--resume"],
+            "cannot be used with",
         ),
     ] {
         let out = berteam(&args);
@@ -1008,14 +1041,19 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     };
     run(&args);
     assert!(dir.join("results.json").exists() && !dir.join("results-research.json").exists());
-    args.extend([
+    // The analysis alone takes the run's settings from its checkpoint: none is repeated.
+    let text = run(&[
+        "coevolve".into(),
+        "--out".into(),
+        dir.display().to_string(),
         "--analyze-only".into(),
+        "--fixed-samples".into(),
+        "1".into(),
         "--scoring".into(),
         "research".into(),
         "--population-games".into(),
         "2".into(),
     ]);
-    let text = run(&args);
     assert!(text.contains("Rating scale: the research's"), "{text}");
     assert!(
         text.contains("Rated against the population's own teams (2 games"),
@@ -1038,10 +1076,19 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
 
     let table = tmp("coevolve-summary.md");
     let dir_s = dir.display().to_string();
+    // A second seed: the same run's files in another folder (the same folder twice is refused).
+    let twin = tmp("coevolve-summary-twin");
+    std::fs::create_dir_all(&twin).unwrap();
+    for file in ["results.json", "history.json"] {
+        std::fs::copy(dir.join(file), twin.join(file)).unwrap();
+    }
+    let out = berteam(&["coevolve-summary", &dir_s, &dir_s]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is listed twice"));
     let text = run(&[
         "coevolve-summary".into(),
         dir_s.clone(),
-        dir_s,
+        twin.display().to_string(),
         "--out".into(),
         table.display().to_string(),
     ]);
@@ -1074,6 +1121,16 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("are not summarised together"), "{err}");
+    assert!(err.contains("--scoring mle"), "{err}");
+    // An analysis older than its history (a resume with --no-analysis) is named.
+    let mut stale: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("results.json")).unwrap()).unwrap();
+    stale["generation"] = (stale["generation"].as_u64().unwrap() - 1).into();
+    std::fs::write(twin.join("results.json"), stale.to_string()).unwrap();
+    let out = berteam(&["coevolve-summary", &dir_s, &twin.display().to_string()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--analyze-only"), "{err}");
 }
 
 #[test]

@@ -814,6 +814,8 @@ fn run_experiment(py: Python<'_>, kind: &str, settings: &str) -> PyResult<String
             let c: Coevolve = serde_json::from_str(settings).map_err(parse_err)?;
             let analysis = py
                 .detach(|| {
+                    // A bad analysis setting is refused before the training, not after it.
+                    c.analysis.validate()?;
                     let mut run = CoevolutionRun::new(c.config)?;
                     while !run.finished() {
                         run.step_generation(&|| {})?;

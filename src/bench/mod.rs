@@ -36,8 +36,8 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Repetitions of each measurement (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        /// Repetitions of each measurement, 1 to 1000 (the median is reported).
+        #[arg(long, default_value_t = 5, value_parser = count_arg::<1, 1000>)]
         reps: usize,
     },
     /// A generation of the default coevolution and BERTeam's update in it.
@@ -45,11 +45,12 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Generations measured (the median is reported).
-        #[arg(long, default_value_t = 20)]
+        /// Generations measured, 1 to 10,000 (the median is reported).
+        #[arg(long, default_value_t = 20, value_parser = count_arg::<1, 10_000>)]
         generations: usize,
-        /// Generations run first (the rollout buffers fill, the PPO updates reach their rate).
-        #[arg(long, default_value_t = 5)]
+        /// Generations run first, at most 10,000 (the rollout buffers fill, the PPO updates
+        /// reach their rate).
+        #[arg(long, default_value_t = 5, value_parser = count_arg::<0, 10_000>)]
         warmup: usize,
         /// The coevolution preset measured.
         #[arg(long, value_enum, default_value = "capture")]
@@ -66,11 +67,11 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Generations measured (the median is reported).
-        #[arg(long, default_value_t = 10)]
+        /// Generations measured, 1 to 10,000 (the median is reported).
+        #[arg(long, default_value_t = 10, value_parser = count_arg::<1, 10_000>)]
         generations: usize,
-        /// Generations run first (buffers fill, updates reach their rate).
-        #[arg(long, default_value_t = 5)]
+        /// Generations run first, at most 10,000 (buffers fill, updates reach their rate).
+        #[arg(long, default_value_t = 5, value_parser = count_arg::<0, 10_000>)]
         warmup: usize,
     },
     /// The DQN learner: gradient step, decision, game, absorbing a game (`[64,64]` and `[96,96]`).
@@ -78,8 +79,8 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Repetitions of each measurement (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        /// Repetitions of each measurement, 1 to 1000 (the median is reported).
+        #[arg(long, default_value_t = 5, value_parser = count_arg::<1, 1000>)]
         reps: usize,
     },
     /// The PPO learner: update, decision, game of four PPO agents, and burn's update.
@@ -87,8 +88,8 @@ pub enum Target {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
-        /// Repetitions of each measurement (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        /// Repetitions of each measurement, 1 to 1000 (the median is reported).
+        #[arg(long, default_value_t = 5, value_parser = count_arg::<1, 1000>)]
         reps: usize,
     },
 }
@@ -120,6 +121,14 @@ fn seconds_arg(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if (0.1..=3600.0).contains(&x) => Ok(x),
         _ => Err(format!("{s:?} is not a number of seconds from 0.1 to 3600")),
+    }
+}
+
+/// A count from `LO` to `HI`.
+fn count_arg<const LO: usize, const HI: usize>(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (LO..=HI).contains(&n) => Ok(n),
+        _ => Err(format!("{s:?} is not a whole number from {LO} to {HI}")),
     }
 }
 

@@ -180,9 +180,13 @@ impl FixedConfig {
         if !(self.buffer_half_life() > 0.0
             && self.noise_half_life > 0.0
             && self.ipw_cap > 0.0
-            && self.learning_rate > 0.0)
+            && self.learning_rate > 0.0
+            && self.learning_rate.is_finite())
         {
-            return bad("half-lives, the weight bound and the learning rate must be positive");
+            return bad(
+                "half-lives, the weight bound and the learning rate must be positive, the \
+                 learning rate finite",
+            );
         }
         if self.model.num_agents != FixedAgent::ALL.len() {
             return bad("the fixed population has 7 agents");

@@ -100,6 +100,9 @@ impl TrainPpoConfig {
                 self.game.obs_len()
             )));
         }
+        if self.game.team_size == 1 && matches!(self.teammate, Teammate::Fixed(_)) {
+            return bad("a fixed teammate needs teams of two or more (the game's team_size is 1)");
+        }
         if self.env_steps > 10_000_000_000 || self.games_per_round > 100_000 {
             return bad("env steps are limited to 1e10 and games per round to 100,000");
         }

@@ -316,7 +316,7 @@ fn a_diverging_agent_stops_the_run_with_a_clear_error() {
         ),
         "{err}"
     );
-    assert!(err.to_string().contains("no longer finite"), "{err}");
+    assert!(err.to_string().contains("became non-finite"), "{err}");
 }
 
 #[test]

@@ -221,6 +221,34 @@ impl CtfConfig {
     /// Parses a JSON config; missing keys take their defaults, unknown keys are refused.
     /// The result is validated.
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let config = Self::parse(text)?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Parses a JSON config over `base`: the keys it names replace `base`'s, the rest keep
+    /// `base`'s values (a preset's game with a user's changes). Refused as by
+    /// [`CtfConfig::from_json`] (unknown or repeated keys, wrong types, named); the result
+    /// is validated.
+    pub fn from_json_over(base: &Self, text: &str) -> Result<Self, ConfigError> {
+        // The keys alone must parse, so that a bad one is named and a repeated one refused
+        // (a map would keep only its last value).
+        Self::parse(text)?;
+        let keys: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let mut merged =
+            serde_json::to_value(base).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        if let Some(values) = merged.as_object_mut() {
+            values.extend(keys);
+        }
+        let config: Self =
+            serde_json::from_value(merged).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// [`CtfConfig::from_json`] without the validation.
+    fn parse(text: &str) -> Result<Self, ConfigError> {
         // serde would also take a JSON array as the fields in order; a config names its keys.
         if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
             if !value.is_object() {
@@ -229,14 +257,12 @@ impl CtfConfig {
                 ));
             }
         }
-        let config: Self = serde_json::from_str(text).map_err(|e| {
+        serde_json::from_str(text).map_err(|e| {
             ConfigError::Parse(match Self::offending_key(text) {
                 Some(key) => format!("key {key:?}: {e}"),
                 None => e.to_string(),
             })
-        })?;
-        config.validate()?;
-        Ok(config)
+        })
     }
 
     /// The first key of a JSON object that does not parse on its own (serde's message for a

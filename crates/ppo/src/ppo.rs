@@ -127,15 +127,31 @@ impl PpoConfig {
         if self.n_steps == 0 || self.minibatch == 0 || self.n_epochs == 0 {
             return Err("n_steps, minibatch and n_epochs must be at least 1".into());
         }
+        if self.n_epochs > 1000 {
+            return Err(format!(
+                "n_epochs is limited to 1000, got {}",
+                self.n_epochs
+            ));
+        }
         let unit = |x: f32| (0.0..=1.0).contains(&x);
         if !unit(self.gamma) || !unit(self.gae_lambda) {
             return Err("gamma and gae_lambda must lie in [0, 1]".into());
         }
-        if !(self.adam.learning_rate > 0.0 && self.clip_range > 0.0 && self.max_grad_norm > 0.0) {
-            return Err("learning rate, clip range and max_grad_norm must be positive".into());
+        let positive = |x: f32| x > 0.0 && x.is_finite();
+        if !(positive(self.adam.learning_rate)
+            && positive(self.clip_range)
+            && positive(self.max_grad_norm))
+        {
+            return Err(
+                "learning rate, clip range and max_grad_norm must be positive and finite".into(),
+            );
         }
-        if !(self.ent_coef >= 0.0 && self.vf_coef >= 0.0 && self.adam.eps >= 0.0) {
-            return Err("ent_coef, vf_coef and eps must not be negative".into());
+        let non_negative = |x: f32| x >= 0.0 && x.is_finite();
+        if !(non_negative(self.ent_coef)
+            && non_negative(self.vf_coef)
+            && non_negative(self.adam.eps))
+        {
+            return Err("ent_coef, vf_coef and eps must be finite and not negative".into());
         }
         if !(self.potential_shaping >= 0.0 && self.potential_shaping <= 1e6) {
             return Err("potential_shaping must lie in [0, 1e6]".into());

@@ -62,6 +62,25 @@ pub struct AnalysisConfig {
     pub population_games: usize,
 }
 
+impl AnalysisConfig {
+    /// Checks the settings (the CLI does before training, so that a bad one does not cost a
+    /// run's hours).
+    pub fn validate(&self) -> Result<(), CoevolutionError> {
+        let ok = (1..=1000).contains(&self.trials)
+            && (1..=1000).contains(&self.fixed_samples)
+            && self.population_games <= 10_000;
+        if ok {
+            Ok(())
+        } else {
+            Err(CoevolutionError::Config(
+                "the analysis needs trials and fixed_samples in 1..=1000 and population_games \
+                 in 0..=10000"
+                    .into(),
+            ))
+        }
+    }
+}
+
 impl Default for AnalysisConfig {
     fn default() -> Self {
         Self {
@@ -515,11 +534,7 @@ impl CoevolutionRun {
         config: &AnalysisConfig,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<Analysis, CoevolutionError> {
-        if config.trials == 0 || config.fixed_samples == 0 {
-            return Err(CoevolutionError::Config(
-                "trials and fixed_samples must be at least 1".into(),
-            ));
-        }
+        config.validate()?;
         let start = std::time::Instant::now();
         let game = &self.config().game;
         let k = game.team_size;

@@ -91,6 +91,15 @@ impl CoevolutionRun {
         Ok(format!("{:016x}", fnv1a(&bytes)))
     }
 
+    /// The settings a checkpoint was made with (what `--analyze-only` analyses it with).
+    pub fn saved_config(bytes: &[u8]) -> Result<CoevolutionConfig, CoevolutionError> {
+        let sections =
+            unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
+        let header: Header =
+            serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
+        Ok(header.config)
+    }
+
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
     /// except for `generations` (which may grow to extend the run) and the cadence of the
     /// snapshots and probes (which do not touch the training, unless the probes' partners are

@@ -318,8 +318,14 @@ impl ComparisonConfig {
         if self.games_per_generation == 0 || self.games_per_generation > 100_000 {
             return bad("games per generation must be in 1..=100000".into());
         }
-        if self.generations > 10_000_000 {
-            return bad("generations are limited to 10,000,000".into());
+        if self.generations == 0 || self.generations > 10_000_000 {
+            return bad("generations must be in 1..=10,000,000".into());
+        }
+        if !(self.mcaa_update_rate.is_finite() && self.mcaa_update_rate >= 0.0) {
+            return bad(format!(
+                "the MCAA update rate {} must be finite and non-negative",
+                self.mcaa_update_rate
+            ));
         }
         self.breeding.validate(n).map_err(ComparisonError::Config)?;
         self.team_training

@@ -52,7 +52,7 @@ pub enum PopulationError {
     Tournament(String),
     /// A network or loss produced a non-finite value; the last checkpoint is the last good
     /// state.
-    #[error("generation {generation}: {what} is no longer finite (NaN or infinity); the run stops here, the last checkpoint is intact")]
+    #[error("generation {generation}: {what} became non-finite (NaN or infinity); the run stops here, and any checkpoint already written is intact")]
     NotFinite {
         /// The generation in which it was found.
         generation: usize,

@@ -29,3 +29,13 @@ pub enum Scoring {
     /// The research's scale (this module).
     Research,
 }
+
+impl Scoring {
+    /// Its name on the command line (`--scoring mle|research`).
+    pub fn slug(self) -> &'static str {
+        match self {
+            Scoring::Mle => "mle",
+            Scoring::Research => "research",
+        }
+    }
+}
