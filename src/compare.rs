@@ -155,7 +155,7 @@ pub struct CompareArgs {
 fn parse_islands(spec: &str) -> Result<Vec<IslandConfig>> {
     spec.split(';')
         .map(|part| {
-            let fields: Vec<&str> = part.trim().split(':').collect();
+            let fields: Vec<&str> = part.split(':').map(str::trim).collect();
             let [kind, widths, agents] = fields[..] else {
                 bail!("--islands: {part:?} is not kind:widths:agents");
             };

@@ -526,6 +526,10 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
         ),
         (vec!["coevolve", "--ppo-lr", "inf"], "positive and finite"),
         (
+            vec!["coevolve", "--ppo-agents", "0", "--fixed", "0,1"],
+            "at least one learner",
+        ),
+        (
             vec!["coevolve", "--ent-coef", "inf"],
             "finite and not negative",
         ),

@@ -238,6 +238,13 @@ impl CoevolutionConfig {
         if self.population() < 2 {
             return bad("the population needs at least 2 agents".into());
         }
+        if self.ppo_agents + self.dqn_agents == 0 {
+            return bad(
+                "the population needs at least one learner (PPO or DQN agents): fixed members \
+                 alone never change"
+                    .into(),
+            );
+        }
         if self.population() > MAX_POPULATION {
             return bad(format!(
                 "a population of {} is more than this implementation supports ({MAX_POPULATION})",

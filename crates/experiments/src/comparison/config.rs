@@ -307,7 +307,10 @@ impl ComparisonConfig {
             ));
         }
         if self.algorithm.selector == SelectorKind::Berteam && n < 2 {
-            return bad("uniform random captains need at least two agents".into());
+            return bad(format!(
+                "BERTeam's runs need at least two agents (their captains are drawn at random \
+                 from the others), the islands hold {n}"
+            ));
         }
         if self.model.num_agents != n {
             return bad(format!(
