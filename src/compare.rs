@@ -329,6 +329,18 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         })
         .collect::<Result<Vec<_>>>()?;
     claim(&args.out, "compare")?;
+    if args.resume {
+        // Every saved run must load before any trains: a damaged last one would otherwise
+        // be found only after hours of training the others.
+        for (seed, cs) in seeds.iter().zip(&configs) {
+            for c in cs {
+                let dir = run_dir(&args.out, *seed, c.algorithm);
+                if dir.join(CHECKPOINT).exists() {
+                    load(&dir, c)?;
+                }
+            }
+        }
+    }
     if !args.evaluate_only {
         for (seed, cs) in seeds.iter().zip(&configs) {
             for c in cs {

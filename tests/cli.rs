@@ -774,6 +774,25 @@ fn compare_refuses_bad_settings_and_overwrites() {
         std::fs::read(run.join("checkpoint.bin")).unwrap(),
         b"an earlier run"
     );
+    // On --resume every saved run must load before any trains: a damaged last one stops the
+    // command before the first trains.
+    let config = tmp("compare-resume-game.json");
+    std::fs::write(&config, r#"{"max_time": 50}"#).unwrap();
+    let dir = tmp("compare-resume-damaged");
+    let last = dir.join("seed-0").join("mcaa-map-elites");
+    std::fs::create_dir_all(&last).unwrap();
+    std::fs::write(last.join("checkpoint.bin"), b"damaged").unwrap();
+    let mut args = compare_args(&dir, &config);
+    args.push("--resume".into());
+    let out = berteam(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("mcaa-map-elites"), "{err}");
+    assert!(
+        !dir.join("seed-0/berteam-coevolution/checkpoint.bin")
+            .exists(),
+        "nothing trained: {err}"
+    );
 }
 
 #[test]
