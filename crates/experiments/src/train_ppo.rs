@@ -388,6 +388,13 @@ impl TrainPpoRun {
                 "it was made with other settings (only --steps may change on --resume)".into(),
             ));
         }
+        if config.env_steps < h.config.env_steps {
+            return Err(bad(format!(
+                "it was trained to {} env steps; --steps {} would shorten it (--steps may only \
+                 grow on --resume)",
+                h.config.env_steps, config.env_steps
+            )));
+        }
         // Every game has at least one step.
         if h.games > h.steps {
             return Err(bad(format!(
@@ -432,7 +439,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_checkpoint_counting_more_games_than_steps_is_refused() {
+    fn a_checkpoint_counting_more_games_than_steps_or_cut_short_is_refused() {
         let opponents = vec![FixedAgent::AttackerEasy, FixedAgent::DefenderEasy];
         let config = TrainPpoConfig {
             eval_games: 2,
@@ -448,5 +455,17 @@ mod tests {
         let damaged = berteam_io::frame(MAGIC, &[&header, sections[1]]);
         let err = TrainPpoRun::from_bytes(&damaged, &config).err().unwrap();
         assert!(err.to_string().contains("games in 0 env steps"), "{err}");
+        // --steps may grow on a resume, not shrink.
+        let longer = TrainPpoConfig {
+            env_steps: config.env_steps + 1,
+            ..config.clone()
+        };
+        assert!(TrainPpoRun::from_bytes(&bytes, &longer).is_ok());
+        let shorter = TrainPpoConfig {
+            env_steps: config.env_steps - 1,
+            ..config.clone()
+        };
+        let err = TrainPpoRun::from_bytes(&bytes, &shorter).err().unwrap();
+        assert!(err.to_string().contains("may only grow"), "{err}");
     }
 }
