@@ -1079,7 +1079,7 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     ]);
     assert!(text.contains("Rating scale: the research's"), "{text}");
     assert!(
-        text.contains("Rated against the population's own teams (2 games"),
+        text.contains("Rated against the population's own teams (each team starts 2 games"),
         "{text}"
     );
     let research: serde_json::Value =

@@ -115,13 +115,13 @@ fn buffer_fit(a: &Analysis) -> Option<String> {
 fn in_population(a: &Analysis) -> Option<String> {
     let p = a.in_population.as_ref()?;
     let reliability = p.reliability.map_or(String::new(), |r| {
-        format!(" (split-half reliability {})", Num(r))
+        format!("; split-half reliability {}", Num(r))
     });
     let buffer = p.buffer_spearman.map_or(String::new(), |r| {
         format!(", the buffer's shares {}", Num(r))
     });
     Some(format!(
-        "Rated against the population's own teams ({} games started by each team against a \
+        "Rated against the population's own teams (each team starts {} games against a \
          uniformly drawn other team{reliability}): Spearman with the true Elo {}; with them, \
          BERTeam's occurrence {}{buffer}. BERTeam's most probable team ranks {} of {} in the \
          population; the population's best team {} ranks {} by true Elo.",
@@ -362,6 +362,8 @@ mod tests {
             "study/wdqn-s2",
             "study/rater-s0",
             "study/rater-s1",
+            "study/pop-s0",
+            "study/pop-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -380,9 +382,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 25,
+            checked, 27,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's twelve other analyses"
+             study's fourteen other analyses"
         );
     }
 }
