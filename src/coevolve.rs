@@ -380,7 +380,8 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
         anyhow::bail!("--checkpoint-every and --report-every must be at least 1");
     }
     if !args.no_analysis {
-        args.analysis().validate()?;
+        args.analysis()
+            .validate(config.population(), config.game.team_size)?;
     }
     let folder = RunFolder::lock(&args.out, "coevolve")?;
     let saved = if args.analyze_only {
@@ -396,6 +397,19 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
                 // whatever generation it reached.
                 c = CoevolutionRun::saved_config(&bytes)
                     .with_context(|| format!("in {}", folder.checkpoint().display()))?;
+                let given = CoevolutionConfig {
+                    generations: c.generations,
+                    snapshot_every: c.snapshot_every,
+                    probe_every: c.probe_every,
+                    probe_teams: c.probe_teams,
+                    ..config.clone()
+                };
+                if given != c {
+                    eprintln!(
+                        "note: the run is analysed with the settings saved in its checkpoint; \
+                         the training settings of this command line differ and are not used"
+                    );
+                }
                 c.generations = usize::MAX;
             }
             let ckpt = folder.checkpoint();
@@ -556,8 +570,9 @@ const OUTPUT: &str = "a coevolution output";
 pub fn summary(runs: &[PathBuf], out: Option<&Path>) -> Result<()> {
     let mut targets = Vec::with_capacity(runs.len());
     let mut first: Option<(usize, Scoring)> = None;
+    let real = |d: &PathBuf| std::fs::canonicalize(d).unwrap_or_else(|_| d.clone());
     for (i, dir) in runs.iter().enumerate() {
-        if runs[..i].contains(dir) {
+        if runs[..i].iter().any(|d| real(d) == real(dir)) {
             bail!("{} is listed twice: each run counts once", dir.display());
         }
         let analysis: Analysis = read_json(&dir.join("results.json"), OUTPUT)?;

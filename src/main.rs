@@ -126,15 +126,24 @@ enum Command {
     },
 }
 
-/// The command line as parsed, with negative numbers taken as values (`--seed -1` is then
-/// refused by the option's own check, not as an unknown argument `-1`).
+/// The command line as parsed, with negative numbers taken as the values of the options
+/// that take one (`--seed -1` is then refused by the option's own check, not as an unknown
+/// argument `-1`).
 fn parse_cli() -> Cli {
-    use clap::{CommandFactory, FromArgMatches};
-    let command = Cli::command().mut_subcommands(|c| {
-        c.allow_negative_numbers(true)
-            .mut_subcommands(|c| c.allow_negative_numbers(true))
+    use clap::{Arg, CommandFactory, FromArgMatches};
+    fn negatives(a: Arg) -> Arg {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    }
+    let mut command = Cli::command().mut_subcommands(|c| {
+        c.mut_args(negatives)
+            .mut_subcommands(|c| c.mut_args(negatives))
     });
-    Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+    let matches = command.clone().get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut command).exit())
 }
 
 fn main() -> ExitCode {

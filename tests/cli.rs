@@ -536,7 +536,7 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
         // The analysis's settings are checked before hours of training, not after.
         (
             vec!["coevolve", "--trials", "0"],
-            "trials and fixed_samples in 1..=1000",
+            "trials is 0, it must be in 1..=1000",
         ),
         (
             vec!["coevolve", "--analyze-only", "--resume"],

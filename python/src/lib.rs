@@ -815,7 +815,8 @@ fn run_experiment(py: Python<'_>, kind: &str, settings: &str) -> PyResult<String
             let analysis = py
                 .detach(|| {
                     // A bad analysis setting is refused before the training, not after it.
-                    c.analysis.validate()?;
+                    c.analysis
+                        .validate(c.config.population(), c.config.game.team_size)?;
                     let mut run = CoevolutionRun::new(c.config)?;
                     while !run.finished() {
                         run.step_generation(&|| {})?;

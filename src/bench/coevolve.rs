@@ -100,10 +100,10 @@ pub fn run(
     // BERTeam's update is measured on its own below.
     config.team_training.train_freq = usize::MAX;
     config.snapshot_every = 0;
-    config.generations = warmup + generations;
+    config.generations = warmup + generations.max(1);
     let mut run = CoevolutionRun::new(config)?;
     let (mut total, mut games, mut agents, mut updates) = (vec![], vec![], vec![], vec![]);
-    for g in 0..warmup + generations {
+    for g in 0..warmup + generations.max(1) {
         let s = run.step_generation(&|| {})?;
         if g >= warmup {
             total.push(1000.0 * (s.seconds[0] + s.seconds[1]));

@@ -49,10 +49,10 @@ fn measure(algorithm: Algorithm, generations: usize, warmup: usize) -> Result<[f
     // Every generation measures behaviour (nothing is protected) and updates the selector.
     config.breeding.protect_new = 0;
     config.team_training.train_freq = 1;
-    config.generations = warmup + generations;
+    config.generations = warmup + generations.max(1);
     let mut run = ComparisonRun::new(config)?;
     let mut cols: [Vec<f64>; 5] = Default::default();
-    for g in 0..warmup + generations {
+    for g in 0..warmup + generations.max(1) {
         let s = run.step_generation(&|| {})?;
         if g >= warmup {
             let row = [

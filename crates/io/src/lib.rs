@@ -80,7 +80,10 @@ fn write_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
         Ok(meta) if meta.file_type().is_symlink() => match fs::canonicalize(path) {
             Ok(target) if target.is_file() => Ok(target),
             Ok(_) => refuse("is a link to something that is not a regular file"),
-            Err(_) => refuse("is a link to a file that does not exist"),
+            Err(e) if e.kind() == ErrorKind::NotFound => {
+                refuse("is a link to a file that does not exist")
+            }
+            Err(e) => Err(annotate("resolve the link", path)(e)),
         },
         Ok(meta) if meta.is_dir() => refuse("is a folder"),
         Ok(_) => refuse("is not a regular file (a device, a pipe or a socket)"),
@@ -91,16 +94,13 @@ fn write_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
 /// over the target), creating parent folders; through a symbolic link, to the file it points
 /// to. A target that is not a regular file is refused. The error names the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    replace_with(path, |tmp| {
-        let mut f = fs::File::create(tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })
+    replace_with(path, |tmp| fs::File::create(tmp)?.write_all(bytes))
 }
 
 /// [`write_atomic`] for a writer that needs a path (a plot library's): `write` creates the
 /// file at the temporary path it is given, which ends in `path`'s own file name (so its
-/// extension, which such writers read, is the same), and it is then renamed over `path`.
+/// extension, which such writers read, is the same); it is then synced and renamed over
+/// `path`.
 pub fn replace_with(
     path: &Path,
     write: impl FnOnce(&Path) -> std::io::Result<()>,
@@ -121,9 +121,20 @@ pub fn replace_with(
         std::process::id(),
         name.to_string_lossy()
     ));
+    // Name the file written, and the link too where it was one.
+    let shown = if target == path {
+        path.to_path_buf()
+    } else {
+        std::path::PathBuf::from(format!(
+            "{} (linked from {})",
+            target.display(),
+            path.display()
+        ))
+    };
     let written = write(&tmp)
-        .map_err(annotate("write", path))
-        .and_then(|_| fs::rename(&tmp, &target).map_err(annotate("replace", path)));
+        .and_then(|_| fs::File::open(&tmp)?.sync_all())
+        .map_err(annotate("write", &shown))
+        .and_then(|_| fs::rename(&tmp, &target).map_err(annotate("replace", &shown)));
     if written.is_err() {
         // A full disk or a read-only folder: the previous file stays as it was.
         let _ = fs::remove_file(&tmp);

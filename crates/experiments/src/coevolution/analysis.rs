@@ -58,27 +58,45 @@ pub struct AnalysisConfig {
     pub scoring: Scoring,
     /// Games each team starts against a uniformly drawn other team of the population for its
     /// in-population rating ([`InPopulation`]); 0 (the default) plays none.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub population_games: usize,
 }
 
+/// The most games one analysis may play (their seats are built before they are played).
+pub const MAX_ANALYSIS_GAMES: usize = 100_000_000;
+
 impl AnalysisConfig {
-    /// Checks the settings (the CLI does before training, so that a bad one does not cost a
-    /// run's hours).
-    pub fn validate(&self) -> Result<(), CoevolutionError> {
-        let ok = (1..=1000).contains(&self.trials)
-            && (1..=1000).contains(&self.fixed_samples)
-            && self.population_games <= 10_000;
-        if ok {
-            Ok(())
-        } else {
-            Err(CoevolutionError::Config(
-                "the analysis needs trials and fixed_samples in 1..=1000 and population_games \
-                 in 0..=10000"
-                    .into(),
-            ))
+    /// Checks the settings for a population of `population` agents in teams of `team_size`
+    /// (the CLI does before training, so that a bad one does not cost a run's hours).
+    pub fn validate(&self, population: usize, team_size: usize) -> Result<(), CoevolutionError> {
+        let bad = |m: String| Err(CoevolutionError::Config(format!("analysis: {m}")));
+        for (name, value) in [
+            ("trials", self.trials),
+            ("fixed_samples", self.fixed_samples),
+        ] {
+            if !(1..=1000).contains(&value) {
+                return bad(format!("{name} is {value}, it must be in 1..=1000"));
+            }
         }
+        if self.population_games > 10_000 {
+            return bad(format!(
+                "population_games is {}, it must be in 0..=10000",
+                self.population_games
+            ));
+        }
+        let games = analysis_games(population, team_size, self);
+        if games > MAX_ANALYSIS_GAMES {
+            return bad(format!(
+                "{games} games, more than the {MAX_ANALYSIS_GAMES} an analysis may play \
+                 (lower trials or population_games, or analyse a smaller population)"
+            ));
+        }
+        Ok(())
     }
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Default for AnalysisConfig {
@@ -516,13 +534,30 @@ fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceS
     }
 }
 
-/// Games the analysis plays for a population of `n` agents with teams of `k`.
+/// Games the analysis plays for a population of `n` agents with teams of `k` (saturating:
+/// counted, not listed, so that a huge analysis is refused rather than built).
 pub fn analysis_games(n: usize, k: usize, config: &AnalysisConfig) -> usize {
-    let fixed = fixed_teams(k).len();
-    let teams = unordered_teams(n, k).len();
-    fixed * fixed * config.fixed_samples
-        + (n + teams) * fixed * config.trials
-        + teams * config.population_games
+    let fixed = team_count(mctf::FixedAgent::ALL.len(), k);
+    let teams = team_count(n, k);
+    let sum = [
+        fixed
+            .saturating_mul(fixed)
+            .saturating_mul(config.fixed_samples),
+        (n.saturating_add(teams))
+            .saturating_mul(fixed)
+            .saturating_mul(config.trials),
+        teams.saturating_mul(config.population_games),
+    ];
+    sum.into_iter().fold(0, usize::saturating_add)
+}
+
+/// The number of unordered teams of `k` from `n` agents, repeats allowed (the length of
+/// `unordered_teams(n, k)`): `C(n + k − 1, k)`, saturating.
+fn team_count(n: usize, k: usize) -> usize {
+    // C(n + i − 1, i) for i = 1..=k: each is the last times (n + i − 1) / i, exactly.
+    (1..=k).fold(1usize, |c, i| {
+        c.checked_mul(n + i - 1).map_or(usize::MAX, |x| x / i)
+    })
 }
 
 const ANALYSIS_STREAM: u64 = 20;
@@ -534,7 +569,7 @@ impl CoevolutionRun {
         config: &AnalysisConfig,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<Analysis, CoevolutionError> {
-        config.validate()?;
+        config.validate(self.members().len(), self.config().game.team_size)?;
         let start = std::time::Instant::now();
         let game = &self.config().game;
         let k = game.team_size;
@@ -620,28 +655,16 @@ impl CoevolutionRun {
                 }
             })
             .collect();
-        let plain = occurrence_stats(&rows, &occurrence, k + 1);
-        let in_population = if config.population_games > 0 {
-            let (rating, reliability) = in_population::rate_in_population(
+        let in_population = match config.population_games {
+            0 => None,
+            games => Some(in_population::rate_rows(
                 members,
                 game,
-                &teams,
-                config.population_games,
+                &mut rows,
+                games,
                 seed.derive(4),
                 on_game,
-            )?;
-            for (row, &r) in rows.iter_mut().zip(&rating) {
-                row.population_elo = Some(r);
-            }
-            Some(in_population::compare(
-                &rows,
-                &rating,
-                reliability,
-                config.population_games,
-                &plain.most_probable,
-            ))
-        } else {
-            None
+            )?),
         };
         let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
         let best = (0..rows.len())
@@ -682,7 +705,7 @@ impl CoevolutionRun {
             best_team: rows[best].team.clone(),
             best_elo,
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
-            plain,
+            plain: occurrence_stats(&rows, &occurrence, k + 1),
             compensated: occurrence_stats(&rows, &compensated, k + 1),
             rater: rater.map(|p| occurrence_stats(&rows, &p, k + 1)),
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
@@ -708,6 +731,30 @@ pub(crate) mod tests {
 
     fn mean_score(s: &[(f64, f64)]) -> f64 {
         s.iter().map(|&(_, x)| x).sum::<f64>() / s.len() as f64
+    }
+
+    #[test]
+    fn teams_are_counted_without_listing_them_and_a_huge_analysis_is_refused() {
+        for n in 1..9 {
+            for k in 1..5 {
+                assert_eq!(
+                    team_count(n, k),
+                    unordered_teams(n, k).len(),
+                    "n {n}, k {k}"
+                );
+            }
+        }
+        assert_eq!(team_count(1000, 32), usize::MAX, "saturates");
+        let config = AnalysisConfig::default();
+        assert!(config.validate(50, 2).is_ok());
+        let err = config.validate(1000, 8).unwrap_err().to_string();
+        assert!(err.contains("more than the 100000000"), "{err}");
+        let bad = AnalysisConfig {
+            trials: 0,
+            ..config
+        };
+        let err = bad.validate(50, 2).unwrap_err().to_string();
+        assert!(err.contains("trials is 0"), "{err}");
     }
 
     #[test]

@@ -27,6 +27,15 @@ struct Header {
     history: History,
 }
 
+/// A checkpoint's sections and its header (the first section), or why they are not one.
+fn read_header(bytes: &[u8]) -> Result<(Vec<&[u8]>, Header), CoevolutionError> {
+    let sections =
+        unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
+    let first = sections.first().ok_or_else(|| bad("no header section"))?;
+    let header = serde_json::from_slice(first).map_err(|e| bad(format!("bad header: {e}")))?;
+    Ok((sections, header))
+}
+
 fn bad(m: impl Into<String>) -> CoevolutionError {
     CoevolutionError::Checkpoint(m.into())
 }
@@ -93,11 +102,7 @@ impl CoevolutionRun {
 
     /// The settings a checkpoint was made with (what `--analyze-only` analyses it with).
     pub fn saved_config(bytes: &[u8]) -> Result<CoevolutionConfig, CoevolutionError> {
-        let sections =
-            unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
-        let header: Header =
-            serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
-        Ok(header.config)
+        Ok(read_header(bytes)?.1.config)
     }
 
     /// Restores a run. `config` is what the caller asks for now: it must equal the saved one
@@ -105,10 +110,7 @@ impl CoevolutionRun {
     /// snapshots and probes (which do not touch the training, unless the probes' partners are
     /// protected: then `probe_every` is part of the training and must stay).
     pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
-        let sections =
-            unframe(MAGIC, bytes).map_err(|e| bad(format!("coevolution checkpoint: {e}")))?;
-        let header: Header =
-            serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
+        let (sections, header) = read_header(bytes)?;
         // The length and the measurements' cadence may change: the measurements draw from
         // streams of their own, so the training is the same either way (but for the probes
         // whose partners breeding protects).
@@ -181,5 +183,20 @@ impl CoevolutionRun {
             generation: header.generation,
             history: header.history,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_well_framed_checkpoint_without_sections_is_refused_not_a_panic() {
+        let empty = frame(MAGIC, &[]);
+        let err = CoevolutionRun::saved_config(&empty).unwrap_err();
+        assert!(err.to_string().contains("no header section"), "{err}");
+        let config = CoevolutionConfig::default();
+        let err = CoevolutionRun::from_bytes(&empty, &config).err().unwrap();
+        assert!(err.to_string().contains("no header section"), "{err}");
     }
 }

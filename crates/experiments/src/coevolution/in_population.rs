@@ -7,10 +7,13 @@
 //! (a formation bias, which a better training rule could remove), or strength against the
 //! population is not strength against the fixed teams (which no selector trained on the
 //! population's games can remove). With uniform opponents and random sides the rating is free
-//! of the first; its agreement with the true Elo measures the second.
+//! of the first; its agreement with the true Elo measures the second, up to the noise of both
+//! ratings (their reliabilities bound it). It is BERTeam's yardstick in the sense of its
+//! opponents, the population's teams, not of their formation, which BERTeam's own games bias.
 //!
 //! Choices: each team starts `games` games, each against a team drawn uniformly from the
-//! others, on a random side, and every game counts for both teams; the ratings are one joint
+//! others (it may share members with it, as BERTeam's matches may), on a random side, and
+//! every game counts for both teams; the ratings are one joint
 //! Bradley–Terry maximum-likelihood fit over all teams (one virtual tie each against an
 //! average team, mean 1000). Agents play as in the rest of the analysis (PPO agents sample).
 
@@ -31,14 +34,17 @@ pub struct InPopulation {
     /// Games each team started (it also plays in the games other teams start).
     pub games_per_team: usize,
     /// Split-half reliability of the ratings (even against odd started games, lengthened by
-    /// Spearman–Brown); absent with one game per team or ratings that do not vary.
+    /// Spearman–Brown, as the true Elo's [`super::analysis::Reliability`]; below 0 where the
+    /// halves disagree); absent with one game per team or ratings that do not vary.
     pub reliability: Option<f64>,
-    /// Spearman correlation of the in-population ratings with the true Elo.
-    pub true_spearman: f64,
-    /// Spearman correlation of BERTeam's (plain) occurrence with the in-population ratings.
-    pub occurrence_spearman: f64,
+    /// Spearman correlation of the in-population ratings with the true Elo (absent where
+    /// either is constant, as when every game tied).
+    pub true_spearman: Option<f64>,
+    /// Spearman correlation of BERTeam's (plain) occurrence with the in-population ratings
+    /// (absent where either is constant).
+    pub occurrence_spearman: Option<f64>,
     /// Spearman correlation of the replay buffer's team shares with them (absent without a
-    /// buffer).
+    /// buffer, or where either is constant).
     pub buffer_spearman: Option<f64>,
     /// The rank (1 = best) by in-population rating of BERTeam's most probable team.
     pub most_probable_rank: usize,
@@ -59,9 +65,9 @@ pub(crate) fn rate_in_population(
     seed: Seed,
     on_game: &(dyn Fn() + Sync),
 ) -> Result<(Vec<f64>, Option<f64>), CoevolutionError> {
-    if teams.len() < 2 {
+    if teams.len() < 2 || games == 0 {
         return Err(CoevolutionError::Config(
-            "in-population ratings need at least two teams".into(),
+            "in-population ratings need at least two teams and one game per team".into(),
         ));
     }
     let mut rng = seed.rng(0);
@@ -124,6 +130,35 @@ pub(crate) fn rate_in_population(
     Ok((elo, reliability))
 }
 
+/// Rates the teams of `rows` in the population ([`rate_in_population`]), fills their
+/// `population_elo` and compares the ratings with the rows' ([`compare`]).
+pub(crate) fn rate_rows(
+    members: &[Member],
+    game: &CtfConfig,
+    rows: &mut [TeamRow],
+    games: usize,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<InPopulation, CoevolutionError> {
+    let teams: Vec<Vec<usize>> = rows.iter().map(|t| t.team.clone()).collect();
+    let (rating, reliability) = rate_in_population(members, game, &teams, games, seed, on_game)?;
+    for (row, &r) in rows.iter_mut().zip(&rating) {
+        row.population_elo = Some(r);
+    }
+    let favourite = most_probable(rows);
+    Ok(compare(rows, &rating, reliability, games, &favourite))
+}
+
+/// The team of `rows` with the largest occurrence (the first on ties, as
+/// [`super::OccurrenceStats::most_probable`]).
+fn most_probable(rows: &[TeamRow]) -> Vec<usize> {
+    let p = |i: usize| rows[i].occurrence;
+    let best = (0..rows.len())
+        .max_by(|&a, &b| p(a).total_cmp(&p(b)).then(b.cmp(&a)))
+        .expect("at least two teams");
+    rows[best].team.clone()
+}
+
 /// The comparisons of [`InPopulation`] from each team's in-population `rating` (in the
 /// rows' order), the rows' true Elo, occurrence and buffer shares, and BERTeam's most
 /// probable team.
@@ -145,12 +180,13 @@ pub(crate) fn compare(
         .iter()
         .position(|t| t.team == most_probable)
         .expect("the most probable team is one of the rows");
+    let finite = |r: f64| r.is_finite().then_some(r);
     InPopulation {
         games_per_team: games,
         reliability,
-        true_spearman: spearman(rating, &true_elo),
-        occurrence_spearman: spearman(&occurrence, rating),
-        buffer_spearman: shares.map(|s| spearman(&s, rating)),
+        true_spearman: finite(spearman(rating, &true_elo)),
+        occurrence_spearman: finite(spearman(&occurrence, rating)),
+        buffer_spearman: shares.and_then(|s| finite(spearman(&s, rating))),
         most_probable_rank: rank(rating, favourite),
         best_team: rows[best].team.clone(),
         best_true_rank: rank(&true_elo, best),
@@ -203,15 +239,18 @@ mod tests {
             "{{0,2}} is second by true Elo, after {{2,2}}"
         );
         assert_eq!(c.buffer_spearman, None, "the rows have no buffer shares");
-        assert!(
-            (c.true_spearman - spearman(&rating, &[900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0]))
-                .abs()
-                < 1e-15
-        );
+        let elo = [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0];
+        assert_eq!(c.true_spearman, Some(spearman(&rating, &elo)));
+        // Ratings that do not vary (every game tied) have no correlation: absent, not NaN,
+        // which JSON could not read back.
+        let c = compare(&rows, &[1000.0; 6], None, 10, &[0, 1]);
+        assert_eq!((c.true_spearman, c.occurrence_spearman), (None, None));
+        let text = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<InPopulation>(&text).unwrap(), c);
     }
 
     #[test]
-    fn one_team_is_refused() {
+    fn one_team_or_no_games_is_refused() {
         let members = vec![Member::Fixed(FixedAgent::ALL[0])];
         let err = rate_in_population(
             &members,
@@ -223,5 +262,9 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.to_string().contains("at least two teams"), "{err}");
+        let two = [vec![0, 0], vec![0, 0]];
+        let err = rate_in_population(&members, &CtfConfig::default(), &two, 0, Seed(1), &|| {})
+            .unwrap_err();
+        assert!(err.to_string().contains("one game per team"), "{err}");
     }
 }

@@ -126,8 +126,8 @@ fn in_population(a: &Analysis) -> Option<String> {
          BERTeam's occurrence {}{buffer}. BERTeam's most probable team ranks {} of {} in the \
          population; the population's best team {} ranks {} by true Elo.",
         p.games_per_team,
-        Num(p.true_spearman),
-        Num(p.occurrence_spearman),
+        Num(p.true_spearman.unwrap_or(f64::NAN)),
+        Num(p.occurrence_spearman.unwrap_or(f64::NAN)),
         p.most_probable_rank,
         a.teams.len(),
         team(&p.best_team),

@@ -85,8 +85,9 @@ impl ComparisonRun {
     pub fn from_bytes(bytes: &[u8], config: &ComparisonConfig) -> Result<Self, ComparisonError> {
         let sections =
             unframe(MAGIC, bytes).map_err(|e| bad(format!("comparison checkpoint: {e}")))?;
+        let first = sections.first().ok_or_else(|| bad("no header section"))?;
         let header: Header =
-            serde_json::from_slice(sections[0]).map_err(|e| bad(format!("bad header: {e}")))?;
+            serde_json::from_slice(first).map_err(|e| bad(format!("bad header: {e}")))?;
         let saved = ComparisonConfig {
             generations: config.generations,
             ..header.config.clone()
@@ -165,5 +166,19 @@ impl ComparisonRun {
             generation: header.generation,
             history: header.history,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::comparison::Algorithm;
+
+    #[test]
+    fn a_well_framed_checkpoint_without_sections_is_refused_not_a_panic() {
+        let empty = frame(MAGIC, &[]);
+        let config = ComparisonConfig::new(Algorithm::TABLE2[0]);
+        let err = ComparisonRun::from_bytes(&empty, &config).err().unwrap();
+        assert!(err.to_string().contains("no header section"), "{err}");
     }
 }
