@@ -368,6 +368,17 @@ impl CoevolveArgs {
 
 generation_steps!(CoevolutionRun);
 
+/// The settings of a bare `berteam coevolve` (to tell whether a command line set any).
+fn defaults() -> Result<CoevolutionConfig> {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Bare {
+        #[command(flatten)]
+        args: CoevolveArgs,
+    }
+    Bare::try_parse_from(["coevolve"])?.args.config()
+}
+
 /// Runs (or resumes, or only analyses) the experiment and writes every output.
 pub fn run(args: &CoevolveArgs) -> Result<()> {
     set_threads(args.threads)?;
@@ -404,10 +415,11 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
                     probe_teams: c.probe_teams,
                     ..config.clone()
                 };
-                if given != c {
+                if given != c && config != defaults()? {
                     eprintln!(
                         "note: the run is analysed with the settings saved in its checkpoint; \
-                         the training settings of this command line differ and are not used"
+                         the training settings given on this command line differ from them and \
+                         are not used"
                     );
                 }
                 c.generations = usize::MAX;

@@ -1064,19 +1064,33 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     };
     run(&args);
     assert!(dir.join("results.json").exists() && !dir.join("results-research.json").exists());
-    // The analysis alone takes the run's settings from its checkpoint: none is repeated.
-    let text = run(&[
-        "coevolve".into(),
-        "--out".into(),
-        dir.display().to_string(),
-        "--analyze-only".into(),
-        "--fixed-samples".into(),
-        "1".into(),
-        "--scoring".into(),
-        "research".into(),
-        "--population-games".into(),
-        "2".into(),
-    ]);
+    // The analysis alone takes the run's settings from its checkpoint: none is repeated, and
+    // a training setting given anyway is said not to be used.
+    let dir_s = dir.display().to_string();
+    let analysis = [
+        "coevolve",
+        "--out",
+        &dir_s,
+        "--analyze-only",
+        "--fixed-samples",
+        "1",
+        "--scoring",
+        "research",
+        "--population-games",
+        "2",
+    ];
+    let out = berteam(&analysis);
+    let (text, err) = (
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success() && !err.contains("note:"), "{err}");
+    let out = berteam(&[&analysis[..], &["--seed", "4"]].concat());
+    let noted = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        noted.contains("settings saved in its checkpoint"),
+        "{noted}"
+    );
     assert!(text.contains("Rating scale: the research's"), "{text}");
     assert!(
         text.contains("Rated against the population's own teams (each team starts 2 games"),
@@ -1098,7 +1112,6 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
     );
 
     let table = tmp("coevolve-summary.md");
-    let dir_s = dir.display().to_string();
     // A second seed: the same run's files in another folder (the same folder twice is refused).
     let twin = tmp("coevolve-summary-twin");
     std::fs::create_dir_all(&twin).unwrap();

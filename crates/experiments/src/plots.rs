@@ -458,84 +458,19 @@ pub fn coevolution_training(
         let root = BitMapBackend::new(tmp, (1800, 900)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let panels = root.split_evenly((2, 3));
-        // Means over windows of about 1/200 of the run (at least one generation).
-        let window = (h.generations.len() / 200).max(1);
-        let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
-            h.generations
-                .chunks(window)
-                .map(|c| {
-                    let x = c.last().map_or(0, |s| s.generation + 1) as f64;
-                    (x, c.iter().map(f).sum::<f64>() / c.len() as f64)
-                })
-                .collect()
-        };
         let x_max = h.generations.len().max(1) as f64;
-        let entropy_window = (h.policy_entropy.len() / 200).max(1);
-        let entropy: Vec<(f64, f64)> = h
-            .policy_entropy
-            .chunks(entropy_window)
-            .map(|c| {
-                let x = c.last().map_or(0, |e| e.0 + 1) as f64;
-                (x, c.iter().map(|e| e.1).sum::<f64>() / c.len() as f64)
-            })
-            .collect();
-        let probes: Vec<(f64, f64)> = h
-            .probes
-            .iter()
-            .map(|p| (p.generation as f64, p.win_rate()))
-            .collect();
-        let lines: [(&str, Vec<(f64, f64)>); 5] = [
-            (
-                "captain-Elo spread (std, classic points)",
-                smooth(&|s| s.elo_spread),
-            ),
-            (
-                "mean episode return of the PPO seats",
-                smooth(&|s| s.mean_return),
-            ),
-            (
-                "tie rate",
-                smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
-            ),
-            ("policy entropy of the PPO updates (nats)", entropy),
-            ("probes: share of games won against the fixed teams", probes),
-        ];
         let line_panels = [&panels[0], &panels[2], &panels[3], &panels[4], &panels[5]];
-        for (panel, (title, points)) in line_panels.into_iter().zip(lines) {
+        for (panel, (title, points)) in line_panels.into_iter().zip(training_lines(h)) {
             let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
-            let mut chart = ChartBuilder::on(panel)
-                .caption(title, ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(56)
-                .build_cartesian_2d(0.0..x_max, {
-                    let (a, b) = padded(&ys);
-                    a..b
-                })
-                .map_err(|e| err(&e))?;
-            chart
-                .configure_mesh()
-                .x_desc("generation")
-                .label_style(("sans-serif", 13))
-                .draw()
-                .map_err(|e| err(&e))?;
+            let (lo, hi) = padded(&ys);
+            let mut chart = generation_panel(panel, title, x_max, lo..hi).map_err(|e| err(&e))?;
             chart
                 .draw_series(LineSeries::new(points, PALETTE[0].stroke_width(2)))
                 .map_err(|e| err(&e))?;
         }
-        let mut chart = ChartBuilder::on(&panels[1])
-            .caption("BERTeam's mass per team type", ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max, 0.0..1.0)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("generation")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| err(&e))?;
+        let mut chart =
+            generation_panel(&panels[1], "BERTeam's mass per team type", x_max, 0.0..1.0)
+                .map_err(|e| err(&e))?;
         for (ty, name) in type_names.iter().enumerate() {
             let colour = PALETTE[ty % PALETTE.len()];
             let points: Vec<(f64, f64)> = h
@@ -566,6 +501,74 @@ pub fn coevolution_training(
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))
     })
+}
+
+/// The five line panels of [`coevolution_training`], each a title and its points: window
+/// means of about 1/200 of the run (at least one generation), and every probe.
+fn training_lines(h: &CoevolutionHistory) -> [(&'static str, Vec<(f64, f64)>); 5] {
+    let window = (h.generations.len() / 200).max(1);
+    let smooth = |f: &dyn Fn(&crate::coevolution::GenerationStats) -> f64| -> Vec<(f64, f64)> {
+        h.generations
+            .chunks(window)
+            .map(|c| {
+                let x = c.last().map_or(0, |s| s.generation + 1) as f64;
+                (x, c.iter().map(f).sum::<f64>() / c.len() as f64)
+            })
+            .collect()
+    };
+    let entropy_window = (h.policy_entropy.len() / 200).max(1);
+    let entropy: Vec<(f64, f64)> = h
+        .policy_entropy
+        .chunks(entropy_window)
+        .map(|c| {
+            let x = c.last().map_or(0, |e| e.0 + 1) as f64;
+            (x, c.iter().map(|e| e.1).sum::<f64>() / c.len() as f64)
+        })
+        .collect();
+    let probes: Vec<(f64, f64)> = h
+        .probes
+        .iter()
+        .map(|p| (p.generation as f64, p.win_rate()))
+        .collect();
+    [
+        (
+            "captain-Elo spread (std, classic points)",
+            smooth(&|s| s.elo_spread),
+        ),
+        (
+            "mean episode return of the PPO seats",
+            smooth(&|s| s.mean_return),
+        ),
+        (
+            "tie rate",
+            smooth(&|s| s.ties as f64 / s.games.max(1) as f64),
+        ),
+        ("policy entropy of the PPO updates (nats)", entropy),
+        ("probes: share of games won against the fixed teams", probes),
+    ]
+}
+
+/// One panel of [`coevolution_training`] over generations `0..x_max`, its mesh drawn.
+fn generation_panel<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    x_max: f64,
+    y: std::ops::Range<f64>,
+) -> Result<UnitChart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, y)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("generation")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
 }
 
 /// Table 2: each algorithm's `A[Elo]` per seed with its bootstrap interval, and the paper's
