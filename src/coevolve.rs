@@ -69,7 +69,8 @@ pub struct CoevolveArgs {
     /// The settings to start from; every option given overrides the preset's value.
     #[arg(long, value_enum, default_value = "capture")]
     preset: PresetArg,
-    /// Print the resolved settings as JSON and exit.
+    /// Print the resolved settings as JSON and exit (with --analyze-only, those saved in the
+    /// checkpoint in --out).
     #[arg(long)]
     print_config: bool,
     /// Generations to run (the paper's count; `--resume` may raise it).
@@ -384,7 +385,14 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
     set_threads(args.threads)?;
     let config = args.config()?;
     if args.print_config {
-        println!("{}", serde_json::to_string_pretty(&config)?);
+        let shown = if args.analyze_only {
+            // What the analysis would use: the run's own settings.
+            let bytes = crate::driver::read_checkpoint(&args.out)?;
+            CoevolutionRun::saved_config(&bytes)?
+        } else {
+            config
+        };
+        println!("{}", serde_json::to_string_pretty(&shown)?);
         return Ok(());
     }
     if args.checkpoint_every == 0 || args.report_every == 0 {

@@ -1085,6 +1085,18 @@ fn coevolve_analyses_on_both_scales_and_summarises_seeds() {
         String::from_utf8_lossy(&out.stderr),
     );
     assert!(out.status.success() && !err.contains("note:"), "{err}");
+    let out = berteam(&[
+        "coevolve",
+        "--out",
+        &dir_s,
+        "--analyze-only",
+        "--print-config",
+    ]);
+    let saved: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        saved["ppo_agents"], 4,
+        "the checkpoint's settings, not the defaults"
+    );
     let out = berteam(&[&analysis[..], &["--seed", "4"]].concat());
     let noted = String::from_utf8_lossy(&out.stderr);
     assert!(
