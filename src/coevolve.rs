@@ -416,14 +416,7 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
                 // whatever generation it reached.
                 c = CoevolutionRun::saved_config(&bytes)
                     .with_context(|| format!("in {}", folder.checkpoint().display()))?;
-                let given = CoevolutionConfig {
-                    generations: c.generations,
-                    snapshot_every: c.snapshot_every,
-                    probe_every: c.probe_every,
-                    probe_teams: c.probe_teams,
-                    ..config.clone()
-                };
-                if given != c && config != defaults()? {
+                if !c.trains_as(&config) && config != defaults()? {
                     eprintln!(
                         "note: the run is analysed with the settings saved in its checkpoint; \
                          the training settings given on this command line differ from them and \

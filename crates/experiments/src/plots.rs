@@ -135,16 +135,25 @@ fn unit_chart(
             .draw()
             .map_err(|e| err(&e))?;
         series(&mut chart).map_err(|e| err(&e))?;
-        chart
-            .configure_series_labels()
-            .position(frame.legend)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&mut chart, frame.legend, 14).map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))
     })
+}
+
+/// Draws a chart's legend at `position`, in the project's style, labels `size` points high.
+fn legend<'a, 'b: 'a>(
+    chart: &mut UnitChart<'a, 'b>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", size))
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 /// A stacked-area chart: `series[i][t]` over `x[t]`, labelled `labels[i]`.
@@ -491,14 +500,7 @@ pub fn coevolution_training(
                     PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft, 13).map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))
     })
 }

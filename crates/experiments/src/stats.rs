@@ -20,6 +20,21 @@ pub fn ranks_descending(values: &[f64]) -> Vec<f64> {
     ranks
 }
 
+/// The index of the largest value, the first on ties (`None` for an empty slice).
+pub fn first_max(values: &[f64]) -> Option<usize> {
+    (0..values.len()).max_by(|&a, &b| values[a].total_cmp(&values[b]).then(b.cmp(&a)))
+}
+
+/// The rank (1 = best) of `x` among `values`: one more than the values above it.
+pub fn rank_among(values: impl IntoIterator<Item = f64>, x: f64) -> usize {
+    1 + values.into_iter().filter(|&v| v > x).count()
+}
+
+/// Spearman–Brown: the reliability of a measure `k` times as long as one of reliability `r`.
+pub fn spearman_brown(r: f64, k: f64) -> f64 {
+    k * r / (1.0 + (k - 1.0) * r)
+}
+
 /// Population standard deviation (0 for an empty slice).
 pub fn std_dev(x: &[f64]) -> f64 {
     let n = x.len().max(1) as f64;

@@ -37,7 +37,7 @@ use crate::population::fixed_teams::{
 };
 use crate::population::Scoring;
 use crate::report::{compensate, occurrence_of};
-use crate::stats::{pearson, spearman};
+use crate::stats::{first_max, pearson, rank_among, spearman, spearman_brown};
 
 /// The research's bar for a strong team (classic Elo), counted in `count_above_950` and
 /// `mass_above_950`.
@@ -360,7 +360,7 @@ impl Analysis {
     /// The rank (1 = best) among the teams of a team rated `elo`: one more than the teams
     /// rated above it.
     pub fn rank_of(&self, elo: f64) -> usize {
-        1 + self.teams.iter().filter(|t| t.elo > elo).count()
+        rank_among(self.teams.iter().map(|t| t.elo), elo)
     }
 
     /// [`PartnerOrder`] of BERTeam's favourite agent; `None` when no agent is in a team.
@@ -487,7 +487,7 @@ fn reliability(
         trials_per_half: half,
         split_half: r,
         split_half_spearman: spearman(&even, &odd),
-        full: k * r / (1.0 + (k - 1.0) * r),
+        full: spearman_brown(r, k),
     })
 }
 
@@ -508,9 +508,7 @@ fn linear_fit(x: &[f64], y: &[f64]) -> ([f64; 2], f64) {
 
 fn occurrence_stats(teams: &[TeamRow], p: &[f64], n_types: usize) -> OccurrenceStats {
     let elo: Vec<f64> = teams.iter().map(|t| t.elo).collect();
-    let best = (0..teams.len())
-        .max_by(|&a, &b| p[a].total_cmp(&p[b]).then(b.cmp(&a)))
-        .expect("at least one team");
+    let best = first_max(p).expect("at least one team");
     let (fit, r2) = linear_fit(&elo, p);
     let mut type_mass = vec![0.0; n_types];
     for (t, pi) in teams.iter().zip(p) {
@@ -667,9 +665,7 @@ impl CoevolutionRun {
             )?),
         };
         let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
-        let best = (0..rows.len())
-            .max_by(|&a, &b| elo[a].total_cmp(&elo[b]).then(b.cmp(&a)))
-            .expect("at least one team");
+        let best = first_max(&elo).expect("at least one team");
         let best_elo = elo[best];
         let fixed_ids: Vec<Vec<usize>> = fixed
             .iter()

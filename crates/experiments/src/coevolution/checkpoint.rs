@@ -111,22 +111,7 @@ impl CoevolutionRun {
     /// protected: then `probe_every` is part of the training and must stay).
     pub fn from_bytes(bytes: &[u8], config: &CoevolutionConfig) -> Result<Self, CoevolutionError> {
         let (sections, header) = read_header(bytes)?;
-        // The length and the measurements' cadence may change: the measurements draw from
-        // streams of their own, so the training is the same either way (but for the probes
-        // whose partners breeding protects).
-        let probes_train = header.config.protect_probed_partners > 0;
-        let saved = CoevolutionConfig {
-            generations: config.generations,
-            snapshot_every: config.snapshot_every,
-            probe_every: if probes_train {
-                header.config.probe_every
-            } else {
-                config.probe_every
-            },
-            probe_teams: config.probe_teams,
-            ..header.config.clone()
-        };
-        if saved != *config {
+        if !header.config.trains_as(config) {
             return Err(bad(
                 "the checkpoint was made with other settings (only --generations, \
                  --snapshot-every, --probe-every and --probe-teams may change on --resume, \

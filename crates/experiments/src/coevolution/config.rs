@@ -181,6 +181,26 @@ impl CoevolutionConfig {
         }
     }
 
+    /// Whether a run made with these settings (`self`, a checkpoint's) trains as one asked
+    /// for with `asked`: equal but for the length and the measurements' cadence, which draw
+    /// from streams of their own (but `probe_every` where the probes' partners are protected,
+    /// which makes the probes part of the training).
+    pub fn trains_as(&self, asked: &Self) -> bool {
+        let probes_train = self.protect_probed_partners > 0;
+        let aligned = Self {
+            generations: asked.generations,
+            snapshot_every: asked.snapshot_every,
+            probe_every: if probes_train {
+                self.probe_every
+            } else {
+                asked.probe_every
+            },
+            probe_teams: asked.probe_teams,
+            ..self.clone()
+        };
+        aligned == *asked
+    }
+
     /// Agents in the population.
     pub fn population(&self) -> usize {
         self.learners() + self.fixed.len()

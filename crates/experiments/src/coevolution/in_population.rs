@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::analysis::TeamRow;
 use super::CoevolutionError;
 use crate::member::Member;
-use crate::stats::{pearson, spearman};
+use crate::stats::{first_max, pearson, rank_among, spearman, spearman_brown};
 
 /// The teams' in-population ratings and how they compare with the true Elo and with BERTeam.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,7 +123,7 @@ pub(crate) fn rate_in_population(
         let odd = fit(&|t| t % 2 == 1)?;
         let r = pearson(&even, &odd);
         let k = games as f64 / half as f64;
-        r.is_finite().then(|| k * r / (1.0 + (k - 1.0) * r))
+        r.is_finite().then(|| spearman_brown(r, k))
     } else {
         None
     };
@@ -145,41 +145,24 @@ pub(crate) fn rate_rows(
     for (row, &r) in rows.iter_mut().zip(&rating) {
         row.population_elo = Some(r);
     }
-    let favourite = most_probable(rows);
-    Ok(compare(rows, &rating, reliability, games, &favourite))
-}
-
-/// The team of `rows` with the largest occurrence (the first on ties, as
-/// [`super::OccurrenceStats::most_probable`]).
-fn most_probable(rows: &[TeamRow]) -> Vec<usize> {
-    let p = |i: usize| rows[i].occurrence;
-    let best = (0..rows.len())
-        .max_by(|&a, &b| p(a).total_cmp(&p(b)).then(b.cmp(&a)))
-        .expect("at least two teams");
-    rows[best].team.clone()
+    Ok(compare(rows, &rating, reliability, games))
 }
 
 /// The comparisons of [`InPopulation`] from each team's in-population `rating` (in the
-/// rows' order), the rows' true Elo, occurrence and buffer shares, and BERTeam's most
-/// probable team.
+/// rows' order) and the rows' true Elo, occurrence and buffer shares (BERTeam's most probable
+/// team is the row of largest occurrence, the first on ties, as in the occurrence stats).
 pub(crate) fn compare(
     rows: &[TeamRow],
     rating: &[f64],
     reliability: Option<f64>,
     games: usize,
-    most_probable: &[usize],
 ) -> InPopulation {
     let true_elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
     let occurrence: Vec<f64> = rows.iter().map(|t| t.occurrence).collect();
     let shares: Option<Vec<f64>> = rows.iter().map(|t| t.buffer_share).collect();
-    let rank = |values: &[f64], i: usize| 1 + values.iter().filter(|&&v| v > values[i]).count();
-    let best = (0..rating.len())
-        .max_by(|&a, &b| rating[a].total_cmp(&rating[b]).then(b.cmp(&a)))
-        .expect("at least two teams");
-    let favourite = rows
-        .iter()
-        .position(|t| t.team == most_probable)
-        .expect("the most probable team is one of the rows");
+    let rank = |values: &[f64], i: usize| rank_among(values.iter().copied(), values[i]);
+    let best = first_max(rating).expect("at least two teams");
+    let favourite = first_max(&occurrence).expect("at least two teams");
     let finite = |r: f64| r.is_finite().then_some(r);
     InPopulation {
         games_per_team: games,
@@ -231,7 +214,7 @@ mod tests {
         .teams;
         // In the population, {0,1} (BERTeam's favourite) is third and {0,2} first.
         let rating = [900.0, 1050.0, 1300.0, 700.0, 1100.0, 800.0];
-        let c = compare(&rows, &rating, Some(0.8), 10, &[0, 1]);
+        let c = compare(&rows, &rating, Some(0.8), 10);
         assert_eq!(c.most_probable_rank, 3);
         assert_eq!(c.best_team, vec![0, 2]);
         assert_eq!(
@@ -243,7 +226,7 @@ mod tests {
         assert_eq!(c.true_spearman, Some(spearman(&rating, &elo)));
         // Ratings that do not vary (every game tied) have no correlation: absent, not NaN,
         // which JSON could not read back.
-        let c = compare(&rows, &[1000.0; 6], None, 10, &[0, 1]);
+        let c = compare(&rows, &[1000.0; 6], None, 10);
         assert_eq!((c.true_spearman, c.occurrence_spearman), (None, None));
         let text = serde_json::to_string(&c).unwrap();
         assert_eq!(serde_json::from_str::<InPopulation>(&text).unwrap(), c);
