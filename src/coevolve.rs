@@ -168,6 +168,11 @@ pub struct CoevolveArgs {
     /// reports its selection beside BERTeam's (off unless given).
     #[arg(long, value_name = "CAP")]
     rater_ipw_cap: Option<f64>,
+    /// Also train a rater that learns instead from K extra games a generation between
+    /// uniformly formed teams (nobody learns from them: the training is unchanged); the
+    /// analysis reports its selection beside BERTeam's (0, the default: none).
+    #[arg(long, value_name = "K")]
+    rater_games: Option<usize>,
     /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
     #[arg(long)]
     buffer_half_life: Option<f64>,
@@ -337,6 +342,9 @@ impl CoevolveArgs {
         }
         if self.rater_ipw_cap.is_some() {
             c.rater_ipw_cap = self.rater_ipw_cap;
+        }
+        if let Some(k) = self.rater_games {
+            c.rater_games = k;
         }
         if self.buffer_half_life.is_some() {
             c.team_training.buffer_half_life = self.buffer_half_life;

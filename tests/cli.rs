@@ -524,6 +524,14 @@ fn coevolve_refuses_bad_settings_and_foreign_checkpoints() {
             vec!["coevolve", "--rater-ipw-cap", "0"],
             "the rater's IPW cap (0) must be positive and finite",
         ),
+        (
+            vec!["coevolve", "--rater-games", "5", "--rater-ipw-cap", "13"],
+            "not both",
+        ),
+        (
+            vec!["coevolve", "--rater-games", "100000"],
+            "rater_games 100000 is above the limit",
+        ),
         (vec!["coevolve", "--ppo-lr", "inf"], "positive and finite"),
         (
             vec!["coevolve", "--ppo-agents", "0", "--fixed", "0,1"],

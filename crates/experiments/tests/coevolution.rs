@@ -471,12 +471,56 @@ fn a_resume_may_change_the_measurements_cadence_and_trains_the_same() {
 
 #[test]
 fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
-    let config = CoevolutionConfig {
+    // Weighted training outcomes: the same pushes as BERTeam's.
+    let weighted = CoevolutionConfig {
         rater_ipw_cap: Some(13.0),
         ..small()
     };
+    let one = check_rater(&weighted);
+    let rater = one.rater().unwrap();
+    assert_eq!(rater.buffer().len(), one.selector().buffer().len());
+    let report =
+        berteam_experiments::coevolution::report::markdown(&one_game_analysis(&one, Scoring::Mle));
+    assert!(report.contains("weighted by inverse formation"), "{report}");
+
+    // Games of its own, ties kept so that every game reaches the buffer: its winner, or
+    // both tied teams.
+    let mut own = CoevolutionConfig {
+        rater_games: 3,
+        ..small()
+    };
+    own.team_training.min_outcome = 0.25;
+    let one = check_rater(&own);
+    let games = 3 * own.generations;
+    let kept = one.rater().unwrap().buffer().len();
+    assert!(
+        (games..=2 * games).contains(&kept),
+        "{kept} of {games} games"
+    );
+    let analysis = one_game_analysis(&one, Scoring::Mle);
+    assert_eq!(analysis.rater_games, 3);
+    let report = berteam_experiments::coevolution::report::markdown(&analysis);
+    assert!(report.contains("on 3 extra games a generation"), "{report}");
+
+    let both = CoevolutionConfig {
+        rater_ipw_cap: Some(13.0),
+        ..own.clone()
+    };
+    let err = CoevolutionRun::new(both).err().unwrap();
+    assert!(err.to_string().contains("not both"), "{err}");
+}
+
+/// Runs `config` (which has a rater) to the end on one thread and on two with a save and
+/// restore in between; checks that the rater changes nothing of the training, learns
+/// otherwise than BERTeam, resumes exactly and is analysed. The one-thread run.
+fn check_rater(config: &CoevolutionConfig) -> CoevolutionRun {
+    let plain = CoevolutionConfig {
+        rater_ipw_cap: None,
+        rater_games: 0,
+        ..config.clone()
+    };
     let without = in_pool(1, || {
-        let mut run = CoevolutionRun::new(small()).unwrap();
+        let mut run = CoevolutionRun::new(plain.clone()).unwrap();
         run_to_end(&mut run);
         run
     });
@@ -489,12 +533,11 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     assert_eq!(fingerprint(&one), fingerprint(&without));
     let rater = one.rater().expect("a rater");
     assert!(without.rater().is_none());
-    assert_eq!(rater.buffer().len(), one.selector().buffer().len());
     let dist = |s: &berteam_selector::BerteamSelector| s.exact_distribution(2, None, None).unwrap();
     assert_ne!(
         dist(rater).probs,
         dist(one.selector()).probs,
-        "weighted, it learns otherwise"
+        "it learns otherwise"
     );
     assert_ne!(one.state_digest().unwrap(), without.state_digest().unwrap());
 
@@ -505,9 +548,9 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
             run.step_generation(&|| {}).unwrap();
         }
         let bytes = run.to_bytes().unwrap();
-        let refused = CoevolutionRun::from_bytes(&bytes, &small()).err().unwrap();
+        let refused = CoevolutionRun::from_bytes(&bytes, &plain).err().unwrap();
         assert!(refused.to_string().contains("other settings"), "{refused}");
-        let mut resumed = CoevolutionRun::from_bytes(&bytes, &config).unwrap();
+        let mut resumed = CoevolutionRun::from_bytes(&bytes, config).unwrap();
         assert_eq!(resumed.state_digest().unwrap(), run.state_digest().unwrap());
         run_to_end(&mut resumed);
         resumed
@@ -521,4 +564,5 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     let report = berteam_experiments::coevolution::report::markdown(&a);
     assert!(report.contains("| rater |"), "{report}");
     assert!(report.contains("The rater, a second BERTeam"), "{report}");
+    one
 }

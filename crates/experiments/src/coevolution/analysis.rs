@@ -150,6 +150,10 @@ pub struct TeamRow {
     /// ([`AnalysisConfig::population_games`]; absent without them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub population_elo: Option<f64>,
+    /// The rater's unordered occurrence (absent without a rater, and in analyses saved
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater_occurrence: Option<f64>,
 }
 
 /// Summary statistics under one of the two occurrences (plain or compensated).
@@ -203,9 +207,13 @@ pub struct Analysis {
     /// Under the compensated occurrence.
     pub compensated: OccurrenceStats,
     /// Under the rater's plain occurrence, when the run has a rater
-    /// ([`super::CoevolutionConfig::rater_ipw_cap`]).
+    /// ([`super::CoevolutionConfig::has_rater`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rater: Option<OccurrenceStats>,
+    /// The rater's own games a generation ([`super::CoevolutionConfig::rater_games`]); 0
+    /// where it learns from the training games.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rater_games: usize,
     /// Fixed teams rated below the best team.
     pub best_beats: Vec<Vec<usize>>,
     /// Fixed teams rated at or above it.
@@ -650,6 +658,7 @@ impl CoevolutionRun {
                     record,
                     buffer_share: shares.as_ref().map(|b| b[i]),
                     population_elo: None,
+                    rater_occurrence: rater.as_ref().map(|r| r[i]),
                 }
             })
             .collect();
@@ -703,7 +712,8 @@ impl CoevolutionRun {
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
             plain: occurrence_stats(&rows, &occurrence, k + 1),
             compensated: occurrence_stats(&rows, &compensated, k + 1),
-            rater: rater.map(|p| occurrence_stats(&rows, &p, k + 1)),
+            rater: rater.as_ref().map(|p| occurrence_stats(&rows, p, k + 1)),
+            rater_games: self.config().rater_games,
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,

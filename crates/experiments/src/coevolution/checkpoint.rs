@@ -125,7 +125,7 @@ impl CoevolutionRun {
             )));
         }
         let n = config.population();
-        let raters = usize::from(config.rater_ipw_cap.is_some());
+        let raters = usize::from(config.has_rater());
         if sections.len() != n + 2 + raters
             || header.slots.len() != n
             || header.elo.ratings.len() != n

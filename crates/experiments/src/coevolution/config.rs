@@ -77,6 +77,15 @@ pub struct CoevolutionConfig {
     /// wins when it plays. Default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rater_ipw_cap: Option<f64>,
+    /// A rater (as [`CoevolutionConfig::rater_ipw_cap`]'s) that learns instead from this many
+    /// extra games a generation between uniformly formed teams: every member of both teams
+    /// drawn uniformly and independently from the population (so every ordered team is as
+    /// likely, the IPW's uniform team), played on the generation's starting weights, on streams
+    /// of their own, each team's outcome weighted 1. Nobody learns from these games, so the
+    /// run's training is the same with them or without them; their winners are free of the
+    /// formation bias of BERTeam's buffer (`docs/coevolve/study.md`). Default 0: none.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rater_games: usize,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -93,6 +102,9 @@ fn probe_teams() -> usize {
 
 /// The most teams one probe may sample.
 const MAX_PROBE_TEAMS: usize = 10_000;
+
+/// The most rater games a generation may play.
+const MAX_RATER_GAMES: usize = 10_000;
 
 /// The game of the recorded coevolution run: the research configuration with keepout 15 and
 /// the untag-radius patch it assumed (spec §5.9).
@@ -178,7 +190,13 @@ impl CoevolutionConfig {
             probe_teams: probe_teams(),
             protect_probed_partners: 0,
             rater_ipw_cap: None,
+            rater_games: 0,
         }
+    }
+
+    /// Whether the run trains a rater (by inverse formation weights or from games of its own).
+    pub fn has_rater(&self) -> bool {
+        self.rater_ipw_cap.is_some() || self.rater_games > 0
     }
 
     /// Whether a run made with these settings (`self`, a checkpoint's) trains as one asked
@@ -237,6 +255,19 @@ impl CoevolutionConfig {
             return bad(format!(
                 "the rater's IPW cap ({cap}) must be positive and finite"
             ));
+        }
+        if self.rater_games > MAX_RATER_GAMES {
+            return bad(format!(
+                "rater_games {} is above the limit of {MAX_RATER_GAMES} a generation",
+                self.rater_games
+            ));
+        }
+        if self.rater_games > 0 && self.rater_ipw_cap.is_some() {
+            return bad(
+                "a rater learns either from the training games (rater_ipw_cap) or from games of \
+                 its own (rater_games), not both"
+                    .into(),
+            );
         }
         if self.protect_probed_partners > 0 && self.probe_every == 0 {
             return bad(format!(

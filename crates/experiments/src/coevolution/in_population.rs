@@ -48,6 +48,11 @@ pub struct InPopulation {
     pub buffer_spearman: Option<f64>,
     /// The rank (1 = best) by in-population rating of BERTeam's most probable team.
     pub most_probable_rank: usize,
+    /// The same two figures for the rater, when the run has one: the Spearman correlation of
+    /// its occurrence with the in-population ratings (absent where either is constant) and
+    /// its most probable team's rank by them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater: Option<(Option<f64>, usize)>,
     /// The team rated best in the population.
     pub best_team: Vec<usize>,
     /// Its rank by true Elo: where a selector that picked the population's strongest team
@@ -160,10 +165,15 @@ pub(crate) fn compare(
     let true_elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
     let occurrence: Vec<f64> = rows.iter().map(|t| t.occurrence).collect();
     let shares: Option<Vec<f64>> = rows.iter().map(|t| t.buffer_share).collect();
+    let rater: Option<Vec<f64>> = rows.iter().map(|t| t.rater_occurrence).collect();
     let rank = |values: &[f64], i: usize| rank_among(values.iter().copied(), values[i]);
     let best = first_max(rating).expect("at least two teams");
     let favourite = first_max(&occurrence).expect("at least two teams");
     let finite = |r: f64| r.is_finite().then_some(r);
+    let rater = rater.map(|o| {
+        let favourite = first_max(&o).expect("at least two teams");
+        (finite(spearman(&o, rating)), rank(rating, favourite))
+    });
     InPopulation {
         games_per_team: games,
         reliability,
@@ -171,6 +181,7 @@ pub(crate) fn compare(
         occurrence_spearman: finite(spearman(&occurrence, rating)),
         buffer_spearman: shares.and_then(|s| finite(spearman(&s, rating))),
         most_probable_rank: rank(rating, favourite),
+        rater,
         best_team: rows[best].team.clone(),
         best_true_rank: rank(&true_elo, best),
     }
@@ -222,6 +233,18 @@ mod tests {
             "{{0,2}} is second by true Elo, after {{2,2}}"
         );
         assert_eq!(c.buffer_spearman, None, "the rows have no buffer shares");
+        assert_eq!(c.rater, None, "the run has no rater");
+        // A rater whose favourite, {2,2}, is fifth in the population.
+        let mut with_rater = rows.clone();
+        for (row, o) in with_rater.iter_mut().zip([0.1, 0.1, 0.1, 0.1, 0.1, 0.5]) {
+            row.rater_occurrence = Some(o);
+        }
+        let r = compare(&with_rater, &rating, Some(0.8), 10).rater.unwrap();
+        assert_eq!(r.1, 5);
+        assert_eq!(
+            r.0,
+            Some(spearman(&[0.1, 0.1, 0.1, 0.1, 0.1, 0.5], &rating))
+        );
         let elo = [900.0, 1000.0, 1100.0, 800.0, 950.0, 1200.0];
         assert_eq!(c.true_spearman, Some(spearman(&rating, &elo)));
         // Ratings that do not vary (every game tied) have no correlation: absent, not NaN,

@@ -120,11 +120,17 @@ fn in_population(a: &Analysis) -> Option<String> {
     let buffer = p.buffer_spearman.map_or(String::new(), |r| {
         format!(", the buffer's shares {}", Num(r))
     });
+    let rater = p.rater.map_or(String::new(), |(rho, rank)| {
+        format!(
+            " The rater's occurrence follows them at {}; its most probable team ranks {rank}.",
+            Num(rho.unwrap_or(f64::NAN))
+        )
+    });
     Some(format!(
         "Rated against the population's own teams (each team starts {} games against a \
          uniformly drawn other team{reliability}): Spearman with the true Elo {}; with them, \
          BERTeam's occurrence {}{buffer}. BERTeam's most probable team ranks {} of {} in the \
-         population; the population's best team {} ranks {} by true Elo.",
+         population; the population's best team {} ranks {} by true Elo.{rater}",
         p.games_per_team,
         Num(p.true_spearman.unwrap_or(f64::NAN)),
         Num(p.occurrence_spearman.unwrap_or(f64::NAN)),
@@ -229,11 +235,14 @@ pub fn markdown(a: &Analysis) -> String {
     stats_row(&mut o, "compensated", &a.compensated);
     if let Some(r) = &a.rater {
         stats_row(&mut o, "rater", r);
+        let source = match a.rater_games {
+            0 => "on the same outcomes weighted by inverse formation probability".to_string(),
+            k => format!("on {k} extra games a generation between uniformly formed teams"),
+        };
         let _ = writeln!(
             o,
-            "\nThe rater, a second BERTeam trained on the same outcomes weighted by inverse \
-             formation probability (it forms no teams): its most probable team ranks {} of {} \
-             by true Elo, BERTeam's {}.",
+            "\nThe rater, a second BERTeam trained {source} (it forms no teams): its most \
+             probable team ranks {} of {} by true Elo, BERTeam's {}.",
             a.rank_of(r.most_probable_elo),
             a.teams.len(),
             a.rank_of(a.plain.most_probable_elo)

@@ -5,7 +5,7 @@ use berteam_dqn::DqnAgent;
 use berteam_ppo::PpoAgent;
 use berteam_selector::{BerteamSelector, NoiseModel, SampledTeam, SelectorRng};
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::config::CoevolutionConfig;
@@ -29,6 +29,7 @@ const SELECTOR_WEIGHTS_STREAM: u64 = 15;
 const PROBE_STREAM: u64 = 16;
 const RATER_WEIGHTS_STREAM: u64 = 17;
 const RATER_STREAM: u64 = 18;
+const RATER_GAMES_STREAM: u64 = 19;
 
 /// A slot of the population: its member and the bookkeeping of breeding.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -174,7 +175,7 @@ pub struct CoevolutionRun {
     pub(crate) slots: Vec<SlotInfo>,
     pub(crate) elo: CaptainElo,
     pub(crate) selector: BerteamSelector,
-    /// The rater ([`CoevolutionConfig::rater_ipw_cap`]), when asked for.
+    /// The rater ([`CoevolutionConfig::has_rater`]), when asked for.
     pub(crate) rater: Option<BerteamSelector>,
     pub(crate) generation: usize,
     pub(crate) history: History,
@@ -219,8 +220,8 @@ impl CoevolutionRun {
         Ok(Self {
             selector: berteam_from(&config, SELECTOR_WEIGHTS_STREAM)?,
             rater: config
-                .rater_ipw_cap
-                .map(|_| berteam_from(&config, RATER_WEIGHTS_STREAM))
+                .has_rater()
+                .then(|| berteam_from(&config, RATER_WEIGHTS_STREAM))
                 .transpose()?,
             elo: CaptainElo::new(n, config.k_captain, config.k_member),
             slots: vec![
@@ -274,7 +275,7 @@ impl CoevolutionRun {
         &self.selector
     }
 
-    /// The rater, if the run has one ([`CoevolutionConfig::rater_ipw_cap`]).
+    /// The rater, if the run has one ([`CoevolutionConfig::has_rater`]).
     pub fn rater(&self) -> Option<&BerteamSelector> {
         self.rater.as_ref()
     }
@@ -318,7 +319,11 @@ impl CoevolutionRun {
         &mut self,
         on_game: &(dyn Fn() + Sync),
     ) -> Result<GenerationStats, CoevolutionError> {
-        let g = engine::step(self, on_game)?;
+        let t0 = std::time::Instant::now();
+        self.rater_games()?;
+        let rater_seconds = t0.elapsed().as_secs_f64();
+        let mut g = engine::step(self, on_game)?;
+        g.seconds[0] += rater_seconds;
         let stats = GenerationStats {
             generation: g.generation,
             games: g.games,
@@ -353,6 +358,48 @@ impl CoevolutionRun {
             None => 1.0,
             Some(cap) => captained_ipw(team, self.members.len(), cap),
         }
+    }
+
+    /// The rater's own games ([`CoevolutionConfig::rater_games`]) on the generation's starting
+    /// weights: both teams' members drawn uniformly and independently, every outcome recorded
+    /// with weight 1. Streams of their own, so the run's draws are untouched.
+    fn rater_games(&mut self) -> Result<(), CoevolutionError> {
+        let games = self.config.rater_games;
+        let Some(rater) = self.rater.as_mut().filter(|_| games > 0) else {
+            return Ok(());
+        };
+        let seed = Seed(self.config.seed)
+            .derive(RATER_GAMES_STREAM)
+            .derive(self.generation as u64);
+        let game = &self.config.game;
+        let (n, k) = (self.members.len(), game.team_size);
+        let mut rng = seed.derive(0).rng(0);
+        let teams: Vec<[Vec<usize>; 2]> = (0..games)
+            .map(|_| [(); 2].map(|_| (0..k).map(|_| rng.random_range(0..n)).collect()))
+            .collect();
+        let seats = teams
+            .iter()
+            .map(|[blue, red]| {
+                blue.iter()
+                    .chain(red)
+                    .map(|&m| self.members[m].player(game, false))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let played = berteam_arena::play_round(
+            game,
+            mctf::GameOptions::default(),
+            seats,
+            seed.derive(1),
+            0,
+            &|| {},
+        )?;
+        for ([blue, red], (result, _)) in teams.into_iter().zip(played) {
+            let s = result.blue_outcome;
+            rater.record(blue, s, 1.0)?;
+            rater.record(red, 1.0 - s, 1.0)?;
+        }
+        Ok(())
     }
 
     /// Measures every agent's aggression and BERTeam's mass per team type now.

@@ -65,7 +65,7 @@ pub struct SeedTargets {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_spearman: Option<f64>,
     /// Not a target: the rank by true Elo of the rater's most probable team, for runs with a
-    /// rater ([`super::CoevolutionConfig::rater_ipw_cap`]).
+    /// rater ([`super::CoevolutionConfig::has_rater`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rater_rank: Option<usize>,
 }
