@@ -173,6 +173,11 @@ pub struct CoevolveArgs {
     /// analysis reports its selection beside BERTeam's (0, the default: none).
     #[arg(long, value_name = "K")]
     rater_games: Option<usize>,
+    /// BERTeam learns from K extra games a generation between uniformly formed teams instead
+    /// of from the training games, which it still forms (0, the default: from the training
+    /// games, as the research's).
+    #[arg(long, value_name = "K")]
+    berteam_games: Option<usize>,
     /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
     #[arg(long)]
     buffer_half_life: Option<f64>,
@@ -345,6 +350,9 @@ impl CoevolveArgs {
         }
         if let Some(k) = self.rater_games {
             c.rater_games = k;
+        }
+        if let Some(k) = self.berteam_games {
+            c.berteam_games = k;
         }
         if self.buffer_half_life.is_some() {
             c.team_training.buffer_half_life = self.buffer_half_life;

@@ -510,6 +510,64 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     assert!(err.to_string().contains("not both"), "{err}");
 }
 
+#[test]
+fn berteam_may_learn_from_uniformly_formed_games_instead_and_resumes_exactly() {
+    let mut config = CoevolutionConfig {
+        berteam_games: 3,
+        ..small()
+    };
+    // Ties kept, so that every game reaches the buffer: its winner, or both tied teams.
+    config.team_training.min_outcome = 0.25;
+    let one = uninterrupted_and_resumed(&config);
+    let games = 3 * config.generations;
+    let kept = one.selector().buffer().len();
+    assert!(
+        (games..=2 * games).contains(&kept),
+        "only the uniform games reach BERTeam: {kept} items of {games} games"
+    );
+    let plain = in_pool(1, || {
+        let mut run = CoevolutionRun::new(CoevolutionConfig {
+            berteam_games: 0,
+            ..config.clone()
+        })
+        .unwrap();
+        run_to_end(&mut run);
+        run
+    });
+    assert_ne!(
+        fingerprint(&one),
+        fingerprint(&plain),
+        "BERTeam forms the teams, so its data changes the training"
+    );
+    let analysis = one_game_analysis(&one, Scoring::Mle);
+    assert_eq!(analysis.berteam_games, 3);
+    let report = berteam_experiments::coevolution::report::markdown(&analysis);
+    assert!(
+        report.contains("BERTeam learned from 3 games a generation"),
+        "{report}"
+    );
+    for (bad, needle) in [
+        (
+            CoevolutionConfig {
+                rater_games: 2,
+                ..config.clone()
+            },
+            "cannot both learn",
+        ),
+        (
+            {
+                let mut c = config.clone();
+                c.team_training.ipw_cap = Some(13.0);
+                c
+            },
+            "IPW cap",
+        ),
+    ] {
+        let err = CoevolutionRun::new(bad).err().unwrap();
+        assert!(err.to_string().contains(needle), "{err}");
+    }
+}
+
 /// Runs `config` (which has a rater) to the end on one thread and on two with a save and
 /// restore in between; checks that the rater changes nothing of the training, learns
 /// otherwise than BERTeam, resumes exactly and is analysed. The one-thread run.

@@ -214,6 +214,11 @@ pub struct Analysis {
     /// where it learns from the training games.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub rater_games: usize,
+    /// The games between uniformly formed teams BERTeam learned from a generation
+    /// ([`super::CoevolutionConfig::berteam_games`]); 0 where it learns from the training
+    /// games.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub berteam_games: usize,
     /// Fixed teams rated below the best team.
     pub best_beats: Vec<Vec<usize>>,
     /// Fixed teams rated at or above it.
@@ -714,6 +719,7 @@ impl CoevolutionRun {
             compensated: occurrence_stats(&rows, &compensated, k + 1),
             rater: rater.as_ref().map(|p| occurrence_stats(&rows, p, k + 1)),
             rater_games: self.config().rater_games,
+            berteam_games: self.config().berteam_games,
             best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
             best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
             teams: rows,

@@ -86,6 +86,14 @@ pub struct CoevolutionConfig {
     /// formation bias of BERTeam's buffer (`docs/coevolve/study.md`). Default 0: none.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub rater_games: usize,
+    /// BERTeam learns from this many extra games a generation between uniformly formed teams
+    /// (drawn and played as [`CoevolutionConfig::rater_games`]'s) instead of from the
+    /// training games, which it still forms: its buffer counts how often a team wins when it
+    /// plays, not how often it was formed. Nobody learns from these games, but BERTeam's
+    /// choices, and so the training, change. Default 0: BERTeam learns from the training
+    /// games, as the research's.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub berteam_games: usize,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -103,8 +111,9 @@ fn probe_teams() -> usize {
 /// The most teams one probe may sample.
 const MAX_PROBE_TEAMS: usize = 10_000;
 
-/// The most rater games a generation may play.
-const MAX_RATER_GAMES: usize = 10_000;
+/// The most games between uniformly formed teams a generation may play (for the rater or
+/// BERTeam).
+const MAX_UNIFORM_GAMES: usize = 10_000;
 
 /// The game of the recorded coevolution run: the research configuration with keepout 15 and
 /// the untag-radius patch it assumed (spec §5.9).
@@ -191,6 +200,7 @@ impl CoevolutionConfig {
             protect_probed_partners: 0,
             rater_ipw_cap: None,
             rater_games: 0,
+            berteam_games: 0,
         }
     }
 
@@ -256,11 +266,29 @@ impl CoevolutionConfig {
                 "the rater's IPW cap ({cap}) must be positive and finite"
             ));
         }
-        if self.rater_games > MAX_RATER_GAMES {
-            return bad(format!(
-                "rater_games {} is above the limit of {MAX_RATER_GAMES} a generation",
-                self.rater_games
-            ));
+        for (name, games) in [
+            ("rater_games", self.rater_games),
+            ("berteam_games", self.berteam_games),
+        ] {
+            if games > MAX_UNIFORM_GAMES {
+                return bad(format!(
+                    "{name} {games} is above the limit of {MAX_UNIFORM_GAMES} a generation"
+                ));
+            }
+        }
+        if self.berteam_games > 0 && self.rater_games > 0 {
+            return bad(
+                "BERTeam (berteam_games) and the rater (rater_games) cannot both learn from \
+                 uniformly formed games: the rater would repeat BERTeam"
+                    .into(),
+            );
+        }
+        if self.berteam_games > 0 && self.team_training.ipw_cap.is_some() {
+            return bad(
+                "BERTeam's IPW cap weighs the teams it forms; with berteam_games it learns \
+                 from uniformly formed teams, which weigh 1"
+                    .into(),
+            );
         }
         if self.rater_games > 0 && self.rater_ipw_cap.is_some() {
             return bad(

@@ -231,6 +231,14 @@ pub fn markdown(a: &Analysis) -> String {
         "| occurrence | expected Elo | most probable team (p) | its Elo | mass above 950 | Spearman | R² |"
     );
     let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
+    if a.berteam_games > 0 {
+        let _ = writeln!(
+            o,
+            "BERTeam learned from {} games a generation between uniformly formed teams, not \
+             from the training games it formed.\n",
+            a.berteam_games
+        );
+    }
     stats_row(&mut o, "plain", &a.plain);
     stats_row(&mut o, "compensated", &a.compensated);
     if let Some(r) = &a.rater {

@@ -29,7 +29,7 @@ const SELECTOR_WEIGHTS_STREAM: u64 = 15;
 const PROBE_STREAM: u64 = 16;
 const RATER_WEIGHTS_STREAM: u64 = 17;
 const RATER_STREAM: u64 = 18;
-const RATER_GAMES_STREAM: u64 = 19;
+const UNIFORM_GAMES_STREAM: u64 = 19;
 
 /// A slot of the population: its member and the bookkeeping of breeding.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -320,10 +320,10 @@ impl CoevolutionRun {
         on_game: &(dyn Fn() + Sync),
     ) -> Result<GenerationStats, CoevolutionError> {
         let t0 = std::time::Instant::now();
-        self.rater_games()?;
-        let rater_seconds = t0.elapsed().as_secs_f64();
+        self.uniform_games()?;
+        let uniform_seconds = t0.elapsed().as_secs_f64();
         let mut g = engine::step(self, on_game)?;
-        g.seconds[0] += rater_seconds;
+        g.seconds[0] += uniform_seconds;
         let stats = GenerationStats {
             generation: g.generation,
             games: g.games,
@@ -360,16 +360,21 @@ impl CoevolutionRun {
         }
     }
 
-    /// The rater's own games ([`CoevolutionConfig::rater_games`]) on the generation's starting
+    /// The games between uniformly formed teams ([`CoevolutionConfig::rater_games`] for the
+    /// rater, [`CoevolutionConfig::berteam_games`] for BERTeam) on the generation's starting
     /// weights: both teams' members drawn uniformly and independently, every outcome recorded
-    /// with weight 1. Streams of their own, so the run's draws are untouched.
-    fn rater_games(&mut self) -> Result<(), CoevolutionError> {
-        let games = self.config.rater_games;
-        let Some(rater) = self.rater.as_mut().filter(|_| games > 0) else {
+    /// with weight 1. Streams of their own, so the run's other draws are untouched.
+    fn uniform_games(&mut self) -> Result<(), CoevolutionError> {
+        let (games, learner) = match (self.config.berteam_games, self.config.rater_games) {
+            (0, 0) => return Ok(()),
+            (0, k) => (k, self.rater.as_mut()),
+            (k, _) => (k, Some(&mut self.selector)),
+        };
+        let Some(learner) = learner else {
             return Ok(());
         };
         let seed = Seed(self.config.seed)
-            .derive(RATER_GAMES_STREAM)
+            .derive(UNIFORM_GAMES_STREAM)
             .derive(self.generation as u64);
         let game = &self.config.game;
         let (n, k) = (self.members.len(), game.team_size);
@@ -396,8 +401,8 @@ impl CoevolutionRun {
         )?;
         for ([blue, red], (result, _)) in teams.into_iter().zip(played) {
             let s = result.blue_outcome;
-            rater.record(blue, s, 1.0)?;
-            rater.record(red, 1.0 - s, 1.0)?;
+            learner.record(blue, s, 1.0)?;
+            learner.record(red, 1.0 - s, 1.0)?;
         }
         Ok(())
     }
@@ -500,7 +505,8 @@ impl Rules for CoevolutionRun {
         Ok(std::iter::from_fn(|| Some([teams.next()?, teams.next()?])).collect())
     }
 
-    /// Captain Elo, then one buffer push per team (kept by BERTeam if it won).
+    /// Captain Elo, then one buffer push per team (kept by BERTeam if it won; none where
+    /// BERTeam learns from uniformly formed games instead).
     fn score(
         &mut self,
         blue: &SampledTeam,
@@ -511,9 +517,11 @@ impl Rules for CoevolutionRun {
             .update(&blue.members, blue.first, &red.members, red.first, s);
         let n = self.members.len();
         for (team, outcome) in [(blue, s), (red, 1.0 - s)] {
-            let weight = self.ipw_weight(team);
-            self.selector
-                .record(team.members.clone(), outcome, weight)?;
+            if self.config.berteam_games == 0 {
+                let weight = self.ipw_weight(team);
+                self.selector
+                    .record(team.members.clone(), outcome, weight)?;
+            }
             if let (Some(rater), Some(cap)) = (&mut self.rater, self.config.rater_ipw_cap) {
                 rater.record(team.members.clone(), outcome, captained_ipw(team, n, cap))?;
             }
