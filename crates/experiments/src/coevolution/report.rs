@@ -381,6 +381,8 @@ mod tests {
             "study/rater-s1",
             "study/pop-s0",
             "study/pop-s1",
+            "study/rg-s0",
+            "study/rg-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -399,9 +401,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 27,
+            checked, 29,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's fourteen other analyses"
+             study's sixteen other analyses"
         );
     }
 }
