@@ -178,6 +178,12 @@ pub struct CoevolveArgs {
     /// games, as the research's).
     #[arg(long, value_name = "K")]
     berteam_games: Option<usize>,
+    /// The rater's buffer capacity (default: BERTeam's).
+    #[arg(long, value_name = "N")]
+    rater_capacity: Option<usize>,
+    /// Samples per rater update (default: BERTeam's).
+    #[arg(long, value_name = "N")]
+    rater_batch_size: Option<usize>,
     /// Age decay of BERTeam's buffer, half-life in pushes (off unless given).
     #[arg(long)]
     buffer_half_life: Option<f64>,
@@ -353,6 +359,12 @@ impl CoevolveArgs {
         }
         if let Some(k) = self.berteam_games {
             c.berteam_games = k;
+        }
+        if self.rater_capacity.is_some() {
+            c.rater_capacity = self.rater_capacity;
+        }
+        if self.rater_batch_size.is_some() {
+            c.rater_batch_size = self.rater_batch_size;
         }
         if self.buffer_half_life.is_some() {
             c.team_training.buffer_half_life = self.buffer_half_life;

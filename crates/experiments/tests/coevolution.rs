@@ -502,6 +502,22 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     let report = berteam_experiments::coevolution::report::markdown(&analysis);
     assert!(report.contains("on 3 extra games a generation"), "{report}");
 
+    // Its own buffer and batch: the buffer full at its capacity, BERTeam's untouched.
+    let sized = CoevolutionConfig {
+        rater_capacity: Some(10),
+        rater_batch_size: Some(8),
+        ..own.clone()
+    };
+    let one = check_rater(&sized);
+    assert_eq!(one.rater().unwrap().buffer().len(), 10);
+    assert!(one.selector().buffer().len() > 10);
+    let alone = CoevolutionConfig {
+        rater_capacity: Some(10),
+        ..small()
+    };
+    let err = CoevolutionRun::new(alone).err().unwrap();
+    assert!(err.to_string().contains("needs a rater"), "{err}");
+
     let both = CoevolutionConfig {
         rater_ipw_cap: Some(13.0),
         ..own.clone()
@@ -575,6 +591,8 @@ fn check_rater(config: &CoevolutionConfig) -> CoevolutionRun {
     let plain = CoevolutionConfig {
         rater_ipw_cap: None,
         rater_games: 0,
+        rater_capacity: None,
+        rater_batch_size: None,
         ..config.clone()
     };
     let without = in_pool(1, || {

@@ -94,6 +94,14 @@ pub struct CoevolutionConfig {
     /// games, as the research's.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub berteam_games: usize,
+    /// The rater's buffer capacity; `None` (the default) is BERTeam's
+    /// ([`TeamTrainingConfig::capacity`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater_capacity: Option<usize>,
+    /// Samples per rater update; `None` (the default) is BERTeam's
+    /// ([`TeamTrainingConfig::batch_size`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rater_batch_size: Option<usize>,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -114,6 +122,9 @@ const MAX_PROBE_TEAMS: usize = 10_000;
 /// The most games between uniformly formed teams a generation may play (for the rater or
 /// BERTeam).
 const MAX_UNIFORM_GAMES: usize = 10_000;
+
+/// The largest buffer and batch a rater may have.
+const MAX_RATER_BUFFER: usize = 10_000_000;
 
 /// The game of the recorded coevolution run: the research configuration with keepout 15 and
 /// the untag-radius patch it assumed (spec §5.9).
@@ -201,12 +212,25 @@ impl CoevolutionConfig {
             rater_ipw_cap: None,
             rater_games: 0,
             berteam_games: 0,
+            rater_capacity: None,
+            rater_batch_size: None,
         }
     }
 
     /// Whether the run trains a rater (by inverse formation weights or from games of its own).
     pub fn has_rater(&self) -> bool {
         self.rater_ipw_cap.is_some() || self.rater_games > 0
+    }
+
+    /// The rater's schedule and buffer: BERTeam's, with the rater's own capacity and batch
+    /// size where given.
+    pub fn rater_training(&self) -> TeamTrainingConfig {
+        let t = &self.team_training;
+        TeamTrainingConfig {
+            capacity: self.rater_capacity.unwrap_or(t.capacity),
+            batch_size: self.rater_batch_size.unwrap_or(t.batch_size),
+            ..t.clone()
+        }
     }
 
     /// Whether a run made with these settings (`self`, a checkpoint's) trains as one asked
@@ -274,6 +298,22 @@ impl CoevolutionConfig {
                 return bad(format!(
                     "{name} {games} is above the limit of {MAX_UNIFORM_GAMES} a generation"
                 ));
+            }
+        }
+        for (name, value) in [
+            ("rater_capacity", self.rater_capacity),
+            ("rater_batch_size", self.rater_batch_size),
+        ] {
+            match value {
+                Some(v) if !self.has_rater() => {
+                    return bad(format!(
+                        "{name} {v} needs a rater (rater_games or rater_ipw_cap)"
+                    ))
+                }
+                Some(v) if !(1..=MAX_RATER_BUFFER).contains(&v) => {
+                    return bad(format!("{name} {v} must lie in 1..={MAX_RATER_BUFFER}"))
+                }
+                _ => {}
             }
         }
         if self.berteam_games > 0 && self.rater_games > 0 {

@@ -15,6 +15,7 @@ use crate::population::behaviour::{aggression, team_type_mass};
 use crate::population::breeding;
 use crate::population::engine::{self, run_accessors, Bred, Rules, Streams};
 use crate::population::fixed_teams::{fixed_teams, games_against_fixed, own_outcome, record_index};
+use crate::population::TeamTrainingConfig;
 use crate::stats::std_dev;
 
 /// Generator streams derived from the run's seed.
@@ -181,13 +182,15 @@ pub struct CoevolutionRun {
     pub(crate) history: History,
 }
 
-/// A fresh BERTeam of the run's network and buffer, its weights drawn from `stream`.
+/// A fresh BERTeam of the run's network and the buffer of `training`, its weights drawn from
+/// `stream`.
 fn berteam_from(
     config: &CoevolutionConfig,
+    training: &TeamTrainingConfig,
     stream: u64,
 ) -> Result<BerteamSelector, CoevolutionError> {
     let seed = Seed(config.seed).derive(stream).0;
-    Ok(config.team_training.new_berteam(&config.model, seed)?)
+    Ok(training.new_berteam(&config.model, seed)?)
 }
 
 /// A fresh learner for `slot` (PPO or DQN by the slot's place in the population), seeded
@@ -218,10 +221,10 @@ impl CoevolutionRun {
         members.extend(config.fixed.iter().map(|&f| Member::Fixed(f)));
         let n = members.len();
         Ok(Self {
-            selector: berteam_from(&config, SELECTOR_WEIGHTS_STREAM)?,
+            selector: berteam_from(&config, &config.team_training, SELECTOR_WEIGHTS_STREAM)?,
             rater: config
                 .has_rater()
-                .then(|| berteam_from(&config, RATER_WEIGHTS_STREAM))
+                .then(|| berteam_from(&config, &config.rater_training(), RATER_WEIGHTS_STREAM))
                 .transpose()?,
             elo: CaptainElo::new(n, config.k_captain, config.k_member),
             slots: vec![
@@ -606,7 +609,8 @@ impl Rules for CoevolutionRun {
                 .derive(RATER_STREAM)
                 .derive(self.generation as u64);
             let mut rater_rng = SelectorRng::seed_from_u64(seed.0);
-            rater.update(t.batch_size, t.minibatch, &mut rater_rng)?;
+            let r = self.config.rater_training();
+            rater.update(r.batch_size, r.minibatch, &mut rater_rng)?;
         }
         Ok(loss)
     }
