@@ -383,6 +383,8 @@ mod tests {
             "study/pop-s1",
             "study/rg-s0",
             "study/rg-s1",
+            "study/rgx4-s0",
+            "study/rgx4-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -401,9 +403,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 29,
+            checked, 31,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's sixteen other analyses"
+             study's eighteen other analyses"
         );
     }
 }
