@@ -68,7 +68,9 @@ pub struct GenerationStats {
     pub elo_spread: f64,
     /// Mean loss of the BERTeam update, if one ran.
     pub berteam_loss: Option<f32>,
-    /// Seconds spent on the games, the agents' updates and breeding, and BERTeam's update.
+    /// Seconds spent on the games (the uniformly formed ones of `rater_games` or
+    /// `berteam_games` included), the agents' updates and breeding, and BERTeam's update (the
+    /// rater's included).
     pub seconds: [f64; 3],
 }
 
