@@ -49,6 +49,20 @@ impl Member {
         })
     }
 
+    /// The players of one game: `seats[i]` indexes `members`, in seat order (blue's, then
+    /// red's), each a [`Member::player`].
+    pub(crate) fn players<'a>(
+        members: &[Member],
+        seats: impl IntoIterator<Item = &'a usize>,
+        game: &CtfConfig,
+        record: bool,
+    ) -> Result<Vec<Player>, MemberError> {
+        seats
+            .into_iter()
+            .map(|&m| members[m].player(game, record))
+            .collect()
+    }
+
     /// Whether it learns (and so can be cloned and cloned over).
     pub fn learns(&self) -> bool {
         !matches!(self, Member::Fixed(_))

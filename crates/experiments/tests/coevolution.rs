@@ -491,12 +491,7 @@ fn a_rater_learns_beside_the_run_without_changing_it_and_resumes_exactly() {
     };
     own.team_training.min_outcome = 0.25;
     let one = check_rater(&own);
-    let games = 3 * own.generations;
-    let kept = one.rater().unwrap().buffer().len();
-    assert!(
-        (games..=2 * games).contains(&kept),
-        "{kept} of {games} games"
-    );
+    assert_every_game_kept(one.rater().unwrap(), 3 * own.generations);
     let analysis = one_game_analysis(&one, Scoring::Mle);
     assert_eq!(analysis.rater_games, 3);
     let report = berteam_experiments::coevolution::report::markdown(&analysis);
@@ -535,12 +530,8 @@ fn berteam_may_learn_from_uniformly_formed_games_instead_and_resumes_exactly() {
     // Ties kept, so that every game reaches the buffer: its winner, or both tied teams.
     config.team_training.min_outcome = 0.25;
     let one = uninterrupted_and_resumed(&config);
-    let games = 3 * config.generations;
-    let kept = one.selector().buffer().len();
-    assert!(
-        (games..=2 * games).contains(&kept),
-        "only the uniform games reach BERTeam: {kept} items of {games} games"
-    );
+    // Only the uniform games reach BERTeam.
+    assert_every_game_kept(one.selector(), 3 * config.generations);
     let plain = in_pool(1, || {
         let mut run = CoevolutionRun::new(CoevolutionConfig {
             berteam_games: 0,
@@ -582,6 +573,16 @@ fn berteam_may_learn_from_uniformly_formed_games_instead_and_resumes_exactly() {
         let err = CoevolutionRun::new(bad).err().unwrap();
         assert!(err.to_string().contains(needle), "{err}");
     }
+}
+
+/// With ties kept, each of `games` games puts its winner, or both tied teams, in the buffer of
+/// `selector` (and nothing else does).
+fn assert_every_game_kept(selector: &berteam_selector::BerteamSelector, games: usize) {
+    let kept = selector.buffer().len();
+    assert!(
+        (games..=2 * games).contains(&kept),
+        "{kept} items of {games} games"
+    );
 }
 
 /// Runs `config` (which has a rater) to the end on one thread and on two with a save and

@@ -84,12 +84,12 @@ pub(crate) fn rate_in_population(
             let j = rng.random_range(0..teams.len() - 1);
             let j = if j >= i { j + 1 } else { j };
             let (blue, red) = if rng.random::<bool>() { (i, j) } else { (j, i) };
-            let players = teams[blue]
-                .iter()
-                .chain(&teams[red])
-                .map(|&m| members[m].player(game, false))
-                .collect::<Result<Vec<_>, _>>()?;
-            seats.push(players);
+            seats.push(Member::players(
+                members,
+                teams[blue].iter().chain(&teams[red]),
+                game,
+                false,
+            )?);
             pairings.push((blue, red));
         }
     }

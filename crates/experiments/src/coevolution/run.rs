@@ -389,12 +389,7 @@ impl CoevolutionRun {
             .collect();
         let seats = teams
             .iter()
-            .map(|[blue, red]| {
-                blue.iter()
-                    .chain(red)
-                    .map(|&m| self.members[m].player(game, false))
-                    .collect::<Result<Vec<_>, _>>()
-            })
+            .map(|[blue, red]| Member::players(&self.members, blue.iter().chain(red), game, false))
             .collect::<Result<Vec<_>, _>>()?;
         let played = berteam_arena::play_round(
             game,

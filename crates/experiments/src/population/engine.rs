@@ -215,11 +215,7 @@ fn play_training_games(
     let games = teams
         .iter()
         .map(|[blue, red]| {
-            blue.members
-                .iter()
-                .chain(&red.members)
-                .map(|&m| members[m].player(game, true))
-                .collect::<Result<Vec<_>, _>>()
+            Member::players(members, blue.members.iter().chain(&red.members), game, true)
         })
         .collect::<Result<Vec<_>, _>>()?;
     let options = GameOptions {

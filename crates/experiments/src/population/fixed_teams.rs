@@ -34,10 +34,7 @@ pub(crate) fn games_against_fixed<R: Rng>(
     for team in teams {
         for opp in &fixed {
             for _ in 0..trials {
-                let ours = team
-                    .iter()
-                    .map(|&m| members[m].player(game, false))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let ours = Member::players(members, team, game, false)?;
                 let theirs = opp.iter().map(|&f| Player::fixed(f, game));
                 let blue = side_rng.as_mut().is_none_or(|r| r.random::<bool>());
                 games.push(if blue {
