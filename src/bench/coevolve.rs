@@ -133,14 +133,23 @@ pub fn run(
     };
     if json {
         println!("{}", serde_json::to_string(&f)?);
-        return Ok(());
+    } else {
+        print(&f, run.config().ppo_agents);
     }
+    Ok(())
+}
+
+/// The figures as lines, for a population of `ppo_agents` PPO agents and `f.dqn_agents` DQN.
+fn print(f: &CoevolveFigures, ppo_agents: usize) {
     println!(
-        "coevolution (keepout {}, shaping {} {}), {} PPO + {dqn_agents} DQN agents, 25 games per generation (median of {generations} after {warmup} warm-up, {}):",
+        "coevolution (keepout {}, shaping {} {}), {} PPO + {} DQN agents, 25 games per generation (median of {} after {} warm-up, {}):",
         f.flag_keepout,
         f.shaping.0,
         f.shaping.1,
-        run.config().ppo_agents,
+        ppo_agents,
+        f.dqn_agents,
+        f.generations,
+        f.warmup,
         threads_label(f.threads)
     );
     println!(
@@ -163,5 +172,4 @@ pub fn run(
         "  peak memory:                                            {:8.0} MB",
         f.peak_rss_mb
     );
-    Ok(())
 }

@@ -78,29 +78,66 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let reps = reps.max(1);
     let config = PpoConfig::mctf();
     let (agent, buf) = full_buffer(&config)?;
-
-    let (mut net, mut rng) = (agent.net().clone(), ChaCha8Rng::seed_from_u64(0));
-    let mut optim = ppo::Optimizer::new(&net);
-    let ppo_update_ms = median_ms(reps, || {
-        ppo::update(&config, &mut net, &mut optim, &buf, END, &mut rng);
+    let (ppo_update_ms, ppo_update_ms_burn) = update_ms(&config, &agent, &buf, reps)?;
+    let (act_us, value_us) = decision_us(&config, &agent, &buf);
+    let (mut game, mut steps) = (0u64, Vec::new());
+    let game_4ppo_ms = median_ms(20 * reps, || {
+        let mut rng = GameRng::seed_from_u64(1000 + game);
+        let (result, _) = game_of_four(&agent, &mut rng)?;
+        game += 1;
+        steps.push(result.steps as f64);
         Ok(())
     })?;
+    let figures = PpoFigures {
+        ppo_update_ms,
+        ppo_update_ms_burn,
+        decision_us: act_us + value_us,
+        decision_act_us: act_us,
+        decision_value_us: value_us,
+        game_4ppo_ms,
+        game_4ppo_steps: steps.iter().sum::<f64>() / steps.len() as f64,
+        threads: rayon::current_num_threads(),
+    };
+    if json {
+        println!("{}", serde_json::to_string(&figures)?);
+    } else {
+        print(&figures, reps);
+    }
+    Ok(())
+}
 
+/// The median update on `buf`, in ms: the project's kernels (of `reps`), and burn's (of at
+/// most 3) from the same weights.
+fn update_ms(
+    config: &PpoConfig,
+    agent: &PpoAgent,
+    buf: &RolloutBuffer,
+    reps: usize,
+) -> Result<(f64, f64)> {
+    let (mut net, mut rng) = (agent.net().clone(), ChaCha8Rng::seed_from_u64(0));
+    let mut optim = ppo::Optimizer::new(&net);
+    let native = median_ms(reps, || {
+        ppo::update(config, &mut net, &mut optim, buf, END, &mut rng);
+        Ok(())
+    })?;
     let device = Device::flex().autodiff();
     let mut model = Some(BurnActorCritic::from_net(agent.net(), &device));
-    let mut optim = reference::optimizer(&config);
-    let ppo_update_ms_burn = median_ms(reps.min(3), || {
+    let mut optim = reference::optimizer(config);
+    let burn = median_ms(reps.min(3), || {
         let m = model
             .take()
             .expect("the model is put back after each update");
         model = Some(reference::update(
-            &config, m, &mut optim, &buf, END, &mut rng, &device,
+            config, m, &mut optim, buf, END, &mut rng, &device,
         ));
         Ok(())
     })?;
+    Ok((native, burn))
+}
 
-    // A decision as in a game: the sampled action of one observation, plus its share of the
-    // value pass the actor runs over the whole episode at its end.
+/// A decision as in a game, in µs: the sampled action of one observation, and its share of
+/// the value pass the actor runs over the whole episode at its end.
+fn decision_us(config: &PpoConfig, agent: &PpoAgent, buf: &RolloutBuffer) -> (f64, f64) {
     let net = agent.net();
     let d = config.net.obs_len;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -126,51 +163,31 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
         }
     }
     let value_us = t.elapsed().as_secs_f64() * 1e6 / (rounds * n) as f64;
-    let decision_us = act_us + value_us;
     std::hint::black_box(sink);
+    (act_us, value_us)
+}
 
-    let (mut game, mut steps) = (0u64, Vec::new());
-    let game_4ppo_ms = median_ms(20 * reps, || {
-        let mut rng = GameRng::seed_from_u64(1000 + game);
-        let (result, _) = game_of_four(&agent, &mut rng)?;
-        game += 1;
-        steps.push(result.steps as f64);
-        Ok(())
-    })?;
-    let figures = PpoFigures {
-        ppo_update_ms,
-        ppo_update_ms_burn,
-        decision_us,
-        decision_act_us: act_us,
-        decision_value_us: value_us,
-        game_4ppo_ms,
-        game_4ppo_steps: steps.iter().sum::<f64>() / steps.len() as f64,
-        threads: rayon::current_num_threads(),
-    };
-    if json {
-        println!("{}", serde_json::to_string(&figures)?);
-    } else {
-        println!(
-            "PPO, 64x64 tanh policy and value MLPs ({}, median of {reps}):",
-            threads_label(figures.threads)
-        );
-        println!(
-            "  update, 2048 samples, 10 epochs, minibatch 64:  {:8.1} ms",
-            figures.ppo_update_ms
-        );
-        println!(
-            "  same update through burn (flex, autodiff):      {:8.1} ms  ({:.1}x)",
-            figures.ppo_update_ms_burn,
-            figures.ppo_update_ms_burn / figures.ppo_update_ms
-        );
-        println!(
-            "  one decision (sampled action + value):          {:8.2} us  (action {:.2}, value {:.2} batched per episode)",
-            figures.decision_us, figures.decision_act_us, figures.decision_value_us
-        );
-        println!(
-            "  game of 4 PPO agents, recording ({:.0} steps):   {:8.2} ms",
-            figures.game_4ppo_steps, figures.game_4ppo_ms
-        );
-    }
-    Ok(())
+/// The figures as lines.
+fn print(figures: &PpoFigures, reps: usize) {
+    println!(
+        "PPO, 64x64 tanh policy and value MLPs ({}, median of {reps}):",
+        threads_label(figures.threads)
+    );
+    println!(
+        "  update, 2048 samples, 10 epochs, minibatch 64:  {:8.1} ms",
+        figures.ppo_update_ms
+    );
+    println!(
+        "  same update through burn (flex, autodiff):      {:8.1} ms  ({:.1}x)",
+        figures.ppo_update_ms_burn,
+        figures.ppo_update_ms_burn / figures.ppo_update_ms
+    );
+    println!(
+        "  one decision (sampled action + value):          {:8.2} us  (action {:.2}, value {:.2} batched per episode)",
+        figures.decision_us, figures.decision_act_us, figures.decision_value_us
+    );
+    println!(
+        "  game of 4 PPO agents, recording ({:.0} steps):   {:8.2} ms",
+        figures.game_4ppo_steps, figures.game_4ppo_ms
+    );
 }

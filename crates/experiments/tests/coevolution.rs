@@ -553,6 +553,11 @@ fn berteam_may_learn_from_uniformly_formed_games_instead_and_resumes_exactly() {
         report.contains("BERTeam learned from 3 games a generation"),
         "{report}"
     );
+    // The note stands before the occurrence table, whose rows follow its header unbroken.
+    assert!(
+        report.contains("|---|---:|---|---:|---:|---:|---:|\n| plain |"),
+        "{report}"
+    );
     for (bad, needle) in [
         (
             CoevolutionConfig {

@@ -604,22 +604,8 @@ impl CoevolutionRun {
             seed.derive(1),
             on_game,
         )?;
-
-        // Every unordered team against every fixed team, on a random side (research scoring:
-        // always blue).
         let teams = unordered_teams(members.len(), k);
-        let per_team = fixed.len() * config.trials;
-        let mut side_rng = seed.derive(2).rng(0);
-        let sides = (config.scoring == Scoring::Mle).then_some(&mut side_rng);
-        let (games, blue_side) = games_against_fixed(members, game, &teams, config.trials, sides)?;
-        let played = play_round(
-            game,
-            GameOptions::default(),
-            games,
-            seed.derive(3),
-            0,
-            on_game,
-        )?;
+        let scores = self.scores_against_fixed(config, &teams, &fixed_elo, seed, on_game)?;
         let dist = self.selector().exact_distribution(k, None, None)?;
         let occurrence = occurrence_of(&dist, &teams);
         let rater = self
@@ -632,39 +618,22 @@ impl CoevolutionRun {
             Scoring::Mle => fit_against_known(s),
             Scoring::Research => online_rating(s),
         };
-        let scores: Vec<Vec<(f64, f64)>> = (0..teams.len())
-            .map(|i| {
-                (0..per_team)
-                    .map(|j| {
-                        let g = i * per_team + j;
-                        let s = own_outcome(played[g].0.blue_outcome, blue_side[g]);
-                        (fixed_elo[j / config.trials], s)
-                    })
-                    .collect()
-            })
-            .collect();
         let buffer = self.selector().buffer();
         let shares = buffer_shares(buffer, &teams);
         let mut rows: Vec<TeamRow> = teams
             .iter()
             .zip(&scores)
             .enumerate()
-            .map(|(i, (team, s))| {
-                let mut record = [0usize; 3];
-                for &(_, outcome) in s {
-                    record[record_index(outcome)] += 1;
-                }
-                TeamRow {
-                    team: team.clone(),
-                    elo: rate(s),
-                    occurrence: occurrence[i],
-                    compensated: compensated[i],
-                    team_type: team_type(team, &agg),
-                    record,
-                    buffer_share: shares.as_ref().map(|b| b[i]),
-                    population_elo: None,
-                    rater_occurrence: rater.as_ref().map(|r| r[i]),
-                }
+            .map(|(i, (team, s))| TeamRow {
+                team: team.clone(),
+                elo: rate(s),
+                occurrence: occurrence[i],
+                compensated: compensated[i],
+                team_type: team_type(team, &agg),
+                record: record_of(s),
+                buffer_share: shares.as_ref().map(|b| b[i]),
+                population_elo: None,
+                rater_occurrence: rater.as_ref().map(|r| r[i]),
             })
             .collect();
         let in_population = match config.population_games {
@@ -680,48 +649,29 @@ impl CoevolutionRun {
         };
         let elo: Vec<f64> = rows.iter().map(|t| t.elo).collect();
         let best = first_max(&elo).expect("at least one team");
-        let best_elo = elo[best];
-        let fixed_ids: Vec<Vec<usize>> = fixed
+        let fixed_rated: Vec<(Vec<usize>, f64)> = fixed
             .iter()
             .map(|t| t.iter().map(|f| f.index() as usize).collect())
+            .zip(fixed_elo.iter().copied())
             .collect();
-        let (beats, trails): (Vec<_>, Vec<_>) = fixed_ids
-            .iter()
-            .zip(&fixed_elo)
-            .partition(|(_, &e)| e < best_elo);
-        let captain_elo = self.agent_elo();
+        let (best_beats, best_trails) = beaten_and_not(&fixed_rated, elo[best]);
         Ok(Analysis {
             generation: self.generation(),
             config: config.clone(),
-            agents: members
-                .iter()
-                .enumerate()
-                .map(|(i, m)| AgentRow {
-                    agent: i,
-                    kind: m.label(),
-                    captain_elo: captain_elo[i],
-                    aggression: agg[i],
-                    aggressive: is_aggressive(agg[i]),
-                    age: self.slots()[i].age,
-                })
-                .collect(),
+            agents: self.agent_rows(&agg),
             type_names: type_names(k),
-            fixed_teams: fixed_ids
-                .iter()
-                .cloned()
-                .zip(fixed_elo.iter().copied())
-                .collect(),
+            fixed_teams: fixed_rated,
             mean_elo: elo.iter().sum::<f64>() / elo.len() as f64,
             best_team: rows[best].team.clone(),
-            best_elo,
+            best_elo: elo[best],
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
             plain: occurrence_stats(&rows, &occurrence, k + 1),
             compensated: occurrence_stats(&rows, &compensated, k + 1),
             rater: rater.as_ref().map(|p| occurrence_stats(&rows, p, k + 1)),
             rater_games: self.config().rater_games,
             berteam_games: self.config().berteam_games,
-            best_beats: beats.into_iter().map(|(t, _)| t.clone()).collect(),
-            best_trails: trails.into_iter().map(|(t, _)| t.clone()).collect(),
+            best_beats,
+            best_trails,
             teams: rows,
             reliability: reliability(&scores, config.trials, rate),
             buffer_fit: shares
@@ -732,6 +682,77 @@ impl CoevolutionRun {
             seconds: start.elapsed().as_secs_f64(),
         })
     }
+
+    /// Every team of `teams` against every fixed team, `config.trials` games each, on a
+    /// random side (always blue with the research scoring): for each team, its
+    /// `(opponent's Elo, own outcome)` of every game, by fixed team and then trial.
+    fn scores_against_fixed(
+        &self,
+        config: &AnalysisConfig,
+        teams: &[Vec<usize>],
+        fixed_elo: &[f64],
+        seed: Seed,
+        on_game: &(dyn Fn() + Sync),
+    ) -> Result<Vec<Vec<(f64, f64)>>, CoevolutionError> {
+        let game = &self.config().game;
+        let per_team = fixed_elo.len() * config.trials;
+        let mut side_rng = seed.derive(2).rng(0);
+        let sides = (config.scoring == Scoring::Mle).then_some(&mut side_rng);
+        let (games, blue_side) =
+            games_against_fixed(self.members(), game, teams, config.trials, sides)?;
+        let played = play_round(
+            game,
+            GameOptions::default(),
+            games,
+            seed.derive(3),
+            0,
+            on_game,
+        )?;
+        Ok((0..teams.len())
+            .map(|i| {
+                (0..per_team)
+                    .map(|j| {
+                        let g = i * per_team + j;
+                        let s = own_outcome(played[g].0.blue_outcome, blue_side[g]);
+                        (fixed_elo[j / config.trials], s)
+                    })
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// One row per agent: its kind, captain Elo, aggression `agg[i]` and cluster, and age.
+    fn agent_rows(&self, agg: &[f64]) -> Vec<AgentRow> {
+        let captain_elo = self.agent_elo();
+        self.members()
+            .iter()
+            .enumerate()
+            .map(|(i, m)| AgentRow {
+                agent: i,
+                kind: m.label(),
+                captain_elo: captain_elo[i],
+                aggression: agg[i],
+                aggressive: is_aggressive(agg[i]),
+                age: self.slots()[i].age,
+            })
+            .collect()
+    }
+}
+
+/// Won, tied and lost among a team's `(opponent's Elo, own outcome)` scores.
+fn record_of(scores: &[(f64, f64)]) -> [usize; 3] {
+    let mut record = [0usize; 3];
+    for &(_, outcome) in scores {
+        record[record_index(outcome)] += 1;
+    }
+    record
+}
+
+/// The fixed teams rated below `elo`, and those at or above it.
+fn beaten_and_not(fixed: &[(Vec<usize>, f64)], elo: f64) -> (Vec<Vec<usize>>, Vec<Vec<usize>>) {
+    let (beats, trails): (Vec<_>, Vec<_>) = fixed.iter().partition(|(_, e)| *e < elo);
+    let ids = |v: Vec<&(Vec<usize>, f64)>| v.into_iter().map(|(t, _)| t.clone()).collect();
+    (ids(beats), ids(trails))
 }
 
 #[cfg(test)]

@@ -285,6 +285,42 @@ impl CoevolutionConfig {
                 self.probe_teams
             ));
         }
+        self.validate_raters()?;
+        if self.protect_probed_partners > 0 && self.probe_every == 0 {
+            return bad(format!(
+                "protect_probed_partners {} needs probes (probe_every > 0)",
+                self.protect_probed_partners
+            ));
+        }
+        self.game
+            .validate()
+            .map_err(|e| CoevolutionError::Config(e.to_string()))?;
+        self.ppo.validate().map_err(CoevolutionError::Config)?;
+        self.model.validate().map_err(CoevolutionError::Config)?;
+        if self.generations > 10_000_000 {
+            return bad(format!(
+                "{} generations are above the limit of 10,000,000",
+                self.generations
+            ));
+        }
+        self.validate_population()?;
+        self.team_training
+            .validate()
+            .map_err(CoevolutionError::Config)?;
+        self.breeding
+            .validate(self.population())
+            .map_err(CoevolutionError::Config)?;
+        crate::population::check_elo_steps(&[self.k_captain, self.k_member])
+            .map_err(CoevolutionError::Config)?;
+        if self.generations == 0 {
+            return bad("generations must be at least 1".into());
+        }
+        Ok(())
+    }
+
+    /// The rater's and the uniformly formed games' settings ([`Self::validate`]'s part).
+    fn validate_raters(&self) -> Result<(), CoevolutionError> {
+        let bad = |m: String| Err(CoevolutionError::Config(m));
         if let Some(cap) = self.rater_ipw_cap.filter(|c| !(c.is_finite() && *c > 0.0)) {
             return bad(format!(
                 "the rater's IPW cap ({cap}) must be positive and finite"
@@ -337,23 +373,13 @@ impl CoevolutionConfig {
                     .into(),
             );
         }
-        if self.protect_probed_partners > 0 && self.probe_every == 0 {
-            return bad(format!(
-                "protect_probed_partners {} needs probes (probe_every > 0)",
-                self.protect_probed_partners
-            ));
-        }
-        self.game
-            .validate()
-            .map_err(|e| CoevolutionError::Config(e.to_string()))?;
-        self.ppo.validate().map_err(CoevolutionError::Config)?;
-        self.model.validate().map_err(CoevolutionError::Config)?;
-        if self.generations > 10_000_000 {
-            return bad(format!(
-                "{} generations are above the limit of 10,000,000",
-                self.generations
-            ));
-        }
+        Ok(())
+    }
+
+    /// The population's size and its learners' networks against the game and BERTeam
+    /// ([`Self::validate`]'s part).
+    fn validate_population(&self) -> Result<(), CoevolutionError> {
+        let bad = |m: String| Err(CoevolutionError::Config(m));
         if self.population() < 2 {
             return bad("the population needs at least 2 agents".into());
         }
@@ -409,17 +435,6 @@ impl CoevolutionConfig {
                     mctf::NUM_ACTIONS
                 ));
             }
-        }
-        self.team_training
-            .validate()
-            .map_err(CoevolutionError::Config)?;
-        self.breeding
-            .validate(self.population())
-            .map_err(CoevolutionError::Config)?;
-        crate::population::check_elo_steps(&[self.k_captain, self.k_member])
-            .map_err(CoevolutionError::Config)?;
-        if self.generations == 0 {
-            return bad("generations must be at least 1".into());
         }
         Ok(())
     }

@@ -183,7 +183,6 @@ fn agent_strength(a: &Analysis) -> Option<String> {
 /// The report: clusters, team-type mass, true-Elo statistics, the best team.
 pub fn markdown(a: &Analysis) -> String {
     let mut o = String::new();
-    let aggressive = a.agents.iter().filter(|r| r.aggressive).count();
     let _ = writeln!(o, "## Figure 2 analysis, generation {}\n", a.generation);
     let scale = match a.config.scoring {
         Scoring::Mle => {
@@ -196,66 +195,8 @@ pub fn markdown(a: &Analysis) -> String {
         }
     };
     let _ = writeln!(o, "Rating scale: {scale}.\n");
-    let _ = writeln!(
-        o,
-        "Clusters (aggression > 1 is aggressive): {aggressive} aggressive, {} defensive of {} agents.\n",
-        a.agents.len() - aggressive,
-        a.agents.len()
-    );
-    let _ = writeln!(o, "| team type | BERTeam mass | compensated |");
-    let _ = writeln!(o, "|---|---:|---:|");
-    // A mass missing from an edited file shows as a dash.
-    let mass = |s: &OccurrenceStats, i: usize| Num(s.type_mass.get(i).copied().unwrap_or(f64::NAN));
-    for (i, name) in a.type_names.iter().enumerate() {
-        let _ = writeln!(
-            o,
-            "| {name} | {} | {} |",
-            mass(&a.plain, i),
-            mass(&a.compensated, i)
-        );
-    }
-    let _ = writeln!(
-        o,
-        "\nTrue Elo of all {} unordered teams ({} game(s) against each of the {} fixed teams, \
-         fixed teams held at their own tournament Elo): mean {:.0}, max {:.0} ({}), {} teams above 950.\n",
-        a.teams.len(),
-        a.config.trials,
-        a.fixed_teams.len(),
-        a.mean_elo,
-        a.best_elo,
-        team(&a.best_team),
-        a.count_above_950
-    );
-    let _ = writeln!(
-        o,
-        "| occurrence | expected Elo | most probable team (p) | its Elo | mass above 950 | Spearman | R² |"
-    );
-    let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
-    if a.berteam_games > 0 {
-        let _ = writeln!(
-            o,
-            "BERTeam learned from {} games a generation between uniformly formed teams, not \
-             from the training games it formed.\n",
-            a.berteam_games
-        );
-    }
-    stats_row(&mut o, "plain", &a.plain);
-    stats_row(&mut o, "compensated", &a.compensated);
-    if let Some(r) = &a.rater {
-        stats_row(&mut o, "rater", r);
-        let source = match a.rater_games {
-            0 => "on the same outcomes weighted by inverse formation probability".to_string(),
-            k => format!("on {k} extra games a generation between uniformly formed teams"),
-        };
-        let _ = writeln!(
-            o,
-            "\nThe rater, a second BERTeam trained {source} (it forms no teams): its most \
-             probable team ranks {} of {} by true Elo, BERTeam's {}.",
-            a.rank_of(r.most_probable_elo),
-            a.teams.len(),
-            a.rank_of(a.plain.most_probable_elo)
-        );
-    }
+    clusters(&mut o, a);
+    occurrence_table(&mut o, a);
     let _ = writeln!(o, "\n{}", repeatability(a));
     for line in [
         buffer_fit(a),
@@ -284,6 +225,76 @@ pub fn markdown(a: &Analysis) -> String {
          stronger than every fixed team without agent 2."
     );
     o
+}
+
+/// The agents' clusters and BERTeam's mass per team type, as a table.
+fn clusters(o: &mut String, a: &Analysis) {
+    let aggressive = a.agents.iter().filter(|r| r.aggressive).count();
+    let _ = writeln!(
+        o,
+        "Clusters (aggression > 1 is aggressive): {aggressive} aggressive, {} defensive of {} agents.\n",
+        a.agents.len() - aggressive,
+        a.agents.len()
+    );
+    let _ = writeln!(o, "| team type | BERTeam mass | compensated |");
+    let _ = writeln!(o, "|---|---:|---:|");
+    // A mass missing from an edited file shows as a dash.
+    let mass = |s: &OccurrenceStats, i: usize| Num(s.type_mass.get(i).copied().unwrap_or(f64::NAN));
+    for (i, name) in a.type_names.iter().enumerate() {
+        let _ = writeln!(
+            o,
+            "| {name} | {} | {} |",
+            mass(&a.plain, i),
+            mass(&a.compensated, i)
+        );
+    }
+}
+
+/// The teams' true Elo, then BERTeam's occurrence (plain, compensated, the rater's) against
+/// it as a table, and where the rater's most probable team ranks.
+fn occurrence_table(o: &mut String, a: &Analysis) {
+    let _ = writeln!(
+        o,
+        "\nTrue Elo of all {} unordered teams ({} game(s) against each of the {} fixed teams, \
+         fixed teams held at their own tournament Elo): mean {:.0}, max {:.0} ({}), {} teams above 950.\n",
+        a.teams.len(),
+        a.config.trials,
+        a.fixed_teams.len(),
+        a.mean_elo,
+        a.best_elo,
+        team(&a.best_team),
+        a.count_above_950
+    );
+    if a.berteam_games > 0 {
+        let _ = writeln!(
+            o,
+            "BERTeam learned from {} games a generation between uniformly formed teams, not \
+             from the training games it formed.\n",
+            a.berteam_games
+        );
+    }
+    let _ = writeln!(
+        o,
+        "| occurrence | expected Elo | most probable team (p) | its Elo | mass above 950 | Spearman | R² |"
+    );
+    let _ = writeln!(o, "|---|---:|---|---:|---:|---:|---:|");
+    stats_row(o, "plain", &a.plain);
+    stats_row(o, "compensated", &a.compensated);
+    if let Some(r) = &a.rater {
+        stats_row(o, "rater", r);
+        let source = match a.rater_games {
+            0 => "on the same outcomes weighted by inverse formation probability".to_string(),
+            k => format!("on {k} extra games a generation between uniformly formed teams"),
+        };
+        let _ = writeln!(
+            o,
+            "\nThe rater, a second BERTeam trained {source} (it forms no teams): its most \
+             probable team ranks {} of {} by true Elo, BERTeam's {}.",
+            a.rank_of(r.most_probable_elo),
+            a.teams.len(),
+            a.rank_of(a.plain.most_probable_elo)
+        );
+    }
 }
 
 #[cfg(test)]
