@@ -45,12 +45,53 @@ pub(crate) fn product(
     shape: (usize, usize, usize),
     accumulate: bool,
 ) {
-    product_with(fused_dispatch, c, a, op_a, b, op_b, shape, accumulate);
+    let start = if accumulate {
+        Start::Output
+    } else {
+        Start::Zero
+    };
+    product_with(fused_dispatch, c, a, op_a, b, op_b, shape, start);
 }
 
-/// A kernel: `c[m][n] (+)= a·b` for `b` row-major `[k][n]` (`n` given), `accumulate` last;
-/// `c` holds at least `a.m × n` values and `b` `a.k × n`.
-type Kernel = fn(&mut [f32], &Left, &[f32], usize, bool);
+/// `c[i][..] = row + (op(a)·op(b))[i]` for every row `i` of the `[m][n]` output (a layer's
+/// bias and its product): the bits of copying `row` into every row of `c` and calling
+/// [`product`] with `accumulate`, without that copy. `c`'s values are not read. Panics as
+/// [`product`] does, and if `row` holds fewer than `n` values.
+pub(crate) fn product_onto_row(
+    c: &mut [f32],
+    row: &[f32],
+    a: &[f32],
+    b: &[f32],
+    shape: (usize, usize, usize),
+) {
+    let row = &row[..shape.2];
+    product_with(
+        fused_dispatch,
+        c,
+        a,
+        Op::N,
+        b,
+        Op::N,
+        shape,
+        Start::Row(row),
+    );
+}
+
+/// What a product's chains are added to.
+#[derive(Clone, Copy)]
+enum Start<'a> {
+    /// Nothing: the output is overwritten (`β = 0`).
+    Zero,
+    /// The output (`β = 1`).
+    Output,
+    /// This row (`n` values) in every row of the output, as if copied there first and
+    /// accumulated onto.
+    Row(&'a [f32]),
+}
+
+/// A kernel: `c[m][n] = start + a·b` for `b` row-major `[k][n]` (`n` given); `c` holds at
+/// least `a.m × n` values, `b` `a.k × n`, and a [`Start::Row`] `n`.
+type Kernel = fn(&mut [f32], &Left, &[f32], usize, Start);
 
 /// `x·y`, panicking with the shape's name when it overflows `usize` (a wrapped size would let
 /// the vector kernels' offsets leave the slices).
@@ -69,26 +110,37 @@ fn product_with(
     b: &[f32],
     op_b: Op,
     (m, k, n): (usize, usize, usize),
-    accumulate: bool,
+    start: Start,
 ) {
     let a = Left::new(a, op_a, m, k);
     let (kn, mn) = (size(k, n, "right operand"), size(m, n, "output"));
     let (b, c) = (&b[..kn], &mut c[..mn]);
+    if let Start::Row(row) = start {
+        assert!(
+            row.len() >= n,
+            "the start row holds {} of {n} values",
+            row.len()
+        );
+    }
     if mn == 0 {
         return;
     }
     if k == 0 {
-        if !accumulate {
-            c.fill(0.0);
+        match start {
+            Start::Zero => c.fill(0.0),
+            Start::Output => {}
+            Start::Row(row) => c
+                .chunks_exact_mut(n)
+                .for_each(|r| r.copy_from_slice(&row[..n])),
         }
         return;
     }
     match op_b {
-        Op::N => kernel(c, &a, b, n, accumulate),
+        Op::N => kernel(c, &a, b, n, start),
         Op::T => TRANSPOSED.with_borrow_mut(|bt| {
             bt.resize(kn, 0.0);
             crate::transpose::transpose(bt, b, n, k);
-            kernel(c, &a, bt, n, accumulate);
+            kernel(c, &a, bt, n, start);
         }),
     }
 }
@@ -137,24 +189,24 @@ impl<'a> Left<'a> {
 /// Runs the product with fused multiply-adds exactly when `sgemm` would (AVX-512F, AVX2 with
 /// FMA, or an AArch64 CPU, whose NEON kernel fuses), with the epilogue of the kernel `sgemm`
 /// picks, through the vector kernels compiled for the x86 features; otherwise in plain loops.
-fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool) {
+fn fused_dispatch(c: &mut [f32], a: &Left, b: &[f32], n: usize, start: Start) {
     #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above; the shapes are the
             // kernel's contract, which `product_with` upholds.
-            return unsafe { avx512::blocks(c, a, b, n, accumulate) };
+            return unsafe { avx512::blocks(c, a, b, n, start) };
         }
         if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
         {
             // SAFETY: the CPU supports AVX2 and FMA, checked just above; shapes as above.
-            return unsafe { avx2::blocks(c, a, b, n, accumulate) };
+            return unsafe { avx2::blocks(c, a, b, n, start) };
         }
     }
     if cfg!(target_arch = "aarch64") {
-        blocks::<true>(c, a, b, n, accumulate)
+        blocks::<true>(c, a, b, n, start)
     } else {
-        blocks::<false>(c, a, b, n, accumulate)
+        blocks::<false>(c, a, b, n, start)
     }
 }
 
@@ -212,7 +264,7 @@ macro_rules! vector_kernel {
             a: &Left,
             b: &[f32],
             n: usize,
-            accumulate: bool,
+            start: super::Start,
         ) {
             let lone = $lone && n % LANES == 1;
             if lone && a.rs != 1 {
@@ -222,14 +274,22 @@ macro_rules! vector_kernel {
                     crate::transpose::transpose(t, a.values, a.m, a.k);
                     let columns = Left::new(t, super::Op::T, a.m, a.k);
                     // SAFETY: the same CPU; `columns` has `a`'s shape and values.
-                    unsafe { blocks(c, &columns, b, n, accumulate) }
+                    unsafe { blocks(c, &columns, b, n, start) }
                 });
             }
             // What every pointer offset below relies on.
             assert!(c.len() >= a.m * n && b.len() >= a.k * n, "product shapes");
+            let from = match start {
+                super::Start::Zero => Onto::Zero,
+                super::Start::Output => Onto::Output,
+                super::Start::Row(row) => {
+                    assert!(row.len() >= n, "start row shape");
+                    Onto::Row(row.as_ptr())
+                }
+            };
             let cols = if lone { n - 1 } else { n };
             let (c, b) = (c.as_mut_ptr(), b.as_ptr());
-            let mut add_c = accumulate;
+            let mut add_c = from;
             for p0 in (0..a.k).step_by(KC) {
                 let ps = (p0, (p0 + KC).min(a.k));
                 let mut i = 0;
@@ -251,18 +311,38 @@ macro_rules! vector_kernel {
                     // SAFETY: `a.rs == 1` (made so above); shapes checked above.
                     unsafe { lone_column(c, a, b, n, ps, add_c) };
                 }
-                add_c = true;
+                add_c = Onto::Output;
+            }
+        }
+
+        /// What a block's chains are added to: [`super::Start`] with the row as a pointer
+        /// to `n` values (checked in [`blocks`]).
+        #[derive(Clone, Copy)]
+        enum Onto {
+            /// Nothing.
+            Zero,
+            /// The output.
+            Output,
+            /// `n` values at this pointer, in every row.
+            Row(*const f32),
+        }
+
+        impl Onto {
+            /// Whether the chains are added to values.
+            fn adds(self) -> bool {
+                !matches!(self, Onto::Zero)
             }
         }
 
         /// The last column, `n − 1`, over `k` in `ps`: `LANES` rows' chains in one register,
         /// each `fma(a(i, p), b(p, n − 1), chain)` over `p` in order from zero — the
         /// operations of a row tile's lane, so the same bits — then stored, or added to `c`
-        /// (`add_c`). For the kernels whose epilogue keeps a chain as it is.
+        /// or the start row (`add_c`). For the kernels whose epilogue keeps a chain as it is.
         ///
         /// # Safety
         /// The CPU has the module's features; `a.rs == 1` (each column of `a` contiguous),
-        /// `n ≥ 1`, `ps` within `0..a.k`, `c` holds `a.m × n` values and `b` `a.k × n`.
+        /// `n ≥ 1`, `ps` within `0..a.k`, `c` holds `a.m × n` values, `b` `a.k × n`, and a
+        /// start row `n`.
         #[target_feature(enable = $feature)]
         #[inline]
         unsafe fn lone_column(
@@ -271,7 +351,7 @@ macro_rules! vector_kernel {
             b: *const f32,
             n: usize,
             (p0, p1): (usize, usize),
-            add_c: bool,
+            add_c: Onto,
         ) {
             debug_assert!(a.rs == 1 && n >= 1);
             let (j, column) = (n - 1, a.values.as_ptr());
@@ -289,9 +369,15 @@ macro_rules! vector_kernel {
                 // SAFETY: `lanes` holds LANES values.
                 unsafe { store(lanes.as_mut_ptr(), LANES, chain) };
                 for (r, &v) in lanes[..w].iter().enumerate() {
-                    // SAFETY: row i + r < m and column j < n.
-                    let out = unsafe { &mut *c.add((i + r) * n + j) };
-                    *out = if add_c { *out + v } else { v };
+                    // SAFETY: row i + r < m and column j < n (of the row's n values too).
+                    unsafe {
+                        let out = &mut *c.add((i + r) * n + j);
+                        *out = match add_c {
+                            Onto::Zero => v,
+                            Onto::Output => *out + v,
+                            Onto::Row(row) => *row.add(j) + v,
+                        };
+                    }
                 }
                 i += w;
             }
@@ -312,7 +398,7 @@ macro_rules! vector_kernel {
             (n, cols): (usize, usize),
             i: usize,
             ps: (usize, usize),
-            add_c: bool,
+            add_c: Onto,
         ) {
             let mut j = 0;
             while j < cols {
@@ -331,11 +417,11 @@ macro_rules! vector_kernel {
 
         /// One tile: rows `i..i + R`, columns `j..j + width` (`width ≤ H·LANES`, and more
         /// than `(H − 1)·LANES`); each element's chain from zero over `ps`, then stored or
-        /// (`add_c`) added to `c`.
+        /// (`add_c`) added to `c` or the start row.
         ///
         /// # Safety
         /// The CPU has the module's features; `i + R ≤ a.m`, `j + width ≤ n`, `ps` within
-        /// `0..a.k`, `c` holds `a.m × n` values and `b` `a.k × n`.
+        /// `0..a.k`, `c` holds `a.m × n` values, `b` `a.k × n`, and a start row `n`.
         #[target_feature(enable = $feature)]
         #[inline]
         unsafe fn tile<const R: usize, const H: usize>(
@@ -345,7 +431,7 @@ macro_rules! vector_kernel {
             n: usize,
             (i, j, width): (usize, usize, usize),
             (p0, p1): (usize, usize),
-            add_c: bool,
+            add_c: Onto,
         ) {
             let mut w = [0usize; H];
             for (h, w) in w.iter_mut().enumerate() {
@@ -370,15 +456,15 @@ macro_rules! vector_kernel {
             for (r, acc) in acc.iter().enumerate() {
                 for h in 0..H {
                     let (row, col) = (i + r, j + h * LANES);
-                    let chain = finish(acc[h], (row, col), (a.m, n), add_c);
+                    let chain = finish(acc[h], (row, col), (a.m, n), add_c.adds());
                     // SAFETY: row < m and col + w[h] ≤ n, so the lanes touched lie in `c`'s
-                    // m × n values.
+                    // m × n values and the start row's n.
                     unsafe {
                         let out = c.add(row * n + col);
-                        let v = if add_c {
-                            add(load(out, w[h]), chain)
-                        } else {
-                            chain
+                        let v = match add_c {
+                            Onto::Zero => chain,
+                            Onto::Output => add(load(out, w[h]), chain),
+                            Onto::Row(start) => add(load(start.add(col), w[h]), chain),
                         };
                         store(out, w[h], v);
                     }
@@ -523,8 +609,8 @@ mod avx2 {
 /// plain-loop version, for CPUs without the vector kernels (fused on AArch64; and, fused, to
 /// test the AVX-512 kernel, whose epilogue it shares). A chain of separate multiply-adds from
 /// +0 is never −0, so no epilogue of `sgemm`'s unfused kernels changes it.
-fn blocks<const FUSED: bool>(c: &mut [f32], a: &Left, b: &[f32], n: usize, accumulate: bool) {
-    let mut add = accumulate;
+fn blocks<const FUSED: bool>(c: &mut [f32], a: &Left, b: &[f32], n: usize, start: Start) {
+    let mut add = start;
     for p0 in (0..a.k).step_by(KC) {
         let p1 = (p0 + KC).min(a.k);
         for i in 0..a.m {
@@ -535,10 +621,14 @@ fn blocks<const FUSED: bool>(c: &mut [f32], a: &Left, b: &[f32], n: usize, accum
                     s = madd::<FUSED>(unsafe { a.at(i, p) }, b[p * n + j], s);
                 }
                 let out = &mut c[i * n + j];
-                *out = if add { *out + s } else { s };
+                *out = match add {
+                    Start::Zero => s,
+                    Start::Output => *out + s,
+                    Start::Row(row) => row[j] + s,
+                };
             }
         }
-        add = true;
+        add = Start::Output;
     }
 }
 
@@ -660,7 +750,8 @@ mod tests {
     }
 
     /// Every kernel of [`kernels`] equals `sgemm` bit for bit: all four layouts, with and
-    /// without accumulation, `k` across the 256 blocks, both vector widths' edges, lone last
+    /// without accumulation and onto a start row (against copying it into every row, then
+    /// accumulating), `k` across the 256 blocks, both vector widths' edges, lone last
     /// columns (`n` one more than a multiple of 16) over any number of rows, values
     /// whose chains end in ±0 added to outputs holding −0, and an output longer than the
     /// product whose tail must stay untouched. (Run with `MMTEST_FEATURE=avx2,fma`, `avx` or
@@ -699,20 +790,33 @@ mod tests {
                     (Op::T, Op::N),
                     (Op::T, Op::T),
                 ] {
-                    for accumulate in [false, true] {
+                    // A start row (a bias), −0 in every third lane as `init`.
+                    let mut row = values(n, 7 + seed, 1.0);
+                    row.iter_mut().step_by(3).for_each(|v| *v = -0.0);
+                    for start in ["zero", "output", "row"] {
                         let mut want = init.clone();
-                        reference(&mut want, &a, ops, (m, k, n), accumulate, &b);
+                        if start == "row" {
+                            want[..m * n]
+                                .chunks_exact_mut(n)
+                                .for_each(|r| r.copy_from_slice(&row));
+                        }
+                        reference(&mut want, &a, ops, (m, k, n), start != "zero", &b);
                         for (path, kernel) in kernels() {
                             let mut got = init.clone();
                             let (shape, (op_a, op_b)) = ((m, k, n), ops);
-                            product_with(kernel, &mut got, &a, op_a, &b, op_b, shape, accumulate);
+                            let from = match start {
+                                "zero" => Start::Zero,
+                                "output" => Start::Output,
+                                _ => Start::Row(&row),
+                            };
+                            product_with(kernel, &mut got, &a, op_a, &b, op_b, shape, from);
                             let same = want
                                 .iter()
                                 .zip(&got)
                                 .all(|(x, y)| x.to_bits() == y.to_bits());
                             assert!(
                                 same,
-                                "{path} {m}×{k}×{n} {ops:?} +{accumulate} scale {scale}"
+                                "{path} {m}×{k}×{n} {ops:?} onto {start}, scale {scale}"
                             );
                         }
                     }
@@ -731,6 +835,16 @@ mod tests {
         assert_eq!(c, vec![7.0; 6]);
         product(&mut c, &[], Op::T, &[1.0; 12], Op::N, (0, 4, 3), false);
         assert_eq!(c, vec![7.0; 6], "an empty output is left alone");
+        product_onto_row(&mut c, &[1.0, -0.0, 3.0], &[], &[], (2, 0, 3));
+        assert_eq!(
+            c,
+            vec![1.0, -0.0, 3.0, 1.0, -0.0, 3.0],
+            "k = 0 onto a row copies it"
+        );
+        let short = std::panic::catch_unwind(|| {
+            product_onto_row(&mut [0.0; 6], &[1.0; 2], &[0.0; 2], &[0.0; 3], (2, 1, 3))
+        });
+        assert!(short.is_err(), "a start row shorter than n must panic");
         let huge = std::panic::catch_unwind(|| {
             let mut c = Vec::new();
             product(

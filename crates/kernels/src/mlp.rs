@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dispatch;
-use crate::gemm::product;
+use crate::gemm::{product, product_onto_row};
 use crate::matmul::Op;
 use crate::tanh::tanh_in_place;
 
@@ -172,19 +172,15 @@ impl Mlp {
             let s = self.layer(l);
             let (before, after) = cache.acts.split_at_mut(l + 1);
             let (input, y) = (&before[l], &mut after[0]);
-            y.clear();
-            for _ in 0..batch {
-                y.extend_from_slice(&self.params[s.b..s.b + s.n_out]);
-            }
-            // y[batch][out] += input[batch][in] · W[in][out]
-            product(
+            // Every value is written below: a resize, not a fill.
+            y.resize(batch * s.n_out, 0.0);
+            // y[batch][out] = bias + input[batch][in] · W[in][out]
+            product_onto_row(
                 y,
+                &self.params[s.b..s.b + s.n_out],
                 input,
-                Op::N,
                 &self.params[s.w..],
-                Op::N,
                 (batch, s.n_in, s.n_out),
-                true,
             );
             if l + 1 < self.layers() {
                 match self.activation {
@@ -237,7 +233,7 @@ impl Mlp {
             }
             // ∂input[batch][in] = d · Wᵀ, then through the activation: tanh · (1 − h²),
             // ReLU · [h > 0].
-            d_prev.clear();
+            // Every value is written by the product: a resize, not a fill.
             d_prev.resize(batch * s.n_in, 0.0);
             product(
                 &mut d_prev,
