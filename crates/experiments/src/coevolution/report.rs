@@ -396,6 +396,10 @@ mod tests {
             "study/rg-s1",
             "study/rgx4-s0",
             "study/rgx4-s1",
+            "study/tp-s0",
+            "study/tp-s1",
+            "study/buf-s0",
+            "study/buf-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -414,9 +418,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 31,
+            checked, 35,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's eighteen other analyses"
+             study's twenty-two other analyses"
         );
     }
 }
