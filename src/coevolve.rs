@@ -300,10 +300,19 @@ impl CoevolveArgs {
                 parse_agents(list, "--fixed")?
             };
         }
+        // `set!`: a value given replaces the preset's; `keep!`: an optional setting given
+        // replaces the preset's (which may be off).
         macro_rules! set {
             ($($field:expr => $arg:expr),* $(,)?) => {
                 $(if let Some(v) = $arg.clone() {
                     $field = v;
+                })*
+            };
+        }
+        macro_rules! keep {
+            ($($field:expr => $arg:expr),* $(,)?) => {
+                $(if $arg.is_some() {
+                    $field = $arg;
                 })*
             };
         }
@@ -324,6 +333,7 @@ impl CoevolveArgs {
             c.team_training.learning_rate => self.lr,
             c.team_training.capacity => self.capacity,
             c.team_training.noise_half_life => self.noise_half_life,
+            c.team_training.min_outcome => self.min_outcome,
             c.k_captain => self.k_captain,
             c.k_member => self.k_member,
             c.ppo.adam.learning_rate => self.ppo_lr,
@@ -337,6 +347,15 @@ impl CoevolveArgs {
             c.probe_every => self.probe_every,
             c.probe_teams => self.probe_teams,
             c.protect_probed_partners => self.protect_probed_partners,
+            c.rater_games => self.rater_games,
+            c.berteam_games => self.berteam_games,
+        }
+        keep! {
+            c.team_training.ipw_cap => self.ipw_cap,
+            c.team_training.buffer_half_life => self.buffer_half_life,
+            c.rater_ipw_cap => self.rater_ipw_cap,
+            c.rater_capacity => self.rater_capacity,
+            c.rater_batch_size => self.rater_batch_size,
         }
         if let Some(p) = self.shaping_potential {
             c.ppo.shaping_potential = match p {
@@ -347,30 +366,6 @@ impl CoevolveArgs {
         }
         if self.push_old_rollout {
             c.breeding.push_old_rollout = true;
-        }
-        if self.ipw_cap.is_some() {
-            c.team_training.ipw_cap = self.ipw_cap;
-        }
-        if self.rater_ipw_cap.is_some() {
-            c.rater_ipw_cap = self.rater_ipw_cap;
-        }
-        if let Some(k) = self.rater_games {
-            c.rater_games = k;
-        }
-        if let Some(k) = self.berteam_games {
-            c.berteam_games = k;
-        }
-        if self.rater_capacity.is_some() {
-            c.rater_capacity = self.rater_capacity;
-        }
-        if self.rater_batch_size.is_some() {
-            c.rater_batch_size = self.rater_batch_size;
-        }
-        if self.buffer_half_life.is_some() {
-            c.team_training.buffer_half_life = self.buffer_half_life;
-        }
-        if let Some(m) = self.min_outcome {
-            c.team_training.min_outcome = m;
         }
         if let Some(list) = &self.hidden {
             let hidden = parse_widths(list, "--hidden")?;

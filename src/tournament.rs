@@ -4,7 +4,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{bail, Result};
-use berteam_arena::{round_robin_games, summarize, FixedRoster, Roster, Seed, Tournament};
+use berteam_arena::{
+    round_robin_games, summarize, FixedRoster, Roster, Seed, TeamSummary, Tournament,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::teams::{load_config, parse_agents};
@@ -79,6 +81,15 @@ pub fn run(
         records.len() as f64 / secs,
         game.seed
     );
+    print_table(&summary);
+    if let Some(path) = jsonl {
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// The teams as a table, in the order given: rank, members, wins, ties, losses and Elo.
+fn print_table(summary: &[TeamSummary]) {
     let names: Vec<String> = summary
         .iter()
         .map(|s| {
@@ -112,8 +123,4 @@ pub fn run(
             s.elo
         );
     }
-    if let Some(path) = jsonl {
-        eprintln!("wrote {}", path.display());
-    }
-    Ok(())
 }

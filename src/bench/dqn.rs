@@ -41,55 +41,15 @@ fn games(agent: &DqnAgent, count: usize, key: u64) -> Result<Vec<DqnRecord>> {
         .collect())
 }
 
+/// The figures of a DQN learner with these hidden widths, medians of `reps`.
 fn measure(hidden: Vec<usize>, reps: usize) -> Result<DqnFigures> {
     let config = DqnConfig {
         hidden: hidden.clone(),
         ..DqnConfig::mctf()
     };
-    let mut agent = DqnAgent::new(config.clone(), 7)?;
-    // A full replay buffer of real game transitions.
-    let mut key = 0;
-    while agent.buffer().len() < config.buffer_size {
-        for rec in games(&agent, 4, key)? {
-            agent.absorb(&rec)?;
-        }
-        key += 1;
-    }
-    let (mut q, target) = (agent.q().clone(), agent.target().clone());
-    let mut adam = AdamState::new(q.params.len());
-    let (mut rng, mut scratch) = (ChaCha8Rng::seed_from_u64(0), StepScratch::default());
-    let steps = 200;
-    let gradient_step_us = median_ms(reps, || {
-        for _ in 0..steps {
-            gradient_step(
-                &config,
-                &mut q,
-                &target,
-                &mut adam,
-                agent.buffer(),
-                &mut rng,
-                &mut scratch,
-            );
-        }
-        Ok(())
-    })? * 1000.0
-        / steps as f64;
-
-    // A greedy decision (what an actor does when it does not explore).
-    let (buf, net) = (agent.buffer(), agent.q());
-    let n = buf.len().min(2000);
-    let (mut out, mut tmp) = (Vec::new(), Vec::new());
-    let decision_us = median_ms(reps, || {
-        let mut sink = 0;
-        for i in 0..n {
-            net.forward_one(buf.get(i).obs, &mut out, &mut tmp);
-            sink += berteam_dqn::update::argmax(&out);
-        }
-        std::hint::black_box(sink);
-        Ok(())
-    })? * 1000.0
-        / n as f64;
-
+    let (mut agent, mut key) = with_full_buffer(&config)?;
+    let gradient_step_us = gradient_step_us(&config, &agent, reps)?;
+    let decision_us = decision_us(&agent, reps)?;
     let game_4dqn_ms = median_ms(reps * 4, || {
         key += 1;
         let mut seats: Vec<_> = (0..4)
@@ -103,7 +63,6 @@ fn measure(hidden: Vec<usize>, reps: usize) -> Result<DqnFigures> {
         )?;
         Ok(())
     })?;
-
     // One player's game after another, each taken in by the same learner.
     let records = games(&agent, reps.div_ceil(4) + 1, 999)?;
     let mut next = records.iter().cycle();
@@ -122,6 +81,60 @@ fn measure(hidden: Vec<usize>, reps: usize) -> Result<DqnFigures> {
         absorb_game_steps,
         threads: rayon::current_num_threads(),
     })
+}
+
+/// A fresh learner whose replay buffer is full of real game transitions, and the key of its
+/// last games.
+fn with_full_buffer(config: &DqnConfig) -> Result<(DqnAgent, u64)> {
+    let mut agent = DqnAgent::new(config.clone(), 7)?;
+    let mut key = 0;
+    while agent.buffer().len() < config.buffer_size {
+        for rec in games(&agent, 4, key)? {
+            agent.absorb(&rec)?;
+        }
+        key += 1;
+    }
+    Ok((agent, key))
+}
+
+/// One gradient step on `agent`'s buffer, in µs (the median of `reps` runs of 200).
+fn gradient_step_us(config: &DqnConfig, agent: &DqnAgent, reps: usize) -> Result<f64> {
+    let (mut q, target) = (agent.q().clone(), agent.target().clone());
+    let mut adam = AdamState::new(q.params.len());
+    let (mut rng, mut scratch) = (ChaCha8Rng::seed_from_u64(0), StepScratch::default());
+    let steps = 200;
+    let ms = median_ms(reps, || {
+        for _ in 0..steps {
+            gradient_step(
+                config,
+                &mut q,
+                &target,
+                &mut adam,
+                agent.buffer(),
+                &mut rng,
+                &mut scratch,
+            );
+        }
+        Ok(())
+    })?;
+    Ok(ms * 1000.0 / steps as f64)
+}
+
+/// A greedy decision (what an actor does when it does not explore), in µs.
+fn decision_us(agent: &DqnAgent, reps: usize) -> Result<f64> {
+    let (buf, net) = (agent.buffer(), agent.q());
+    let n = buf.len().min(2000);
+    let (mut out, mut tmp) = (Vec::new(), Vec::new());
+    let ms = median_ms(reps, || {
+        let mut sink = 0;
+        for i in 0..n {
+            net.forward_one(buf.get(i).obs, &mut out, &mut tmp);
+            sink += berteam_dqn::update::argmax(&out);
+        }
+        std::hint::black_box(sink);
+        Ok(())
+    })?;
+    Ok(ms * 1000.0 / n as f64)
 }
 
 /// Measures and prints.

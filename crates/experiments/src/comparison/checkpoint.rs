@@ -88,85 +88,109 @@ impl ComparisonRun {
         let first = sections.first().ok_or_else(|| bad("no header section"))?;
         let header: Header =
             serde_json::from_slice(first).map_err(|e| bad(format!("bad header: {e}")))?;
-        let saved = ComparisonConfig {
-            generations: config.generations,
-            ..header.config.clone()
-        };
-        if saved != *config {
-            return Err(bad(
-                "the checkpoint was made with other settings (only --generations may change on --resume)",
-            ));
-        }
-        if config.generations < header.generation {
-            return Err(bad(format!(
-                "the checkpoint has already run {} generations",
-                header.generation
-            )));
-        }
+        check_header(&header, config)?;
         let n = config.population();
-        let island_of = config.island_of();
         if sections.len() != n + 2 || header.slots.len() != n || header.fitness.values().len() != n
         {
             return Err(bad(
                 "the checkpoint's population does not match its settings",
             ));
         }
-        let mut members = Vec::with_capacity(n);
-        for (slot, bytes) in sections[1..=n].iter().enumerate() {
-            let island = &config.islands[island_of[slot]];
-            members.push(match island.kind {
-                AgentKind::Ppo => {
-                    let a = PpoAgent::from_bytes(bytes).map_err(MemberError::from)?;
-                    if *a.config() != config.ppo_for(island) {
-                        return Err(bad(format!("agent {slot} has other PPO settings")));
-                    }
-                    Member::Ppo(Box::new(a))
-                }
-                AgentKind::Dqn => {
-                    let a = DqnAgent::from_bytes(bytes).map_err(MemberError::from)?;
-                    if *a.config() != config.dqn_for(island) {
-                        return Err(bad(format!("agent {slot} has other DQN settings")));
-                    }
-                    Member::Dqn(Box::new(a))
-                }
-            });
-        }
-        let selector = match header.mcaa {
-            Some(m) => {
-                m.check()?;
-                if m.island_of() != island_of {
-                    return Err(bad("the mainland's islands do not match the settings"));
-                }
-                Selector::Mcaa(m)
-            }
-            None => {
-                let (b, _) = BerteamSelector::from_bytes(
-                    sections[n + 1],
-                    &Device::flex(),
-                    Some(&config.model),
-                )?;
-                Selector::Berteam(Box::new(b))
-            }
-        };
-        let kind_matches = matches!(
-            (&selector, config.algorithm.selector),
-            (Selector::Mcaa(_), super::config::SelectorKind::Mcaa)
-                | (Selector::Berteam(_), super::config::SelectorKind::Berteam)
-        );
-        if !kind_matches {
-            return Err(bad("the checkpoint holds another team selector"));
-        }
+        let members = members_from(&sections[1..=n], config)?;
+        let selector = selector_from(header.mcaa, sections[n + 1], config)?;
         Ok(Self {
             config: config.clone(),
             members,
             slots: header.slots,
-            island_of,
+            island_of: config.island_of(),
             fitness: header.fitness,
             selector,
             generation: header.generation,
             history: header.history,
         })
     }
+}
+
+/// Whether a checkpoint's header fits `config`: the same settings but for `generations`, not
+/// fewer than it has run.
+fn check_header(header: &Header, config: &ComparisonConfig) -> Result<(), ComparisonError> {
+    let saved = ComparisonConfig {
+        generations: config.generations,
+        ..header.config.clone()
+    };
+    if saved != *config {
+        return Err(bad(
+            "the checkpoint was made with other settings (only --generations may change on --resume)",
+        ));
+    }
+    if config.generations < header.generation {
+        return Err(bad(format!(
+            "the checkpoint has already run {} generations",
+            header.generation
+        )));
+    }
+    Ok(())
+}
+
+/// The agents of `sections` (one a slot), each of its island's kind and settings.
+fn members_from(
+    sections: &[&[u8]],
+    config: &ComparisonConfig,
+) -> Result<Vec<Member>, ComparisonError> {
+    let island_of = config.island_of();
+    let mut members = Vec::with_capacity(sections.len());
+    for (slot, bytes) in sections.iter().enumerate() {
+        let island = &config.islands[island_of[slot]];
+        members.push(match island.kind {
+            AgentKind::Ppo => {
+                let a = PpoAgent::from_bytes(bytes).map_err(MemberError::from)?;
+                if *a.config() != config.ppo_for(island) {
+                    return Err(bad(format!("agent {slot} has other PPO settings")));
+                }
+                Member::Ppo(Box::new(a))
+            }
+            AgentKind::Dqn => {
+                let a = DqnAgent::from_bytes(bytes).map_err(MemberError::from)?;
+                if *a.config() != config.dqn_for(island) {
+                    return Err(bad(format!("agent {slot} has other DQN settings")));
+                }
+                Member::Dqn(Box::new(a))
+            }
+        });
+    }
+    Ok(members)
+}
+
+/// The team selector: the header's MCAA mainland, or BERTeam from its own section; either
+/// must be the kind `config` names.
+fn selector_from(
+    mcaa: Option<McaaSelector>,
+    berteam: &[u8],
+    config: &ComparisonConfig,
+) -> Result<Selector, ComparisonError> {
+    let selector = match mcaa {
+        Some(m) => {
+            m.check()?;
+            if m.island_of() != config.island_of() {
+                return Err(bad("the mainland's islands do not match the settings"));
+            }
+            Selector::Mcaa(m)
+        }
+        None => {
+            let (b, _) =
+                BerteamSelector::from_bytes(berteam, &Device::flex(), Some(&config.model))?;
+            Selector::Berteam(Box::new(b))
+        }
+    };
+    let kind_matches = matches!(
+        (&selector, config.algorithm.selector),
+        (Selector::Mcaa(_), super::config::SelectorKind::Mcaa)
+            | (Selector::Berteam(_), super::config::SelectorKind::Berteam)
+    );
+    if !kind_matches {
+        return Err(bad("the checkpoint holds another team selector"));
+    }
+    Ok(selector)
 }
 
 #[cfg(test)]
