@@ -606,13 +606,7 @@ impl CoevolutionRun {
         )?;
         let teams = unordered_teams(members.len(), k);
         let scores = self.scores_against_fixed(config, &teams, &fixed_elo, seed, on_game)?;
-        let dist = self.selector().exact_distribution(k, None, None)?;
-        let occurrence = occurrence_of(&dist, &teams);
-        let rater = self
-            .rater()
-            .map(|r| r.exact_distribution(k, None, None))
-            .transpose()?
-            .map(|d| occurrence_of(&d, &teams));
+        let (occurrence, rater) = self.occurrences(&teams)?;
         let compensated = compensate(&teams, &occurrence);
         let rate = |s: &[(f64, f64)]| match config.scoring {
             Scoring::Mle => fit_against_known(s),
@@ -620,17 +614,14 @@ impl CoevolutionRun {
         };
         let buffer = self.selector().buffer();
         let shares = buffer_shares(buffer, &teams);
-        let mut rows: Vec<TeamRow> = teams
-            .iter()
-            .zip(&scores)
-            .enumerate()
-            .map(|(i, (team, s))| TeamRow {
-                team: team.clone(),
-                elo: rate(s),
+        let mut rows: Vec<TeamRow> = (0..teams.len())
+            .map(|i| TeamRow {
+                team: teams[i].clone(),
+                elo: rate(&scores[i]),
                 occurrence: occurrence[i],
                 compensated: compensated[i],
-                team_type: team_type(team, &agg),
-                record: record_of(s),
+                team_type: team_type(&teams[i], &agg),
+                record: record_of(&scores[i]),
                 buffer_share: shares.as_ref().map(|b| b[i]),
                 population_elo: None,
                 rater_occurrence: rater.as_ref().map(|r| r[i]),
@@ -719,6 +710,22 @@ impl CoevolutionRun {
                     .collect()
             })
             .collect())
+    }
+
+    /// BERTeam's unordered occurrence of each of `teams`, and the rater's where the run has
+    /// one.
+    fn occurrences(
+        &self,
+        teams: &[Vec<usize>],
+    ) -> Result<(Vec<f64>, Option<Vec<f64>>), CoevolutionError> {
+        let k = self.config().game.team_size;
+        let dist = self.selector().exact_distribution(k, None, None)?;
+        let rater = self
+            .rater()
+            .map(|r| r.exact_distribution(k, None, None))
+            .transpose()?
+            .map(|d| occurrence_of(&d, teams));
+        Ok((occurrence_of(&dist, teams), rater))
     }
 
     /// One row per agent: its kind, captain Elo, aggression `agg[i]` and cluster, and age.
