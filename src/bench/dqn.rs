@@ -48,8 +48,8 @@ fn measure(hidden: Vec<usize>, reps: usize) -> Result<DqnFigures> {
         ..DqnConfig::mctf()
     };
     let (mut agent, mut key) = with_full_buffer(&config)?;
-    let gradient_step_us = gradient_step_us(&config, &agent, reps)?;
-    let decision_us = decision_us(&agent, reps)?;
+    let gradient_step_us = time_gradient_step(&config, &agent, reps)?;
+    let decision_us = time_decision(&agent, reps)?;
     let game_4dqn_ms = median_ms(reps * 4, || {
         key += 1;
         let mut seats: Vec<_> = (0..4)
@@ -83,8 +83,8 @@ fn measure(hidden: Vec<usize>, reps: usize) -> Result<DqnFigures> {
     })
 }
 
-/// A fresh learner whose replay buffer is full of real game transitions, and the key of its
-/// last games.
+/// A fresh learner whose replay buffer is full of real game transitions, and the first game
+/// key its filling did not use.
 fn with_full_buffer(config: &DqnConfig) -> Result<(DqnAgent, u64)> {
     let mut agent = DqnAgent::new(config.clone(), 7)?;
     let mut key = 0;
@@ -98,7 +98,7 @@ fn with_full_buffer(config: &DqnConfig) -> Result<(DqnAgent, u64)> {
 }
 
 /// One gradient step on `agent`'s buffer, in µs (the median of `reps` runs of 200).
-fn gradient_step_us(config: &DqnConfig, agent: &DqnAgent, reps: usize) -> Result<f64> {
+fn time_gradient_step(config: &DqnConfig, agent: &DqnAgent, reps: usize) -> Result<f64> {
     let (mut q, target) = (agent.q().clone(), agent.target().clone());
     let mut adam = AdamState::new(q.params.len());
     let (mut rng, mut scratch) = (ChaCha8Rng::seed_from_u64(0), StepScratch::default());
@@ -121,7 +121,7 @@ fn gradient_step_us(config: &DqnConfig, agent: &DqnAgent, reps: usize) -> Result
 }
 
 /// A greedy decision (what an actor does when it does not explore), in µs.
-fn decision_us(agent: &DqnAgent, reps: usize) -> Result<f64> {
+fn time_decision(agent: &DqnAgent, reps: usize) -> Result<f64> {
     let (buf, net) = (agent.buffer(), agent.q());
     let n = buf.len().min(2000);
     let (mut out, mut tmp) = (Vec::new(), Vec::new());

@@ -78,8 +78,8 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
     let reps = reps.max(1);
     let config = PpoConfig::mctf();
     let (agent, buf) = full_buffer(&config)?;
-    let (ppo_update_ms, ppo_update_ms_burn) = update_ms(&config, &agent, &buf, reps)?;
-    let (act_us, value_us) = decision_us(&config, &agent, &buf);
+    let (ppo_update_ms, ppo_update_ms_burn) = time_updates(&config, &agent, &buf, reps)?;
+    let (act_us, value_us) = time_decision(&config, &agent, &buf);
     let (mut game, mut steps) = (0u64, Vec::new());
     let game_4ppo_ms = median_ms(20 * reps, || {
         let mut rng = GameRng::seed_from_u64(1000 + game);
@@ -108,7 +108,7 @@ pub fn run(json: bool, reps: usize) -> Result<()> {
 
 /// The median update on `buf`, in ms: the project's kernels (of `reps`), and burn's (of at
 /// most 3) from the same weights.
-fn update_ms(
+fn time_updates(
     config: &PpoConfig,
     agent: &PpoAgent,
     buf: &RolloutBuffer,
@@ -137,7 +137,7 @@ fn update_ms(
 
 /// A decision as in a game, in µs: the sampled action of one observation, and its share of
 /// the value pass the actor runs over the whole episode at its end.
-fn decision_us(config: &PpoConfig, agent: &PpoAgent, buf: &RolloutBuffer) -> (f64, f64) {
+fn time_decision(config: &PpoConfig, agent: &PpoAgent, buf: &RolloutBuffer) -> (f64, f64) {
     let net = agent.net();
     let d = config.net.obs_len;
     let mut rng = ChaCha8Rng::seed_from_u64(1);

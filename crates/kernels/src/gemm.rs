@@ -64,7 +64,6 @@ pub(crate) fn product_onto_row(
     b: &[f32],
     shape: (usize, usize, usize),
 ) {
-    let row = &row[..shape.2];
     product_with(
         fused_dispatch,
         c,
@@ -388,7 +387,7 @@ macro_rules! vector_kernel {
         ///
         /// # Safety
         /// The CPU has the module's features; `i + R ≤ a.m`, `ps` within `0..a.k`, `c` holds
-        /// `a.m × n` values and `b` `a.k × n`.
+        /// `a.m × n` values, `b` `a.k × n`, and a start row `n`.
         #[target_feature(enable = $feature)]
         #[inline]
         unsafe fn row_tiles<const R: usize>(
@@ -605,7 +604,7 @@ mod avx2 {
     }
 }
 
-/// `a·b` into `c` (`b` row-major `[k][n]`), `k` in blocks of [`KC`] as `sgemm` splits it: the
+/// `start + a·b` into `c` (`b` row-major `[k][n]`), `k` in blocks of [`KC`] as `sgemm` splits it: the
 /// plain-loop version, for CPUs without the vector kernels (fused on AArch64; and, fused, to
 /// test the AVX-512 kernel, whose epilogue it shares). A chain of separate multiply-adds from
 /// +0 is never −0, so no epilogue of `sgemm`'s unfused kernels changes it.
@@ -724,14 +723,14 @@ mod tests {
             let avx2 = !avx512 && allowed("fma") && allowed("avx2") && has!("fma") && has!("avx2");
             if avx512 {
                 // SAFETY: the CPU has AVX-512F; `product_with` passes the kernel's shapes.
-                kernels.push(("avx512", |c, a, b, n, acc| unsafe {
-                    avx512::blocks(c, a, b, n, acc)
+                kernels.push(("avx512", |c, a, b, n, start| unsafe {
+                    avx512::blocks(c, a, b, n, start)
                 }));
                 kernels.push(("plain fused", blocks::<true>));
             } else if avx2 {
                 // SAFETY: the CPU has AVX2 and FMA; shapes as above.
-                kernels.push(("avx2", |c, a, b, n, acc| unsafe {
-                    avx2::blocks(c, a, b, n, acc)
+                kernels.push(("avx2", |c, a, b, n, start| unsafe {
+                    avx2::blocks(c, a, b, n, start)
                 }));
             } else {
                 kernels.push(("plain", blocks::<false>));
@@ -836,10 +835,11 @@ mod tests {
         product(&mut c, &[], Op::T, &[1.0; 12], Op::N, (0, 4, 3), false);
         assert_eq!(c, vec![7.0; 6], "an empty output is left alone");
         product_onto_row(&mut c, &[1.0, -0.0, 3.0], &[], &[], (2, 0, 3));
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(
-            c,
-            vec![1.0, -0.0, 3.0, 1.0, -0.0, 3.0],
-            "k = 0 onto a row copies it"
+            bits(&c),
+            bits(&[1.0, -0.0, 3.0, 1.0, -0.0, 3.0]),
+            "k = 0 onto a row copies it, signs of zero included"
         );
         let short = std::panic::catch_unwind(|| {
             product_onto_row(&mut [0.0; 6], &[1.0; 2], &[0.0; 2], &[0.0; 3], (2, 1, 3))
