@@ -300,19 +300,11 @@ impl CoevolveArgs {
                 parse_agents(list, "--fixed")?
             };
         }
-        // `set!`: a value given replaces the preset's; `keep!`: an optional setting given
-        // replaces the preset's (which may be off).
+        // A value given replaces the preset's (an optional setting's as `Some`, turning it on).
         macro_rules! set {
             ($($field:expr => $arg:expr),* $(,)?) => {
                 $(if let Some(v) = $arg.clone() {
                     $field = v;
-                })*
-            };
-        }
-        macro_rules! keep {
-            ($($field:expr => $arg:expr),* $(,)?) => {
-                $(if $arg.is_some() {
-                    $field = $arg;
                 })*
             };
         }
@@ -349,13 +341,11 @@ impl CoevolveArgs {
             c.protect_probed_partners => self.protect_probed_partners,
             c.rater_games => self.rater_games,
             c.berteam_games => self.berteam_games,
-        }
-        keep! {
-            c.team_training.ipw_cap => self.ipw_cap,
-            c.team_training.buffer_half_life => self.buffer_half_life,
-            c.rater_ipw_cap => self.rater_ipw_cap,
-            c.rater_capacity => self.rater_capacity,
-            c.rater_batch_size => self.rater_batch_size,
+            c.team_training.ipw_cap => self.ipw_cap.map(Some),
+            c.team_training.buffer_half_life => self.buffer_half_life.map(Some),
+            c.rater_ipw_cap => self.rater_ipw_cap.map(Some),
+            c.rater_capacity => self.rater_capacity.map(Some),
+            c.rater_batch_size => self.rater_batch_size.map(Some),
         }
         if let Some(p) = self.shaping_potential {
             c.ppo.shaping_potential = match p {

@@ -77,7 +77,7 @@ pub(crate) fn product_onto_row(
 }
 
 /// What a product's chains are added to.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 enum Start<'a> {
     /// Nothing: the output is overwritten (`β = 0`).
     Zero,
@@ -86,6 +86,13 @@ enum Start<'a> {
     /// This row (`n` values) in every row of the output, as if copied there first and
     /// accumulated onto.
     Row(&'a [f32]),
+}
+
+impl Start<'_> {
+    /// Whether the chains are added to values (`β = 1` in `sgemm`'s epilogue).
+    fn adds(self) -> bool {
+        !matches!(self, Start::Zero)
+    }
 }
 
 /// A kernel: `c[m][n] = start + a·b` for `b` row-major `[k][n]` (`n` given); `c` holds at
@@ -258,13 +265,7 @@ macro_rules! vector_kernel {
         /// # Safety
         /// The CPU has the module's features. (The shapes are checked here.)
         #[target_feature(enable = $feature)]
-        pub(super) unsafe fn blocks(
-            c: &mut [f32],
-            a: &Left,
-            b: &[f32],
-            n: usize,
-            start: super::Start,
-        ) {
+        pub(super) unsafe fn blocks(c: &mut [f32], a: &Left, b: &[f32], n: usize, start: Start) {
             let lone = $lone && n % LANES == 1;
             if lone && a.rs != 1 {
                 // The column's chains read `a` down its columns: copy it column by column.
@@ -278,17 +279,12 @@ macro_rules! vector_kernel {
             }
             // What every pointer offset below relies on.
             assert!(c.len() >= a.m * n && b.len() >= a.k * n, "product shapes");
-            let from = match start {
-                super::Start::Zero => Onto::Zero,
-                super::Start::Output => Onto::Output,
-                super::Start::Row(row) => {
-                    assert!(row.len() >= n, "start row shape");
-                    Onto::Row(row.as_ptr())
-                }
-            };
+            if let Start::Row(row) = start {
+                assert!(row.len() >= n, "start row shape");
+            }
             let cols = if lone { n - 1 } else { n };
             let (c, b) = (c.as_mut_ptr(), b.as_ptr());
-            let mut add_c = from;
+            let mut add_c = start;
             for p0 in (0..a.k).step_by(KC) {
                 let ps = (p0, (p0 + KC).min(a.k));
                 let mut i = 0;
@@ -310,26 +306,7 @@ macro_rules! vector_kernel {
                     // SAFETY: `a.rs == 1` (made so above); shapes checked above.
                     unsafe { lone_column(c, a, b, n, ps, add_c) };
                 }
-                add_c = Onto::Output;
-            }
-        }
-
-        /// What a block's chains are added to: [`super::Start`] with the row as a pointer
-        /// to `n` values (checked in [`blocks`]).
-        #[derive(Clone, Copy)]
-        enum Onto {
-            /// Nothing.
-            Zero,
-            /// The output.
-            Output,
-            /// `n` values at this pointer, in every row.
-            Row(*const f32),
-        }
-
-        impl Onto {
-            /// Whether the chains are added to values.
-            fn adds(self) -> bool {
-                !matches!(self, Onto::Zero)
+                add_c = Start::Output;
             }
         }
 
@@ -350,7 +327,7 @@ macro_rules! vector_kernel {
             b: *const f32,
             n: usize,
             (p0, p1): (usize, usize),
-            add_c: Onto,
+            add_c: Start,
         ) {
             debug_assert!(a.rs == 1 && n >= 1);
             let (j, column) = (n - 1, a.values.as_ptr());
@@ -372,9 +349,9 @@ macro_rules! vector_kernel {
                     unsafe {
                         let out = &mut *c.add((i + r) * n + j);
                         *out = match add_c {
-                            Onto::Zero => v,
-                            Onto::Output => *out + v,
-                            Onto::Row(row) => *row.add(j) + v,
+                            Start::Zero => v,
+                            Start::Output => *out + v,
+                            Start::Row(row) => *row.get_unchecked(j) + v,
                         };
                     }
                 }
@@ -397,7 +374,7 @@ macro_rules! vector_kernel {
             (n, cols): (usize, usize),
             i: usize,
             ps: (usize, usize),
-            add_c: Onto,
+            add_c: Start,
         ) {
             let mut j = 0;
             while j < cols {
@@ -430,7 +407,7 @@ macro_rules! vector_kernel {
             n: usize,
             (i, j, width): (usize, usize, usize),
             (p0, p1): (usize, usize),
-            add_c: Onto,
+            add_c: Start,
         ) {
             let mut w = [0usize; H];
             for (h, w) in w.iter_mut().enumerate() {
@@ -461,9 +438,9 @@ macro_rules! vector_kernel {
                     unsafe {
                         let out = c.add(row * n + col);
                         let v = match add_c {
-                            Onto::Zero => chain,
-                            Onto::Output => add(load(out, w[h]), chain),
-                            Onto::Row(start) => add(load(start.add(col), w[h]), chain),
+                            Start::Zero => chain,
+                            Start::Output => add(load(out, w[h]), chain),
+                            Start::Row(row) => add(load(row.as_ptr().add(col), w[h]), chain),
                         };
                         store(out, w[h], v);
                     }
@@ -478,7 +455,7 @@ macro_rules! vector_kernel {
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 mod avx512 {
     use super::arch::*;
-    use super::{Left, KC};
+    use super::{Left, Start, KC};
 
     vector_kernel!("avx512f", 16, 8, __m512,
         zero: _mm512_setzero_ps, splat: _mm512_set1_ps, fma: _mm512_fmadd_ps, add: _mm512_add_ps,
@@ -529,7 +506,7 @@ mod avx512 {
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 mod avx2 {
     use super::arch::*;
-    use super::{Left, KC};
+    use super::{Left, Start, KC};
 
     // `lone_column: false`: this kernel's epilogue depends on where a chain lies.
     vector_kernel!("avx2,fma", 8, 4, __m256,
@@ -792,30 +769,25 @@ mod tests {
                     // A start row (a bias), −0 in every third lane as `init`.
                     let mut row = values(n, 7 + seed, 1.0);
                     row.iter_mut().step_by(3).for_each(|v| *v = -0.0);
-                    for start in ["zero", "output", "row"] {
+                    for start in [Start::Zero, Start::Output, Start::Row(&row)] {
                         let mut want = init.clone();
-                        if start == "row" {
+                        if let Start::Row(row) = start {
                             want[..m * n]
                                 .chunks_exact_mut(n)
-                                .for_each(|r| r.copy_from_slice(&row));
+                                .for_each(|r| r.copy_from_slice(row));
                         }
-                        reference(&mut want, &a, ops, (m, k, n), start != "zero", &b);
+                        reference(&mut want, &a, ops, (m, k, n), start.adds(), &b);
                         for (path, kernel) in kernels() {
                             let mut got = init.clone();
                             let (shape, (op_a, op_b)) = ((m, k, n), ops);
-                            let from = match start {
-                                "zero" => Start::Zero,
-                                "output" => Start::Output,
-                                _ => Start::Row(&row),
-                            };
-                            product_with(kernel, &mut got, &a, op_a, &b, op_b, shape, from);
+                            product_with(kernel, &mut got, &a, op_a, &b, op_b, shape, start);
                             let same = want
                                 .iter()
                                 .zip(&got)
                                 .all(|(x, y)| x.to_bits() == y.to_bits());
                             assert!(
                                 same,
-                                "{path} {m}×{k}×{n} {ops:?} onto {start}, scale {scale}"
+                                "{path} {m}×{k}×{n} {ops:?} onto {start:?}, scale {scale}"
                             );
                         }
                     }

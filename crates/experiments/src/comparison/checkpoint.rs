@@ -96,13 +96,14 @@ impl ComparisonRun {
                 "the checkpoint's population does not match its settings",
             ));
         }
-        let members = members_from(&sections[1..=n], config)?;
-        let selector = selector_from(header.mcaa, sections[n + 1], config)?;
+        let island_of = config.island_of();
+        let members = members_from(&sections[1..=n], config, &island_of)?;
+        let selector = selector_from(header.mcaa, sections[n + 1], config, &island_of)?;
         Ok(Self {
             config: config.clone(),
             members,
             slots: header.slots,
-            island_of: config.island_of(),
+            island_of,
             fitness: header.fitness,
             selector,
             generation: header.generation,
@@ -132,12 +133,13 @@ fn check_header(header: &Header, config: &ComparisonConfig) -> Result<(), Compar
     Ok(())
 }
 
-/// The agents of `sections` (one a slot), each of its island's kind and settings.
+/// The agents of `sections` (one a slot), each of its island's kind and settings (`island_of`:
+/// [`ComparisonConfig::island_of`]).
 fn members_from(
     sections: &[&[u8]],
     config: &ComparisonConfig,
+    island_of: &[usize],
 ) -> Result<Vec<Member>, ComparisonError> {
-    let island_of = config.island_of();
     let mut members = Vec::with_capacity(sections.len());
     for (slot, bytes) in sections.iter().enumerate() {
         let island = &config.islands[island_of[slot]];
@@ -167,11 +169,12 @@ fn selector_from(
     mcaa: Option<McaaSelector>,
     berteam: &[u8],
     config: &ComparisonConfig,
+    island_of: &[usize],
 ) -> Result<Selector, ComparisonError> {
     let selector = match mcaa {
         Some(m) => {
             m.check()?;
-            if m.island_of() != config.island_of() {
+            if m.island_of() != island_of {
                 return Err(bad("the mainland's islands do not match the settings"));
             }
             Selector::Mcaa(m)
