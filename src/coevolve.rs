@@ -105,6 +105,11 @@ pub struct CoevolveArgs {
     /// DQN islands; SB3's DQN with a 10,000-transition replay). Clones stay within a kind.
     #[arg(long)]
     dqn_agents: Option<usize>,
+    /// The last N PPO agents shape their rewards for defending (the opponents' team
+    /// potential negated: keeping them from the own flag pays) instead of by
+    /// `--shaping-potential`; clones stay within a role. Needs shaping (the capture preset's).
+    #[arg(long, value_name = "N")]
+    defence_agents: Option<usize>,
     /// Fixed-policy members (agent indices 0-6, e.g. 0,2,5), never cloned or replaced.
     #[arg(long, value_name = "LIST")]
     fixed: Option<String>,
@@ -313,6 +318,7 @@ impl CoevolveArgs {
             c.ppo_agents => self.ppo_agents,
             c.seed => self.seed,
             c.dqn_agents => self.dqn_agents,
+            c.defence_agents => self.defence_agents,
             c.breeding.protect_new => self.protect_new,
             c.breeding.mutation_prob => self.mutation_prob,
             c.breeding.clone_replacements => self.clone_replacements,
@@ -462,8 +468,13 @@ pub fn run(args: &CoevolveArgs) -> Result<()> {
 fn train(run: &mut CoevolutionRun, folder: &RunFolder, args: &CoevolveArgs) -> Result<()> {
     let c = run.config().clone();
     eprintln!(
-        "{} PPO agents{}{}, {} games per generation, generations {}..{}",
+        "{} PPO agents{}{}{}, {} games per generation, generations {}..{}",
         c.ppo_agents,
+        if c.defence_agents == 0 {
+            String::new()
+        } else {
+            format!(" ({} shaped to defend)", c.defence_agents)
+        },
         if c.dqn_agents == 0 {
             String::new()
         } else {

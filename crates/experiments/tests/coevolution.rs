@@ -449,6 +449,53 @@ fn dqn_members_learn_clone_within_their_kind_and_resume_exactly() {
 }
 
 #[test]
+fn defence_agents_shape_to_defend_clone_within_their_role_and_resume_exactly() {
+    use berteam_ppo::Potential;
+    let mut config = small();
+    config.ppo.potential_shaping = 1.0;
+    config.defence_agents = 3;
+    let one = uninterrupted_and_resumed(&config);
+    let h = one.history();
+    assert!(!h.clones.is_empty(), "breeding ran");
+    assert!(h.generations.iter().any(|g| g.mutants > 0), "mutation ran");
+    // Fresh, cloned and mutated agents alike carry their slot's potential.
+    for (slot, member) in one.members()[..6].iter().enumerate() {
+        let Member::Ppo(agent) = member else {
+            panic!("slot {slot} is a PPO agent")
+        };
+        let role = if slot >= 3 {
+            Potential::Defence
+        } else {
+            Potential::Own
+        };
+        assert_eq!(agent.config().shaping_potential, role, "slot {slot}");
+    }
+    for c in &h.clones {
+        assert_eq!(
+            c.target >= 3,
+            c.source >= 3,
+            "a clone stays within its role: {c:?}"
+        );
+    }
+    // A checkpoint refuses other roles.
+    let mut other = config.clone();
+    other.defence_agents = 2;
+    let err = CoevolutionRun::from_bytes(&one.to_bytes().unwrap(), &other)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("other settings"), "{err}");
+    // Defenders need the shaping, and cannot outnumber the PPO agents.
+    let mut unshaped = config.clone();
+    unshaped.ppo.potential_shaping = 0.0;
+    let err = unshaped.validate().unwrap_err().to_string();
+    assert!(err.contains("potential_shaping > 0"), "{err}");
+    let mut many = config;
+    many.defence_agents = 7;
+    let err = many.validate().unwrap_err().to_string();
+    assert!(err.contains("defence_agents (7) cannot exceed"), "{err}");
+}
+
+#[test]
 fn a_resume_may_change_the_measurements_cadence_and_trains_the_same() {
     let config = small();
     let mut run = CoevolutionRun::new(config.clone()).unwrap();

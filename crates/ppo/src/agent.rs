@@ -246,6 +246,7 @@ fn potential(obs: &[f32], kind: Potential) -> f32 {
         Potential::Own => -obs[idx::OPPONENT_HOME_DISTANCE],
         Potential::Team => team_potential(obs),
         Potential::ZeroSum => team_potential(obs) - opponents_potential(obs),
+        Potential::Defence => -opponents_potential(obs),
     }
 }
 
@@ -598,5 +599,25 @@ mod tests {
         obs[opponent(2) + other::DISTANCE] = 0.0;
         obs[opponent(2) + other::BEARING] = 0.25;
         assert!((potential(&obs, Potential::ZeroSum) - (team - 2.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_defence_potential_is_the_opponents_negated() {
+        // My flag home H due south; both opponents beside me, at H from it: 0.
+        let mut obs = observation((1.0, -0.75));
+        obs[idx::OWN_HOME_DISTANCE] = 0.0;
+        obs[idx::OWN_HOME_BEARING] = 1.0;
+        let opponent = |j: usize| idx::OTHERS + j * idx::OTHER_LEN;
+        obs[opponent(1) + other::DISTANCE] = -1.0;
+        obs[opponent(2) + other::DISTANCE] = -1.0;
+        assert!(potential(&obs, Potential::Defence).abs() < 1e-5);
+        // Opponent 1 on my flag home: −1, whatever my own distance to theirs.
+        obs[opponent(1) + other::DISTANCE] = 0.0;
+        obs[opponent(1) + other::BEARING] = 1.0;
+        assert!((potential(&obs, Potential::Defence) + 1.0).abs() < 1e-5);
+        obs[idx::OPPONENT_HOME_DISTANCE] = -1.0;
+        assert!((potential(&obs, Potential::Defence) + 1.0).abs() < 1e-5);
+        let zero_sum = potential(&obs, Potential::ZeroSum) - potential(&obs, Potential::Team);
+        assert!((potential(&obs, Potential::Defence) - zero_sum).abs() < 1e-6);
     }
 }

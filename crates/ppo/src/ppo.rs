@@ -81,6 +81,11 @@ pub enum Potential {
     /// between the teams, as the game's reward is, and pays for keeping the opponents away
     /// from the own flag (tagging one sends it home), so defending earns it too.
     ZeroSum,
+    /// The opponents' [`Potential::Team`] negated (as measured for [`Potential::ZeroSum`]):
+    /// pays for keeping the opponents from the own flag home, and from carrying the flag
+    /// home, and nothing for approaching theirs. For a share of defenders
+    /// (`CoevolutionConfig::defence_agents`).
+    Defence,
 }
 
 impl Potential {

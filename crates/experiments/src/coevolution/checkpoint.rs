@@ -138,7 +138,7 @@ impl CoevolutionRun {
         for (i, bytes) in sections[1..=n].iter().enumerate() {
             members.push(if i < config.ppo_agents {
                 let agent = PpoAgent::from_bytes(bytes)?;
-                if *agent.config() != config.ppo {
+                if *agent.config() != config.ppo_config(i) {
                     return Err(bad(format!("agent {i} has other PPO settings")));
                 }
                 Member::Ppo(Box::new(agent))

@@ -4,7 +4,7 @@
 //! --minibatch-size 64`, everything else at its default).
 
 use berteam_dqn::DqnConfig;
-use berteam_ppo::PpoConfig;
+use berteam_ppo::{Potential, PpoConfig};
 use berteam_selector::{BerteamConfig, MAX_ENUMERATED_TEAMS};
 use mctf::{CtfConfig, FixedAgent};
 use serde::{Deserialize, Serialize};
@@ -27,6 +27,13 @@ pub struct CoevolutionConfig {
     /// kind. Default 0 (the recorded run has none).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub dqn_agents: usize,
+    /// The last this-many PPO agents shape their rewards with [`Potential::Defence`] (the
+    /// opponents' team potential negated: keeping the opponents from the own flag pays)
+    /// instead of `ppo.shaping_potential`, and a clone's source is always of its target's
+    /// role, as of its kind: a fixed share of the population is paid for defending. Needs
+    /// `ppo.potential_shaping` > 0. Default 0 (the research has none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub defence_agents: usize,
     /// Fixed-policy members, after the learners (never cloned or replaced). Default none.
     pub fixed: Vec<FixedAgent>,
     /// The PPO agents' settings. Default stable-baselines3's, for the game's observation.
@@ -198,6 +205,7 @@ impl CoevolutionConfig {
             model: BerteamConfig::new(ppo_agents + fixed.len()),
             ppo_agents,
             dqn_agents: 0,
+            defence_agents: 0,
             dqn: None,
             fixed,
             game,
@@ -261,6 +269,22 @@ impl CoevolutionConfig {
     /// The learning agents (PPO, then DQN): the first slots of the population.
     pub fn learners(&self) -> usize {
         self.ppo_agents + self.dqn_agents
+    }
+
+    /// Whether `slot` is one of the [`defence_agents`](Self::defence_agents) (the last PPO
+    /// slots).
+    pub fn is_defence_slot(&self, slot: usize) -> bool {
+        (self.ppo_agents.saturating_sub(self.defence_agents)..self.ppo_agents).contains(&slot)
+    }
+
+    /// The settings of the PPO agent in `slot`: `ppo`, with [`Potential::Defence`] in the
+    /// defence slots.
+    pub fn ppo_config(&self, slot: usize) -> PpoConfig {
+        let mut ppo = self.ppo.clone();
+        if self.is_defence_slot(slot) {
+            ppo.shaping_potential = Potential::Defence;
+        }
+        ppo
     }
 
     /// The DQN agents' settings: `dqn`, or the defaults for the game.
@@ -382,6 +406,19 @@ impl CoevolutionConfig {
         let bad = |m: String| Err(CoevolutionError::Config(m));
         if self.population() < 2 {
             return bad("the population needs at least 2 agents".into());
+        }
+        if self.defence_agents > self.ppo_agents {
+            return bad(format!(
+                "defence_agents ({}) cannot exceed the PPO agents ({})",
+                self.defence_agents, self.ppo_agents
+            ));
+        }
+        if self.defence_agents > 0 && self.ppo.potential_shaping == 0.0 {
+            return bad(
+                "defence_agents shape their rewards with the defence potential, which needs \
+                 potential_shaping > 0"
+                    .into(),
+            );
         }
         if self.ppo_agents + self.dqn_agents == 0 {
             return bad(

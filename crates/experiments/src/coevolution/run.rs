@@ -204,7 +204,7 @@ fn fresh_agent(
 ) -> Result<Member, CoevolutionError> {
     let seed = Seed(config.seed).derive(AGENT_STREAM).derive(key).0;
     Ok(if slot < config.ppo_agents {
-        Member::Ppo(Box::new(PpoAgent::new(config.ppo.clone(), seed)?))
+        Member::Ppo(Box::new(PpoAgent::new(config.ppo_config(slot), seed)?))
     } else {
         let agent = DqnAgent::new(config.dqn_config(), seed).map_err(MemberError::from)?;
         Member::Dqn(Box::new(agent))
@@ -537,7 +537,10 @@ impl Rules for CoevolutionRun {
         let ages: Vec<u64> = self.slots.iter().map(|s| s.age).collect();
         let g = self.generation;
         let classic = self.elo.classic();
-        let kinds: Vec<_> = self.members.iter().map(std::mem::discriminant).collect();
+        // A clone's source is of its target's kind and, for PPO, role.
+        let kinds: Vec<_> = (self.members.iter().map(std::mem::discriminant))
+            .zip((0..self.members.len()).map(|s| self.config.is_defence_slot(s)))
+            .collect();
         let partners = self.protected_slots(&ages)?;
         let drawn = breeding::clones(
             &self.elo.ratings,
