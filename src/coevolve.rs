@@ -722,6 +722,9 @@ mod tests {
         assert_eq!((c.ppo_agents, c.dqn_agents, c.fixed.len()), (10, 4, 2));
         assert_eq!(c.protect_probed_partners, 3);
         assert_eq!(c.model.num_agents, 16, "BERTeam covers every member");
+        let c = config(&["--defence-agents", "5"]);
+        assert_eq!(c.defence_agents, 5);
+        assert!(c.is_defence_slot(45) && !c.is_defence_slot(44) && !c.is_defence_slot(50));
         // A 3v3 game from a file: the networks' input follows it.
         let dir = std::env::temp_dir().join(format!("berteam-coevolve-3v3-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
