@@ -400,6 +400,8 @@ mod tests {
             "study/tp-s1",
             "study/buf-s0",
             "study/buf-s1",
+            "study/def-s0",
+            "study/def-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -418,9 +420,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 35,
+            checked, 37,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's twenty-two other analyses"
+             study's twenty-four other analyses"
         );
     }
 }
