@@ -128,140 +128,159 @@ fn yes(b: bool) -> &'static str {
 
 /// The Markdown table: one column per run, then mean ± standard deviation, and the paper.
 pub fn markdown(runs: &[SeedTargets]) -> String {
-    let mut o = String::new();
-    let _ = write!(o, "| target | paper |");
-    for r in runs {
-        let _ = write!(o, " {} (gen {}) |", r.label, r.generation);
-    }
-    let _ = writeln!(o, " mean ± sd |");
-    let _ = writeln!(o, "|---|---|{}---|", "---|".repeat(runs.len()));
-    let mut row = |name: &str, paper: &str, (cells, summary): (Vec<String>, String)| {
-        let _ = writeln!(
-            o,
-            "| {name} | {paper} | {} | {summary} |",
-            cells.join(" | ")
-        );
+    let mut table = Table {
+        runs,
+        out: String::new(),
     };
-    // A measured value per run, then mean ± sd.
-    let numeric = |f: &dyn Fn(&SeedTargets) -> Option<f64>, digits: usize| {
-        let cells = runs
-            .iter()
+    table.header();
+    table.targets();
+    table.diagnostics();
+    table.out
+}
+
+/// A measure of a run, where it has one.
+type Measure<'a> = &'a dyn Fn(&SeedTargets) -> Option<f64>;
+
+/// The summary table being written: a row per measure, a column per run.
+struct Table<'a> {
+    runs: &'a [SeedTargets],
+    out: String,
+}
+
+impl Table<'_> {
+    fn header(&mut self) {
+        let o = &mut self.out;
+        let _ = write!(o, "| target | paper |");
+        for r in self.runs {
+            let _ = write!(o, " {} (gen {}) |", r.label, r.generation);
+        }
+        let _ = writeln!(o, " mean ± sd |");
+        let _ = writeln!(o, "|---|---|{}---|", "---|".repeat(self.runs.len()));
+    }
+
+    fn row(&mut self, name: &str, paper: &str, (cells, summary): (Vec<String>, String)) {
+        let cells = cells.join(" | ");
+        let _ = writeln!(self.out, "| {name} | {paper} | {cells} | {summary} |");
+    }
+
+    /// A measured value per run, then mean ± sd.
+    fn numeric(&self, f: Measure, digits: usize) -> (Vec<String>, String) {
+        let cells = (self.runs.iter())
             .map(|r| f(r).map_or("—".into(), |v| format!("{v:.digits$}")))
             .collect();
-        let values: Vec<f64> = runs.iter().filter_map(f).collect();
+        let values: Vec<f64> = self.runs.iter().filter_map(f).collect();
         let summary = if values.is_empty() {
             "—".to_string()
         } else {
             mean_spread(&values, digits)
         };
         (cells, summary)
-    };
-    // A yes / no (or a rank) per run, then how many runs meet the target.
-    let met = |cell: &dyn Fn(&SeedTargets) -> String, ok: &dyn Fn(&SeedTargets) -> bool| {
-        let count = runs.iter().filter(|r| ok(r)).count();
-        let cells = runs.iter().map(cell).collect();
-        (cells, format!("{count} of {}", runs.len()))
-    };
-    row(
-        &format!("decisive training games, last {LAST_GENERATIONS} generations (≥ 0.20)"),
-        "—",
-        numeric(&|r| Some(r.decisive_share), 3),
-    );
-    row(
-        "best team's true Elo",
-        "≈ 1017",
-        numeric(&|r| Some(r.best_elo), 0),
-    );
-    row(
-        "above every fixed team without agent 2",
-        "yes",
-        met(&|r| yes(r.beats_all_without_hard_attacker).into(), &|r| {
+    }
+
+    /// A yes / no (or a rank) per run, then how many runs meet the target.
+    fn met(
+        &self,
+        cell: &dyn Fn(&SeedTargets) -> String,
+        ok: &dyn Fn(&SeedTargets) -> bool,
+    ) -> (Vec<String>, String) {
+        let count = self.runs.iter().filter(|r| ok(r)).count();
+        let cells = self.runs.iter().map(cell).collect();
+        (cells, format!("{count} of {}", self.runs.len()))
+    }
+
+    /// The study's targets.
+    fn targets(&mut self) {
+        let decisive = self.numeric(&|r| Some(r.decisive_share), 3);
+        let name = format!("decisive training games, last {LAST_GENERATIONS} generations (≥ 0.20)");
+        self.row(&name, "—", decisive);
+        let best = self.numeric(&|r| Some(r.best_elo), 0);
+        self.row("best team's true Elo", "≈ 1017", best);
+        let without_2 = self.met(&|r| yes(r.beats_all_without_hard_attacker).into(), &|r| {
             r.beats_all_without_hard_attacker
-        }),
-    );
-    row(
-        "above every fixed team (stretch)",
-        "no",
-        met(&|r| yes(r.fixed_not_beaten == 0).into(), &|r| {
+        });
+        self.row("above every fixed team without agent 2", "yes", without_2);
+        let all = self.met(&|r| yes(r.fixed_not_beaten == 0).into(), &|r| {
             r.fixed_not_beaten == 0
-        }),
-    );
-    let (ranks, within) = met(&|r| r.most_probable_rank.to_string(), &|r| {
-        r.most_probable_rank <= 5
-    });
-    row(
-        "rank of BERTeam's most probable team by true Elo (≤ 5)",
-        "1",
-        (ranks, format!("{within} within 5")),
-    );
-    row(
-        "Spearman, occurrence against true Elo (≥ 0.5)",
-        "correlated",
-        numeric(&|r| Some(r.spearman), 3),
-    );
-    if runs.iter().any(|r| r.spearman_ceiling.is_some()) {
-        row(
-            "the ratings' ceiling on that correlation (their repeatability)",
-            "—",
-            numeric(&|r| r.spearman_ceiling, 3),
+        });
+        self.row("above every fixed team (stretch)", "no", all);
+        let (ranks, within) = self.met(&|r| r.most_probable_rank.to_string(), &|r| {
+            r.most_probable_rank <= 5
+        });
+        let name = "rank of BERTeam's most probable team by true Elo (≤ 5)";
+        self.row(name, "1", (ranks, format!("{within} within 5")));
+        let spearman = self.numeric(&|r| Some(r.spearman), 3);
+        let name = "Spearman, occurrence against true Elo (≥ 0.5)";
+        self.row(name, "correlated", spearman);
+        if self.runs.iter().any(|r| r.spearman_ceiling.is_some()) {
+            let ceiling = self.numeric(&|r| r.spearman_ceiling, 3);
+            let name = "the ratings' ceiling on that correlation (their repeatability)";
+            self.row(name, "—", ceiling);
+        }
+        let balanced = self.numeric(&|r| r.balanced_share, 3);
+        self.row(
+            "BERTeam's mass on Balanced teams (≥ 0.73)",
+            "0.73",
+            balanced,
         );
     }
-    row(
-        "BERTeam's mass on Balanced teams (≥ 0.73)",
-        "0.73",
-        numeric(&|r| r.balanced_share, 3),
-    );
-    if runs.iter().any(|r| r.favourite_rank.is_some()) {
-        row(
-            "not a target: rank of BERTeam's favourite agent by the mean Elo of its teams",
-            "—",
-            numeric(&|r| r.favourite_rank.map(|k| k as f64), 0),
-        );
-        row(
-            "not a target: Spearman over agents, BERTeam's share against that rating",
-            "—",
-            numeric(&|r| r.agent_spearman, 3),
-        );
-    }
-    // Rows that summaries saved before their measure existed lack: shown where a run has one.
-    type Measure<'a> = &'a dyn Fn(&SeedTargets) -> Option<f64>;
-    let later: [(&str, Measure, usize); 3] = [
-        (
-            "not a target: Spearman over the favourite agent's teams, occurrence against true Elo",
-            &|r| r.partner_spearman,
-            3,
-        ),
-        (
-            "not a target: rank of the rater's most probable team by true Elo",
-            &|r| r.rater_rank.map(|k| k as f64),
-            0,
-        ),
-        (
-            "not a target: Spearman, the buffer's team shares against true Elo",
-            &|r| r.buffer_spearman,
-            3,
-        ),
-    ];
-    for (name, measure, digits) in later {
-        if runs.iter().any(|r| measure(r).is_some()) {
-            row(name, "—", numeric(measure, digits));
+
+    /// The measures that are not targets: the favourite agent's two where a run has its
+    /// rank, the others where a run has them (summaries saved before a measure existed lack
+    /// it).
+    fn diagnostics(&mut self) {
+        if self.runs.iter().any(|r| r.favourite_rank.is_some()) {
+            let rank = self.numeric(&|r| r.favourite_rank.map(|k| k as f64), 0);
+            let name =
+                "not a target: rank of BERTeam's favourite agent by the mean Elo of its teams";
+            self.row(name, "—", rank);
+            let agents = self.numeric(&|r| r.agent_spearman, 3);
+            let name = "not a target: Spearman over agents, BERTeam's share against that rating";
+            self.row(name, "—", agents);
+        }
+        let later: [(&str, Measure, usize); 3] = [
+            (
+                "not a target: Spearman over the favourite agent's teams, occurrence against true Elo",
+                &|r| r.partner_spearman,
+                3,
+            ),
+            (
+                "not a target: rank of the rater's most probable team by true Elo",
+                &|r| r.rater_rank.map(|k| k as f64),
+                0,
+            ),
+            (
+                "not a target: Spearman, the buffer's team shares against true Elo",
+                &|r| r.buffer_spearman,
+                3,
+            ),
+        ];
+        for (name, measure, digits) in later {
+            if self.runs.iter().any(|r| measure(r).is_some()) {
+                let cells = self.numeric(measure, digits);
+                self.row(name, "—", cells);
+            }
         }
     }
-    o
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The committed three-seed table is what `markdown` makes of the committed targets.
+    /// The committed three-seed tables are what `markdown` makes of the committed targets.
     #[test]
-    fn the_committed_summary_is_rebuilt_from_its_targets() {
-        let docs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/coevolve/capture/");
-        let json = std::fs::read(format!("{docs}summary.json")).unwrap();
-        let runs: Vec<SeedTargets> = serde_json::from_slice(&json).unwrap();
-        let table = std::fs::read_to_string(format!("{docs}summary.md")).unwrap();
-        assert_eq!(markdown(&runs), table);
+    fn the_committed_summaries_are_rebuilt_from_their_targets() {
+        let docs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/coevolve/");
+        for stem in [
+            "capture/summary",
+            "study/capture-pp1-summary",
+            "study/wdqn-summary",
+        ] {
+            let json = std::fs::read(format!("{docs}{stem}.json")).unwrap();
+            let runs: Vec<SeedTargets> = serde_json::from_slice(&json).unwrap();
+            let table = std::fs::read_to_string(format!("{docs}{stem}.md")).unwrap();
+            assert_eq!(markdown(&runs), table, "{stem}");
+        }
     }
 
     #[test]
