@@ -607,26 +607,15 @@ impl CoevolutionRun {
         let teams = unordered_teams(members.len(), k);
         let scores = self.scores_against_fixed(config, &teams, &fixed_elo, seed, on_game)?;
         let (occurrence, rater) = self.occurrences(&teams)?;
-        let compensated = compensate(&teams, &occurrence);
         let rate = |s: &[(f64, f64)]| match config.scoring {
             Scoring::Mle => fit_against_known(s),
             Scoring::Research => online_rating(s),
         };
         let buffer = self.selector().buffer();
         let shares = buffer_shares(buffer, &teams);
-        let mut rows: Vec<TeamRow> = (0..teams.len())
-            .map(|i| TeamRow {
-                team: teams[i].clone(),
-                elo: rate(&scores[i]),
-                occurrence: occurrence[i],
-                compensated: compensated[i],
-                team_type: team_type(&teams[i], &agg),
-                record: record_of(&scores[i]),
-                buffer_share: shares.as_ref().map(|b| b[i]),
-                population_elo: None,
-                rater_occurrence: rater.as_ref().map(|r| r[i]),
-            })
-            .collect();
+        let occurrences = (occurrence.as_slice(), rater.as_deref(), shares.as_deref());
+        let mut rows = team_rows(&teams, &scores, rate, occurrences, &agg);
+        let compensated: Vec<f64> = rows.iter().map(|t| t.compensated).collect();
         let in_population = match config.population_games {
             0 => None,
             games => Some(in_population::rate_rows(
@@ -643,7 +632,7 @@ impl CoevolutionRun {
         let fixed_rated: Vec<(Vec<usize>, f64)> = fixed
             .iter()
             .map(|t| t.iter().map(|f| f.index() as usize).collect())
-            .zip(fixed_elo.iter().copied())
+            .zip(fixed_elo)
             .collect();
         let (best_beats, best_trails) = beaten_and_not(&fixed_rated, elo[best]);
         Ok(Analysis {
@@ -744,6 +733,32 @@ impl CoevolutionRun {
             })
             .collect()
     }
+}
+
+/// One row per team of `teams`: its rating (`rate` of its `scores`), BERTeam's occurrence
+/// (plain and order-compensated), the rater's, its share of the buffer (`occurrences`: BERTeam's,
+/// the rater's, the buffer's), its type by `aggression` and its record; no in-population rating.
+fn team_rows(
+    teams: &[Vec<usize>],
+    scores: &[Vec<(f64, f64)>],
+    rate: impl Fn(&[(f64, f64)]) -> f64,
+    (occurrence, rater, shares): (&[f64], Option<&[f64]>, Option<&[f64]>),
+    aggression: &[f64],
+) -> Vec<TeamRow> {
+    let compensated = compensate(teams, occurrence);
+    (0..teams.len())
+        .map(|i| TeamRow {
+            team: teams[i].clone(),
+            elo: rate(&scores[i]),
+            occurrence: occurrence[i],
+            compensated: compensated[i],
+            team_type: team_type(&teams[i], aggression),
+            record: record_of(&scores[i]),
+            buffer_share: shares.map(|b| b[i]),
+            population_elo: None,
+            rater_occurrence: rater.map(|r| r[i]),
+        })
+        .collect()
 }
 
 /// Won, tied and lost among a team's `(opponent's Elo, own outcome)` scores.
