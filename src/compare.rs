@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use berteam_dqn::DqnTraining;
-use berteam_experiments::comparison::algorithm_elo::evaluation_games;
-use berteam_experiments::comparison::report::{self, markdown, table2, Table2};
+use berteam_experiments::comparison::algorithm_elo::{evaluation_games, AlgorithmElo};
+use berteam_experiments::comparison::report::{self, markdown, table2, RunSummary, Table2};
 use berteam_experiments::comparison::{
     evaluate_seed, AgentKind, Algorithm, ComparisonConfig, ComparisonRun, EvalConfig, IslandConfig,
 };
@@ -330,16 +330,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     claim(&args.out, "compare")?;
     if args.resume {
-        // Every saved run must load before any trains: a damaged last one would otherwise
-        // be found only after hours of training the others.
-        for (seed, cs) in seeds.iter().zip(&configs) {
-            for c in cs {
-                let dir = run_dir(&args.out, *seed, c.algorithm);
-                if dir.join(CHECKPOINT).exists() {
-                    load(&dir, c)?;
-                }
-            }
-        }
+        check_saved(args, &seeds, &configs)?;
     }
     if !args.evaluate_only {
         for (seed, cs) in seeds.iter().zip(&configs) {
@@ -348,9 +339,48 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
         }
     }
+    let (evaluations, times, generations) = evaluate_all(args, &seeds, &configs, &eval)?;
+    write_table(
+        &table2(
+            &algorithms,
+            generations,
+            &seeds,
+            evaluations,
+            &times,
+            // Every config has the one `--dqn-training`, game and islands; the lists are
+            // never empty.
+            configs[0][0].dqn.training,
+        )
+        .with_setup(&configs[0][0]),
+        &args.out,
+    )
+}
+
+/// `--resume`: every saved run loads before any trains (a damaged last one would otherwise be
+/// found only after hours of training the others).
+fn check_saved(args: &CompareArgs, seeds: &[u64], configs: &[Vec<ComparisonConfig>]) -> Result<()> {
+    for (seed, cs) in seeds.iter().zip(configs) {
+        for c in cs {
+            let dir = run_dir(&args.out, *seed, c.algorithm);
+            if dir.join(CHECKPOINT).exists() {
+                load(&dir, c)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Each seed's evaluation of its saved runs, its timings, and the fewest generations any run
+/// reached.
+fn evaluate_all(
+    args: &CompareArgs,
+    seeds: &[u64],
+    configs: &[Vec<ComparisonConfig>],
+    eval: &EvalConfig,
+) -> Result<(Vec<AlgorithmElo>, Vec<Vec<RunSummary>>, usize)> {
     let (mut evaluations, mut times) = (Vec::new(), Vec::new());
     let mut generations = usize::MAX;
-    for (seed, cs) in seeds.iter().zip(&configs) {
+    for (seed, cs) in seeds.iter().zip(configs) {
         let runs = cs
             .iter()
             .map(|c| {
@@ -373,28 +403,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         }
         let k = runs[0].config().game.team_size;
         let bar = progress(
-            evaluation_games(runs.len(), k, &eval) as u64,
+            evaluation_games(runs.len(), k, eval) as u64,
             &format!("evaluation games, seed {seed}"),
         );
-        let (result, t) = evaluate_seed(&runs, &eval, *seed, &|| bar.inc(1))?;
+        let (result, t) = evaluate_seed(&runs, eval, *seed, &|| bar.inc(1))?;
         bar.finish_and_clear();
         times.push(t);
         evaluations.push(result);
     }
-    write_table(
-        &table2(
-            &algorithms,
-            generations,
-            &seeds,
-            evaluations,
-            &times,
-            // Every config has the one `--dqn-training`, game and islands; the lists are
-            // never empty.
-            configs[0][0].dqn.training,
-        )
-        .with_setup(&configs[0][0]),
-        &args.out,
-    )
+    Ok((evaluations, times, generations))
 }
 
 /// `--merge`: the tables in `files` as one, written to `out`.

@@ -538,8 +538,11 @@ impl Rules for CoevolutionRun {
         let g = self.generation;
         let classic = self.elo.classic();
         // A clone's source is of its target's kind and, for PPO, role.
-        let kinds: Vec<_> = (self.members.iter().map(std::mem::discriminant))
-            .zip((0..self.members.len()).map(|s| self.config.is_defence_slot(s)))
+        let kinds: Vec<_> = self
+            .members
+            .iter()
+            .enumerate()
+            .map(|(s, m)| (std::mem::discriminant(m), self.config.is_defence_slot(s)))
             .collect();
         let partners = self.protected_slots(&ages)?;
         let drawn = breeding::clones(

@@ -165,7 +165,9 @@ impl Table<'_> {
 
     /// A measured value per run, then mean ± sd.
     fn numeric(&self, f: Measure, digits: usize) -> (Vec<String>, String) {
-        let cells = (self.runs.iter())
+        let cells = self
+            .runs
+            .iter()
             .map(|r| f(r).map_or("—".into(), |v| format!("{v:.digits$}")))
             .collect();
         let values: Vec<f64> = self.runs.iter().filter_map(f).collect();
