@@ -353,6 +353,15 @@ impl CoevolveArgs {
             c.rater_capacity => self.rater_capacity.map(Some),
             c.rater_batch_size => self.rater_batch_size.map(Some),
         }
+        self.set_learners(&mut c)?;
+        c.model = self.network.config(c.population());
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// The options of the learners that are not plain values: the potential, the rollout
+    /// pushed into clones, the hidden layers.
+    fn set_learners(&self, c: &mut CoevolutionConfig) -> Result<()> {
         if let Some(p) = self.shaping_potential {
             c.ppo.shaping_potential = match p {
                 PotentialArg::Own => Potential::Own,
@@ -368,9 +377,7 @@ impl CoevolveArgs {
             c.ppo.net.policy_hidden = hidden.clone();
             c.ppo.net.value_hidden = hidden;
         }
-        c.model = self.network.config(c.population());
-        c.validate()?;
-        Ok(c)
+        Ok(())
     }
 
     fn analysis(&self) -> AnalysisConfig {

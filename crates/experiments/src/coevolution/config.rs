@@ -400,7 +400,7 @@ impl CoevolutionConfig {
         Ok(())
     }
 
-    /// The population's size and its learners' networks against the game and BERTeam
+    /// The population's size and roles against BERTeam, then its learners' networks
     /// ([`Self::validate`]'s part).
     fn validate_population(&self) -> Result<(), CoevolutionError> {
         let bad = |m: String| Err(CoevolutionError::Config(m));
@@ -449,6 +449,12 @@ impl CoevolutionConfig {
                 self.population()
             ));
         }
+        self.validate_networks()
+    }
+
+    /// The learners' networks against the game ([`Self::validate`]'s part).
+    fn validate_networks(&self) -> Result<(), CoevolutionError> {
+        let bad = |m: String| Err(CoevolutionError::Config(m));
         if self.ppo.net.obs_len != self.game.obs_len()
             || self.ppo.net.n_actions != mctf::NUM_ACTIONS
         {
