@@ -330,7 +330,16 @@ impl ComparisonConfig {
                 self.mcaa_update_rate
             ));
         }
-        self.breeding.validate(n).map_err(ComparisonError::Config)?;
+        self.validate_breeding()
+    }
+
+    /// Breeding, team training, the fitness and the niches, then every island's learners
+    /// ([`Self::validate`]'s part).
+    fn validate_breeding(&self) -> Result<(), ComparisonError> {
+        let bad = |m: String| Err(ComparisonError::Config(m));
+        self.breeding
+            .validate(self.population())
+            .map_err(ComparisonError::Config)?;
         self.team_training
             .validate()
             .map_err(ComparisonError::Config)?;
