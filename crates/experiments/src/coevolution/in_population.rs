@@ -75,6 +75,42 @@ pub(crate) fn rate_in_population(
             "in-population ratings need at least two teams and one game per team".into(),
         ));
     }
+    let results = play_pairings(members, game, teams, games, seed, on_game)?;
+    // The fit of the games whose trial number (within the team that started them) `keep`s.
+    let fit = |keep: &dyn Fn(usize) -> bool| {
+        let kept: Vec<Pairing> = (0..results.len())
+            .filter(|&g| keep(g % games))
+            .map(|g| results[g])
+            .collect();
+        bradley_terry(teams.len(), &kept, BradleyTerryOptions::default())
+            .map_err(|e| CoevolutionError::Config(format!("in-population ratings: {e}")))
+    };
+    let elo = fit(&|_| true)?;
+    // Even against odd started games (an odd count leaves the last out), lengthened from
+    // a half to all of them.
+    let half = games / 2;
+    let reliability = if half > 0 {
+        let even = fit(&|t| t % 2 == 0 && t < 2 * half)?;
+        let odd = fit(&|t| t % 2 == 1)?;
+        let r = pearson(&even, &odd);
+        let k = games as f64 / half as f64;
+        r.is_finite().then(|| spearman_brown(r, k))
+    } else {
+        None
+    };
+    Ok((elo, reliability))
+}
+
+/// `games` games started by each team of `teams` against uniformly drawn other teams, on a
+/// random side: their results, by starting team and then game.
+fn play_pairings(
+    members: &[Member],
+    game: &CtfConfig,
+    teams: &[Vec<usize>],
+    games: usize,
+    seed: Seed,
+    on_game: &(dyn Fn() + Sync),
+) -> Result<Vec<Pairing>, CoevolutionError> {
     let mut rng = seed.rng(0);
     let mut pairings = Vec::with_capacity(teams.len() * games);
     let mut seats = Vec::with_capacity(pairings.capacity());
@@ -101,7 +137,7 @@ pub(crate) fn rate_in_population(
         0,
         on_game,
     )?;
-    let results: Vec<Pairing> = pairings
+    Ok(pairings
         .iter()
         .zip(&played)
         .map(|(&(a, b), (result, _))| Pairing {
@@ -109,30 +145,7 @@ pub(crate) fn rate_in_population(
             b,
             score: result.blue_outcome,
         })
-        .collect();
-    // The fit of the games whose trial number (within the team that started them) `keep`s.
-    let fit = |keep: &dyn Fn(usize) -> bool| {
-        let kept: Vec<Pairing> = (0..results.len())
-            .filter(|&g| keep(g % games))
-            .map(|g| results[g])
-            .collect();
-        bradley_terry(teams.len(), &kept, BradleyTerryOptions::default())
-            .map_err(|e| CoevolutionError::Config(format!("in-population ratings: {e}")))
-    };
-    let elo = fit(&|_| true)?;
-    // Even against odd started games (an odd count leaves the last out), lengthened from
-    // a half to all of them.
-    let half = games / 2;
-    let reliability = if half > 0 {
-        let even = fit(&|t| t % 2 == 0 && t < 2 * half)?;
-        let odd = fit(&|t| t % 2 == 1)?;
-        let r = pearson(&even, &odd);
-        let k = games as f64 / half as f64;
-        r.is_finite().then(|| spearman_brown(r, k))
-    } else {
-        None
-    };
-    Ok((elo, reliability))
+        .collect())
 }
 
 /// Rates the teams of `rows` in the population ([`rate_in_population`]), fills their
