@@ -1208,3 +1208,63 @@ fn coevolve_history_prints_a_runs_blocks_and_names_bad_input() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/run/history.json"));
 }
+
+/// Finds `key` in `value` (an object, or an array of objects: the first that has it).
+fn figure(value: &serde_json::Value, key: &str) -> Option<f64> {
+    match value {
+        serde_json::Value::Array(items) => items.iter().find_map(|v| figure(v, key)),
+        v => v.get(key)?.as_f64(),
+    }
+}
+
+/// Every bench runs at its smallest size and reports its headline figure (a positive,
+/// finite number): benchmarks are measured by hand, but CI checks they still run.
+#[test]
+fn every_bench_runs_and_reports_its_figures() {
+    for (args, key) in [
+        (vec!["sim", "--seconds", "0.1"], "env_steps_per_s_1core"),
+        (vec!["berteam", "--reps", "1"], "update_1024_ms_n7"),
+        (vec!["ppo", "--reps", "1"], "ppo_update_ms"),
+        (vec!["dqn", "--reps", "1"], "gradient_step_us"),
+        (
+            vec!["coevolve", "--generations", "1", "--warmup", "0"],
+            "generation_ms",
+        ),
+        (
+            vec!["coevolve", "--generations", "1", "--warmup", "0"]
+                .into_iter()
+                .chain([
+                    "--dqn-agents",
+                    "5",
+                    "--team-potential",
+                    "--defence-agents",
+                    "5",
+                ])
+                .collect(),
+            "generation_ms",
+        ),
+        (
+            vec!["compare", "--generations", "1", "--warmup", "0"],
+            "map_elites_generation_ms",
+        ),
+    ] {
+        let args: Vec<&str> = ["bench"]
+            .into_iter()
+            .chain(args)
+            .chain(["--json", "--threads", "1"])
+            .collect();
+        let out = berteam(&args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{args:?} prints JSON: {e}"));
+        let value = figure(&json, key).unwrap_or_else(|| panic!("{args:?}: no {key} in {json}"));
+        assert!(
+            value.is_finite() && value > 0.0,
+            "{args:?}: {key} = {value}"
+        );
+    }
+}

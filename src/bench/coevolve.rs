@@ -37,6 +37,8 @@ pub struct CoevolveFigures {
     shaping: (f32, String),
     /// DQN agents among the 50.
     dqn_agents: usize,
+    /// PPO agents shaped to defend (`coevolve --defence-agents`).
+    defence_agents: usize,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -130,6 +132,7 @@ pub fn run(
             format!("{:?}", run.config().ppo.shaping_potential).to_lowercase(),
         ),
         dqn_agents,
+        defence_agents: run.config().defence_agents,
     };
     if json {
         println!("{}", serde_json::to_string(&f)?);
@@ -142,11 +145,12 @@ pub fn run(
 /// The figures as lines, for a population of `ppo_agents` PPO agents and `f.dqn_agents` DQN.
 fn print(f: &CoevolveFigures, ppo_agents: usize) {
     println!(
-        "coevolution (keepout {}, shaping {} {}), {} PPO + {} DQN agents, 25 games per generation (median of {} after {} warm-up, {}):",
+        "coevolution (keepout {}, shaping {} {}), {} PPO ({} shaped to defend) + {} DQN agents, 25 games per generation (median of {} after {} warm-up, {}):",
         f.flag_keepout,
         f.shaping.0,
         f.shaping.1,
         ppo_agents,
+        f.defence_agents,
         f.dqn_agents,
         f.generations,
         f.warmup,

@@ -61,6 +61,9 @@ pub enum Target {
         /// Shape with the team potential (`coevolve --shaping-potential team`).
         #[arg(long)]
         team_potential: bool,
+        /// PPO agents shaped to defend (`coevolve --defence-agents`).
+        #[arg(long, default_value_t = 0)]
+        defence_agents: usize,
     },
     /// A generation of Table 2's setup (coevolution and MAP-Elites) and the selectors' updates.
     Compare {
@@ -186,11 +189,13 @@ fn run_at(target: &Target) -> Result<()> {
             preset,
             dqn_agents,
             team_potential,
+            defence_agents,
         } => {
             let mut config = berteam_experiments::coevolution::Preset::from(preset).config();
             if team_potential {
                 config.ppo.shaping_potential = berteam_ppo::Potential::Team;
             }
+            config.defence_agents = defence_agents;
             coevolve::run(json, generations, warmup, config, dqn_agents)?
         }
         Target::Sim { json, seconds } => {
