@@ -402,6 +402,8 @@ mod tests {
             "study/buf-s1",
             "study/def-s0",
             "study/def-s1",
+            "study/cdef-s0",
+            "study/cdef-s1",
         ] {
             for suffix in ["", "-research"] {
                 let results = docs.join(format!("{run}/results{suffix}.json"));
@@ -420,9 +422,9 @@ mod tests {
             }
         }
         assert_eq!(
-            checked, 37,
+            checked, 39,
             "three capture seeds and three DQN-member seeds on two scales, the recorded run, the \
-             study's twenty-four other analyses"
+             study's twenty-six other analyses"
         );
     }
 }
