@@ -1231,16 +1231,18 @@ fn every_bench_runs_and_reports_its_figures() {
             "generation_ms",
         ),
         (
-            vec!["coevolve", "--generations", "1", "--warmup", "0"]
-                .into_iter()
-                .chain([
-                    "--dqn-agents",
-                    "5",
-                    "--team-potential",
-                    "--defence-agents",
-                    "5",
-                ])
-                .collect(),
+            vec![
+                "coevolve",
+                "--generations",
+                "1",
+                "--warmup",
+                "0",
+                "--dqn-agents",
+                "5",
+                "--team-potential",
+                "--defence-agents",
+                "5",
+            ],
             "generation_ms",
         ),
         (

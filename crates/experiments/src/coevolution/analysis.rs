@@ -606,16 +606,14 @@ impl CoevolutionRun {
         )?;
         let teams = unordered_teams(members.len(), k);
         let scores = self.scores_against_fixed(config, &teams, &fixed_elo, seed, on_game)?;
-        let (occurrence, rater) = self.occurrences(&teams)?;
+        let occ = self.occurrences(&teams)?;
         let rate = |s: &[(f64, f64)]| match config.scoring {
             Scoring::Mle => fit_against_known(s),
             Scoring::Research => online_rating(s),
         };
         let buffer = self.selector().buffer();
         let shares = buffer_shares(buffer, &teams);
-        let occurrences = (occurrence.as_slice(), rater.as_deref(), shares.as_deref());
-        let mut rows = team_rows(&teams, &scores, rate, occurrences, &agg);
-        let compensated: Vec<f64> = rows.iter().map(|t| t.compensated).collect();
+        let mut rows = team_rows(&teams, &scores, rate, &occ, shares.as_deref(), &agg);
         let in_population = match config.population_games {
             0 => None,
             games => Some(in_population::rate_rows(
@@ -645,9 +643,12 @@ impl CoevolutionRun {
             best_team: rows[best].team.clone(),
             best_elo: elo[best],
             count_above_950: elo.iter().filter(|&&e| e > STRONG_TEAM_ELO).count(),
-            plain: occurrence_stats(&rows, &occurrence, k + 1),
-            compensated: occurrence_stats(&rows, &compensated, k + 1),
-            rater: rater.as_ref().map(|p| occurrence_stats(&rows, p, k + 1)),
+            plain: occurrence_stats(&rows, &occ.berteam, k + 1),
+            compensated: occurrence_stats(&rows, &occ.compensated, k + 1),
+            rater: occ
+                .rater
+                .as_ref()
+                .map(|p| occurrence_stats(&rows, p, k + 1)),
             rater_games: self.config().rater_games,
             berteam_games: self.config().berteam_games,
             best_beats,
@@ -656,7 +657,7 @@ impl CoevolutionRun {
             reliability: reliability(&scores, config.trials, rate),
             buffer_fit: shares
                 .as_ref()
-                .map(|b| buffer_fit(buffer.len(), b, &occurrence, &elo)),
+                .map(|b| buffer_fit(buffer.len(), b, &occ.berteam, &elo)),
             in_population,
             games: analysis_games(members.len(), k, config),
             seconds: start.elapsed().as_secs_f64(),
@@ -701,20 +702,22 @@ impl CoevolutionRun {
             .collect())
     }
 
-    /// BERTeam's unordered occurrence of each of `teams`, and the rater's where the run has
-    /// one.
-    fn occurrences(
-        &self,
-        teams: &[Vec<usize>],
-    ) -> Result<(Vec<f64>, Option<Vec<f64>>), CoevolutionError> {
+    /// BERTeam's unordered occurrence of each of `teams`, plain and order-compensated, and
+    /// the rater's where the run has one.
+    fn occurrences(&self, teams: &[Vec<usize>]) -> Result<Occurrences, CoevolutionError> {
         let k = self.config().game.team_size;
         let dist = self.selector().exact_distribution(k, None, None)?;
+        let berteam = occurrence_of(&dist, teams);
         let rater = self
             .rater()
             .map(|r| r.exact_distribution(k, None, None))
             .transpose()?
             .map(|d| occurrence_of(&d, teams));
-        Ok((occurrence_of(&dist, teams), rater))
+        Ok(Occurrences {
+            compensated: compensate(teams, &berteam),
+            berteam,
+            rater,
+        })
     }
 
     /// One row per agent: its kind, captain Elo, aggression `agg[i]` and cluster, and age.
@@ -735,28 +738,38 @@ impl CoevolutionRun {
     }
 }
 
-/// One row per team of `teams`: its rating (`rate` of its `scores`), BERTeam's occurrence
-/// (plain and order-compensated), the rater's, its share of the buffer (`occurrences`: BERTeam's,
-/// the rater's, the buffer's), its type by `aggression` and its record; no in-population rating.
+/// The selectors' unordered occurrence of each team ([`CoevolutionRun::occurrences`]).
+struct Occurrences {
+    /// BERTeam's.
+    berteam: Vec<f64>,
+    /// BERTeam's, order-compensated.
+    compensated: Vec<f64>,
+    /// The rater's, where the run has one.
+    rater: Option<Vec<f64>>,
+}
+
+/// One row per team of `teams`: its rating (`rate` of its `scores`), the selectors'
+/// occurrences (`occ`), its share of the buffer (`shares`), its type by `aggression` and its
+/// record; no in-population rating.
 fn team_rows(
     teams: &[Vec<usize>],
     scores: &[Vec<(f64, f64)>],
     rate: impl Fn(&[(f64, f64)]) -> f64,
-    (occurrence, rater, shares): (&[f64], Option<&[f64]>, Option<&[f64]>),
+    occ: &Occurrences,
+    shares: Option<&[f64]>,
     aggression: &[f64],
 ) -> Vec<TeamRow> {
-    let compensated = compensate(teams, occurrence);
     (0..teams.len())
         .map(|i| TeamRow {
             team: teams[i].clone(),
             elo: rate(&scores[i]),
-            occurrence: occurrence[i],
-            compensated: compensated[i],
+            occurrence: occ.berteam[i],
+            compensated: occ.compensated[i],
             team_type: team_type(&teams[i], aggression),
             record: record_of(&scores[i]),
             buffer_share: shares.map(|b| b[i]),
             population_elo: None,
-            rater_occurrence: rater.map(|r| r[i]),
+            rater_occurrence: occ.rater.as_ref().map(|r| r[i]),
         })
         .collect()
 }
